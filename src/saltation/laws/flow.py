@@ -1,0 +1,153 @@
+"""The 1D boundary-layer flow (Eq. 6–7, Appendix A), and its frozen and absent variants.
+
+Grid: full nodes ``z_j = j dz``, ``j = 0 .. n`` with ``n dz = L_z``, carry the
+wind ``u_j`` [m/s]; half nodes ``z_{j+1/2}`` carry the mixing length. Node j
+is the centre of the slab ``[z_j - dz/2, z_j + dz/2]`` over which Eq. 10–12
+average the grains. Boundary conditions: ``u_0 = 0``; the shear stress
+``rho_f u_*^2`` enters through the top face of the top slab.
+
+Kernel signature of a dynamic flow model (numba ``njit``)::
+
+    kernel(p, u, l, Fd, dt, work)
+
+advances ``u`` in place by one flow step ``dt`` [s] given the half-node
+mixing length ``l`` [m] and the body force ``Fd`` [N/m^3] of the grains on
+the fluid (Eq. 9) on the full nodes; ``p = model.kernel_parameters(...)``
+starts with ``(rho_f, nu, u_star, dz)``; ``work`` is a (4, n + 1) scratch array.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+
+import attrs
+import numba
+import numpy as np
+
+from .base import Law, param
+from .mixing import MixingLength
+
+
+@attrs.frozen
+class FlowModel(Law, abc.ABC):
+    """Interface: how the wind evolves. ``kind`` tells the engine what to compile in.
+
+    ``kind`` is ``"dynamic"`` (a kernel advances u every ``update_interval``
+    DEM steps and the grains feed back through Eq. 9–12), ``"frozen"`` (u is
+    the initial profile and never changes; the grains feel it but do not act
+    on it) or ``"none"`` (no flow grid: still air).
+    """
+
+    kind = "dynamic"
+    kernel = None
+
+    def kernel_parameters(self, rho_f: float, nu: float, u_star: float, dz: float) -> np.ndarray:
+        return np.concatenate(([rho_f, nu, u_star, dz], self.parameters()))
+
+
+@numba.njit(cache=True)
+def semi_implicit_kernel(p, u, l, Fd, dt, work):
+    """App. A: ``rho_f (u_j^{n+1} - u_j^n)/dt = (tau*_{j+1/2} - tau*_{j-1/2})/dz - Fd_j^n``.
+
+    ``tau*_{j+1/2} = rho_f (nu + l_{j+1/2}^2 |u_{j+1}^n - u_j^n|/dz) (u_{j+1}^{n+1} - u_j^{n+1})/dz``
+    (Eq. 7 with the eddy viscosity lagged), ``tau_top = rho_f u_*^2``, ``u_0 = 0``:
+    a tridiagonal system, solved by the Thomas algorithm. p = (rho_f, nu, u_star, dz).
+    """
+    rho = p[0]
+    nu = p[1]
+    ustar = p[2]
+    dz = p[3]
+    n = u.shape[0] - 1
+    a = work[0]
+    b = work[1]
+    c = work[2]
+    r = work[3]
+    lam = dt / (dz * dz)
+    for j in range(1, n + 1):
+        km = nu + l[j - 1] * l[j - 1] * abs(u[j] - u[j - 1]) / dz
+        if j < n:
+            kp = nu + l[j] * l[j] * abs(u[j + 1] - u[j]) / dz
+        else:
+            kp = 0.0
+        a[j] = -lam * km
+        c[j] = -lam * kp
+        b[j] = 1.0 + lam * (km + kp)
+        r[j] = u[j] - dt * Fd[j] / rho
+    r[n] += dt * ustar * ustar / dz
+    for j in range(2, n + 1):
+        w = a[j] / b[j - 1]
+        b[j] -= w * c[j - 1]
+        r[j] -= w * r[j - 1]
+    u[n] = r[n] / b[n]
+    for j in range(n - 1, 0, -1):
+        u[j] = (r[j] - c[j] * u[j + 1]) / b[j]
+    u[0] = 0.0
+
+
+@attrs.frozen
+class MixingLengthFlow(FlowModel):
+    """Eq. 6–7 with the mixing length of Eq. 8 and the semi-implicit scheme of App. A.
+
+    The shear stress at the top is held at ``rho_f u_*^2`` (the paper's choice).
+    """
+
+    name = "mixing-length"
+    kind = "dynamic"
+    kernel = semi_implicit_kernel
+
+
+@attrs.frozen
+class FrozenFlow(FlowModel):
+    """The particle-free steady profile over a wall at the bed surface, never updated.
+
+    The grains feel this wind (drag) but do not act on it: one-way coupling.
+    """
+
+    name = "frozen"
+    kind = "frozen"
+
+
+@attrs.frozen
+class NoFlow(FlowModel):
+    """No flow grid at all: the grains move in still air (u = 0 everywhere)."""
+
+    name = "none"
+    kind = "none"
+
+
+def shear_stress(u, l, dz, rho_f, nu):
+    """Eq. 7 on the half nodes: ``tau = rho_f (nu + l^2 |du/dz|) du/dz`` [Pa]."""
+    dudz = np.diff(u) / dz
+    return rho_f * (nu + np.asarray(l) ** 2 * np.abs(dudz)) * dudz
+
+
+def steady_profile(n: int, dz: float, z_wall: float, u_star: float, nu: float, mixing: MixingLength,
+                   max_iter: int = 200, rtol: float = 1e-13):
+    """Particle-free steady wind over a wall at ``z_wall`` (Sec. 2.3), exact for the discrete scheme.
+
+    Below and at ``z_wall`` the wind is zero. Above it, constant shear stress
+    ``rho_f u_*^2`` in Eq. 7 gives, on every half node,
+    ``du/dz = (-nu + sqrt(nu^2 + 4 l^2 u_*^2)) / (2 l^2)``; the mixing length
+    (steady ``kappa``) and the wind are iterated to a fixed point.
+    Returns ``(u, l)`` on the full and half nodes.
+    """
+    u = np.zeros(n + 1)
+    l = np.zeros(n)
+    p = mixing.parameters()
+    kernel = type(mixing).kernel
+    jb = int(math.floor(z_wall / dz + 1e-9)) if z_wall > 0 else 0
+    for _ in range(max_iter):
+        kernel(p, u, l, dz, nu, u_star, True)
+        l2 = l[jb:] ** 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where(l2 > 0.0, (-nu + np.sqrt(nu * nu + 4.0 * l2 * u_star**2)) / (2.0 * np.where(l2 > 0, l2, 1.0)),
+                         u_star**2 / nu)
+        new = np.zeros(n + 1)
+        new[jb + 1:] = np.cumsum(s) * dz
+        change = np.max(np.abs(new - u))
+        u = new
+        if change <= rtol * max(np.max(np.abs(u)), 1e-300):
+            break
+    kernel(p, u, l, dz, nu, u_star, True)
+    return u, l

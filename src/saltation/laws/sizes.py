@@ -1,0 +1,80 @@
+"""Grain-size distributions of the bed sample (Sec. 2.4).
+
+``phi = -log2(d / 1 mm)``. A :class:`SizeDistribution` draws the diameters
+[m] of the mobile grains from a seeded generator. The sample median is taken
+by volume (i.e. by mass, as a sieve analysis reports it): sort the grains by
+size and interpolate the diameter at which the cumulative volume, counted to
+the middle of each grain, reaches one half (:func:`volume_median`).
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+
+import attrs
+import numpy as np
+
+from .base import Law, param
+
+
+def volume_median(d) -> float:
+    """d50 by volume [m] of a discrete sample of sphere diameters ``d`` [m]."""
+    d = np.sort(np.asarray(d, dtype=float))
+    if d.size == 0:
+        return math.nan
+    v = d**3
+    mid = (np.cumsum(v) - 0.5 * v) / v.sum()
+    return float(np.interp(0.5, mid, d))
+
+
+def phi_of(d):
+    """Krumbein phi of a diameter in metres: ``phi = -log2(1000 d)``."""
+    return -np.log2(1000.0 * np.asarray(d, dtype=float))
+
+
+@attrs.frozen
+class SizeDistribution(Law, abc.ABC):
+    """Interface: draw ``count`` diameters [m] from ``rng`` (a numpy Generator)."""
+
+    @abc.abstractmethod
+    def sample(self, count: int, rng: np.random.Generator) -> np.ndarray:
+        ...
+
+
+@attrs.frozen
+class LogNormalPhi(SizeDistribution):
+    """Log-normal in phi (Sec. 2.4): ``phi = phi0 + sigma_phi N(0, 1)``, sample d50 exact.
+
+    ``phi0`` is the paper's iteratively found mean. Because every diameter
+    scales with ``2^-phi0``, so does the sample's volume median, and the
+    iteration converges in one step: draw ``N(0, 1)`` once, compute the
+    volume median for ``phi0 = 0`` and shift ``phi0`` by its phi distance
+    from the target. The result has ``volume_median(d) == d50`` to round-off.
+    """
+
+    name = "lognormal-phi"
+
+    d50: float = param("250 um", "[length]", "median grain diameter of the sample, by volume (d50,b)",
+                       minimum=0.0, exclusive_minimum=True)
+    sigma_phi: float = param(0.5, None, "standard deviation in phi units", minimum=0.0, maximum=4.0)
+
+    def sample(self, count, rng):
+        xi = rng.standard_normal(count)
+        d_unit = 1e-3 * 2.0 ** (-self.sigma_phi * xi)
+        if count == 0:
+            return d_unit
+        phi0 = -math.log2(self.d50 / volume_median(d_unit))
+        return d_unit * 2.0 ** (-phi0)
+
+
+@attrs.frozen
+class Monodisperse(SizeDistribution):
+    """Every grain the same diameter ``d50``."""
+
+    name = "monodisperse"
+
+    d50: float = param("250 um", "[length]", "grain diameter", minimum=0.0, exclusive_minimum=True)
+
+    def sample(self, count, rng):
+        return np.full(count, self.d50)

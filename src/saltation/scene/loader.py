@@ -1,0 +1,328 @@
+"""Load a scene: TOML or dict -> checked, unit-resolved :class:`Scene`.
+
+Every dimensional value is a string with units, parsed by pint and checked
+against the dimension its key expects; dimensionless values are plain
+numbers. Anything wrong raises one :class:`~saltation.errors.SceneError`
+naming the key path, the value given and what was expected.
+
+Example
+-------
+>>> from saltation.scene import load_scene
+>>> scene = load_scene(overrides=["flow.shields=0.05", "run.duration=0.1 s"])
+>>> round(scene.si["flow.shear_velocity"], 3)
+0.434
+>>> scene.tree["run"]["duration"]
+'0.1 s'
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from ..errors import SceneError
+from ..laws import registry
+from ..laws.base import convert_value
+from ..units import UnitParseError, describe, to_si
+from .schema import LAW_SECTIONS, OPEN_SECTIONS, SCHEMA, Spec
+
+ALL_SECTIONS = list(dict.fromkeys(list(SCHEMA) + list(LAW_SECTIONS)))
+EXCLUSIVE = ("flow.shields", "flow.shear_velocity")
+
+
+def default_scene_text() -> str:
+    """The embedded paper scene (Theta = 0.04, sigma_phi = 0.5, 1500 + 100 grains, 5 s)."""
+    return resources.files("saltation.scene").joinpath("paper.toml").read_text()
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` -> (KEY, value); VALUE is TOML, or a plain string where it is not valid TOML."""
+    if "=" not in item:
+        raise SceneError(item, item, "expected KEY=VALUE, e.g. run.duration=\"0.1 s\"")
+    key, _, text = item.partition("=")
+    key = key.strip()
+    text = text.strip()
+    try:
+        value = tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text
+    return key, value
+
+
+def _set_path(tree: dict, key: str, value, origin: str):
+    parts = key.split(".")
+    if not all(parts):
+        raise SceneError(key, value, "expected a dotted key such as flow.shields")
+    node = tree
+    for i, part in enumerate(parts[:-1]):
+        nxt = node.setdefault(part, {})
+        if not isinstance(nxt, dict):
+            raise SceneError(".".join(parts[: i + 1]), nxt, f"is a value, cannot set {key} below it ({origin})")
+        node = nxt
+    node[parts[-1]] = value
+
+
+def _del_path(tree: dict, key: str):
+    parts = key.split(".")
+    node = tree
+    for part in parts[:-1]:
+        node = node.get(part)
+        if not isinstance(node, dict):
+            return
+    node.pop(parts[-1], None)
+
+
+def _split_sections(tree: dict) -> dict[str, dict[str, Any]]:
+    """Nested TOML tables -> {section path: {key: value}}, refusing unknown sections."""
+    out: dict[str, dict[str, Any]] = {}
+
+    def walk(node: dict, prefix: str):
+        for key, val in node.items():
+            if not isinstance(key, str) or not key:
+                raise SceneError(prefix or "<scene>", key, "expected a non-empty key")
+            path = f"{prefix}.{key}" if prefix else key
+            if isinstance(val, dict) and path in ALL_SECTIONS:
+                out.setdefault(path, {})
+                walk(val, path)
+            elif prefix == "":
+                raise SceneError(path, val, f"unknown section; expected one of {', '.join(ALL_SECTIONS)}")
+            else:
+                out.setdefault(prefix, {})[key] = val
+
+    if not isinstance(tree, dict):
+        raise SceneError("<scene>", tree, "expected a table of sections")
+    walk(tree, "")
+    return out
+
+
+def _check_spec(path: str, raw, spec: Spec):
+    """Validate one fixed key; return its SI value."""
+    kind = spec.kind
+    if kind == "quantity":
+        if not isinstance(raw, str):
+            raise SceneError(path, raw, f"expected {describe(spec.dimension)} as a string with units, "
+                                        f"e.g. \"{spec.default or '1 ' + 'm/s'}\"")
+        try:
+            v = to_si(raw, spec.dimension)
+        except UnitParseError:
+            raise SceneError(path, raw, f"expected {describe(spec.dimension)}") from None
+    elif kind in ("int", "float"):
+        if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+            raise SceneError(path, raw, f"expected {'an integer' if kind == 'int' else 'a dimensionless number'}")
+        if kind == "int":
+            if isinstance(raw, float) and not raw.is_integer():
+                raise SceneError(path, raw, "expected an integer")
+            v = int(raw)
+        else:
+            v = float(raw)
+            if not math.isfinite(v):
+                raise SceneError(path, raw, "expected a finite number")
+    elif kind == "bool":
+        if not isinstance(raw, bool):
+            raise SceneError(path, raw, "expected true or false")
+        return raw
+    elif kind == "str":
+        if not isinstance(raw, str):
+            raise SceneError(path, raw, "expected a string")
+        return raw
+    elif kind == "choice":
+        if raw not in spec.choices:
+            raise SceneError(path, raw, f"expected one of {', '.join(spec.choices)}")
+        return raw
+    elif kind == "timestep":
+        if isinstance(raw, str):
+            try:
+                v = to_si(raw, "[time]")
+            except UnitParseError:
+                raise SceneError(path, raw, "expected a time [time] or a fraction of the contact time") from None
+            if not v > 0:
+                raise SceneError(path, raw, "expected a positive time step")
+            return ("time", v)
+        if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not (0 < raw <= 1):
+            raise SceneError(path, raw, "expected a fraction 0 < f <= 1 of the smallest contact time, or a time")
+        return ("fraction", float(raw))
+    elif kind == "window":
+        if not (isinstance(raw, list) and len(raw) == 2):
+            raise SceneError(path, raw, "expected [start, end], two times (end may be \"end\")")
+        try:
+            t0 = to_si(raw[0], "[time]")
+            t1 = math.inf if raw[1] == "end" else to_si(raw[1], "[time]")
+        except UnitParseError:
+            raise SceneError(path, raw, "expected [start, end], two times [time] (end may be \"end\")") from None
+        if not (0 <= t0 < t1):
+            raise SceneError(path, raw, "expected 0 <= start < end")
+        return (t0, t1)
+    else:  # pragma: no cover
+        raise AssertionError(kind)
+    unit = "" if spec.dimension is None else " (SI)"
+    if spec.minimum is not None:
+        if spec.exclusive_minimum and not v > spec.minimum:
+            raise SceneError(path, raw, f"expected a value > {spec.minimum:g}{unit}")
+        if not spec.exclusive_minimum and not v >= spec.minimum:
+            raise SceneError(path, raw, f"expected a value >= {spec.minimum:g}{unit}")
+    if spec.maximum is not None and not v <= spec.maximum:
+        raise SceneError(path, raw, f"expected a value <= {spec.maximum:g}{unit}")
+    return v
+
+
+class Scene:
+    """A checked scene: ``tree`` (every default filled, values as written) and ``si`` (SI floats).
+
+    ``laws`` holds the law objects the scene names: ``contact``, ``drag``,
+    ``flow``, ``mixing_length``, ``size``.
+    """
+
+    def __init__(self, tree: dict, si: dict, laws: dict, base_dir: Path):
+        self.tree = tree
+        self.si = si
+        self.laws = laws
+        self.base_dir = base_dir
+
+    # -- derived quantities -------------------------------------------------
+    @property
+    def shear_velocity(self) -> float:
+        """u_* [m/s], from flow.shear_velocity or from flow.shields through Eq. 16."""
+        return self.si["flow.shear_velocity"]
+
+    def to_toml(self) -> str:
+        return tomli_w.dumps(self.tree)
+
+    def to_dict(self) -> dict:
+        return copy.deepcopy(self.tree)
+
+    def digest(self, sections=None) -> str:
+        """sha256 of the resolved tree (or of some of its sections)."""
+        part = self.tree if sections is None else {k: self.tree.get(k) for k in sections}
+        return hashlib.sha256(json.dumps(part, sort_keys=True, default=str).encode()).hexdigest()
+
+    def grain_file(self) -> Path | None:
+        f = self.tree["grains"]["file"]
+        if not f:
+            return None
+        p = Path(f)
+        return p if p.is_absolute() else (self.base_dir / p)
+
+    def __repr__(self):
+        return f"Scene(sigma_phi={self.tree['grains']['size'].get('sigma_phi')}, u_*={self.shear_velocity:.4g} m/s)"
+
+
+def load_scene(source: str | Path | dict | None = None, overrides=(), *, text: str | None = None) -> Scene:
+    """Load and check a scene.
+
+    ``source`` is a TOML file path, a dict of the same structure, or None for
+    the embedded paper scene; ``text`` may give TOML text directly.
+    ``overrides`` are ``"KEY=VALUE"`` strings (as ``--set``) or (key, value)
+    pairs; an override of ``flow.shields`` replaces ``flow.shear_velocity``
+    and vice versa.
+    """
+    base_dir = Path.cwd()
+    if isinstance(source, dict):
+        tree = copy.deepcopy(source)
+    else:
+        if text is None:
+            if source is None:
+                text = default_scene_text()
+            else:
+                path = Path(source)
+                try:
+                    text = path.read_text()
+                except OSError as exc:
+                    raise SceneError("<scene>", str(source), f"cannot read the file ({exc.strerror})") from None
+                base_dir = path.resolve().parent
+        try:
+            tree = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise SceneError("<scene>", str(source or "<text>"), f"not valid TOML ({exc})") from None
+
+    user = _split_sections(tree)
+    if all(k in user.get("flow", {}) for k in ("shields", "shear_velocity")):
+        raise SceneError("flow.shear_velocity", user["flow"]["shear_velocity"],
+                         "give either flow.shields or flow.shear_velocity, not both")
+    for item in overrides:
+        key, value = parse_override(item) if isinstance(item, str) else item
+        if key in EXCLUSIVE:
+            for other in EXCLUSIVE:
+                _del_path(tree, other)
+        _set_path(tree, key, value, "override")
+    user = _split_sections(tree)
+    return _resolve(user, base_dir)
+
+
+def _resolve(user: dict[str, dict], base_dir: Path) -> Scene:
+    resolved: dict[str, dict] = {}
+    si: dict[str, Any] = {}
+    laws: dict[str, Any] = {}
+    law_keys = {"contact": "contact", "drag": "drag", "flow": "flow", "flow.mixing_length": "mixing_length",
+                "grains.size": "size"}
+    for section in ALL_SECTIONS:
+        given = dict(user.get(section, {}))
+        fixed = SCHEMA.get(section, {})
+        out: dict[str, Any] = {}
+        for key, spec in fixed.items():
+            path = f"{section}.{key}"
+            if key in given:
+                raw = given.pop(key)
+            elif spec.optional:
+                continue
+            else:
+                raw = spec.default
+            si[path] = _check_spec(path, raw, spec)
+            out[key] = raw
+        if section in OPEN_SECTIONS:
+            for key, raw in given.items():
+                path = f"{section}.{key}"
+                si[path] = _check_spec(path, raw, Spec("window", None, ""))
+                out[key] = raw
+            given = {}
+        if section in LAW_SECTIONS:
+            name_key, group = LAW_SECTIONS[section]
+            cls = registry.resolve(group, out[name_key], f"{section}.{name_key}")
+            fields = {f.name: f for f in cls.parameter_fields()}
+            unknown = [k for k in given if k not in fields]
+            if unknown:
+                expected = sorted(set(fixed) | set(fields))
+                k = unknown[0]
+                raise SceneError(f"{section}.{k}", given[k], f"unknown key; expected one of {', '.join(expected)}")
+            law = cls.from_scene(given, section)
+            laws[law_keys[section]] = law
+            for name, default in cls.scene_defaults().items():
+                out[name] = given.get(name, default)
+                si[f"{section}.{name}"] = getattr(law, name)
+            given = {}
+        if given:
+            k = next(iter(given))
+            raise SceneError(f"{section}.{k}", given[k], f"unknown key; expected one of {', '.join(fixed)}")
+        # nest into the resolved tree
+        node = resolved
+        parts = section.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node.setdefault(parts[-1], {}).update(out)
+
+    # Eq. 16: Theta = rho_f u_*^2 / ((rho_p - rho_f) g d50,b)
+    d50 = getattr(laws["size"], "d50", si["bed.fixed_diameter"])
+    buoyant = (si["grains.density"] - si["fluid.density"]) * si["domain.gravity"] * d50
+    if "flow.shields" in si:
+        if si["fluid.density"] <= 0 or buoyant <= 0:
+            if si["flow.shields"] != 0:
+                raise SceneError("flow.shields", resolved["flow"]["shields"],
+                                 "cannot be converted to a shear velocity with zero gravity or fluid density; "
+                                 "give flow.shear_velocity")
+            si["flow.shear_velocity"] = 0.0
+        else:
+            si["flow.shear_velocity"] = math.sqrt(si["flow.shields"] * buoyant / si["fluid.density"])
+    else:
+        u = si["flow.shear_velocity"]
+        si["flow.shields"] = (si["fluid.density"] * u * u / buoyant) if buoyant > 0 else math.nan
+    if si["grains.density"] <= si["fluid.density"]:
+        raise SceneError("grains.density", resolved["grains"]["density"],
+                         f"expected a grain density above the fluid density ({resolved['fluid']['density']})")
+    return Scene(resolved, si, laws, base_dir)

@@ -1,0 +1,134 @@
+"""The scene schema: every key, its default, its unit and its bounds.
+
+Sections whose keys belong to a law (``contact``, ``drag``,
+``flow.mixing_length``, ``grains.size``, and the model parameters in
+``flow``) take their keys from the law class the section names, so a
+plugin's parameters are checked exactly like the built-in ones. Everything
+else is declared here. ``docs/scene.md`` documents the same table.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import attrs
+
+
+@attrs.frozen
+class Spec:
+    """One scene key. ``kind`` is quantity | int | float | bool | str | choice | timestep | window."""
+
+    kind: str
+    default: Any
+    doc: str
+    dimension: str | None = None
+    minimum: float | None = None
+    exclusive_minimum: bool = False
+    maximum: float | None = None
+    choices: tuple = ()
+    optional: bool = False  # may be absent from the resolved scene (shields / shear_velocity)
+
+
+def Q(default, dimension, doc, minimum=None, exclusive_minimum=False, maximum=None):
+    return Spec("quantity", default, doc, dimension, minimum, exclusive_minimum, maximum)
+
+
+INTEGRATORS = ("velocity-verlet", "position-verlet", "symplectic-euler")
+
+#: Fixed keys, by section. Law parameters are added from the law classes.
+SCHEMA: dict[str, dict[str, Spec]] = {
+    "domain": {
+        "length": Q("0.025 m", "[length]", "periodic length Lx of the domain", 0.0, True),
+        "height": Q("0.2 m", "[length]", "height Lz of the flow grid (grains above it feel no drag)", 0.0, True),
+        "gravity": Q("9.81 m/s^2", "[length]/[time]^2", "gravitational acceleration g (may be zero)", 0.0),
+    },
+    "fluid": {
+        "density": Q("1.225 kg/m^3", "[mass]/[length]^3", "fluid density rho_f (Table 1)", 0.0),
+        "viscosity": Q("1.4e-5 m^2/s", "[length]^2/[time]", "kinematic viscosity nu (Table 1)", 0.0, True),
+    },
+    "grains": {
+        "count": Spec("int", 1500, "number of mobile grains", minimum=0),
+        "density": Q("2700 kg/m^3", "[mass]/[length]^3", "grain density rho_p (Table 1)", 0.0, True),
+        "seed": Spec("int", 1, "seed of the sample (sizes and placement): same seed, same sample", minimum=0),
+        "file": Spec("str", "", "CSV (x,z,d,vx,vz,omega,fixed; SI) or bed netCDF that replaces generation"),
+        "rotation": Spec("bool", True, "integrate grain rotation (Eq. 2); false compiles a path without it"),
+    },
+    "grains.size": {
+        "distribution": Spec("str", "lognormal-phi", "size distribution (registered name or module:Class)"),
+    },
+    "bed": {
+        "fixed_count": Spec("int", 100, "number of fixed grains in the row at z = 0", minimum=0),
+        "fixed_diameter": Q("250 um", "[length]", "diameter of the fixed grains", 0.0, True),
+        "placement_height": Q("0.07 m", "[length]", "mobile grains are placed at random below this height",
+                              0.0, True),
+        "rest_speed": Q("1 mm/s", "[length]/[time]", "the bed is at rest when no mobile grain moves faster", 0.0,
+                        True),
+        "min_settle_time": Q("0.3 s", "[time]", "settle at least this long before testing for rest", 0.0),
+        "max_settle_time": Q("5 s", "[time]", "give up settling (error) after this long", 0.0, True),
+        "cache": Spec("bool", True, "reuse a settled bed of the same sample (package data or user cache)"),
+    },
+    "contact": {
+        "law": Spec("str", "linear-spring-dashpot", "contact law (registered name or module:Class)"),
+        "floor": Spec("bool", True, "a flat floor at z = 0 pushes back grains whose bottom is below it"),
+    },
+    "drag": {
+        "law": Spec("str", "duran2012", "drag law (registered name or module:Class); none = no drag"),
+    },
+    "flow": {
+        "model": Spec("str", "mixing-length", "flow model: mixing-length | frozen | none (or module:Class)"),
+        "shields": Spec("float", 0.04, "Shields number Theta of Eq. 16 (or give shear_velocity)", minimum=0.0,
+                        optional=True),
+        "shear_velocity": Spec("quantity", None, "shear velocity u_* (or give shields)", "[length]/[time]",
+                               minimum=0.0, optional=True),
+        "grid_spacing": Q("0.2 mm", "[length]", "flow grid spacing dz", 0.0, True),
+        "update_interval": Spec("int", 1, "DEM steps per flow step (1 = every step, as the published code)",
+                                minimum=1),
+        "phi_max": Spec("float", 0.95, "cap on the slab volume fraction in Eq. 9 (guards 1/(1 - Phi))",
+                        minimum=0.0, exclusive_minimum=True, maximum=0.999),
+    },
+    "flow.mixing_length": {
+        "law": Spec("str", "duran2012", "mixing-length law (registered name or module:Class)"),
+    },
+    "flow.initial": {
+        "mode": Spec("choice", "steady", "steady: integrate with grains fixed until u stops changing (paper); "
+                     "published: only spinup_steps DEM steps (the authors' code)", choices=("steady", "published")),
+        "bed_fraction": Spec("float", 0.3, "z_b is the highest level where Phi exceeds this (0.4 in the code)",
+                             minimum=0.0, exclusive_minimum=True, maximum=1.0),
+        "spinup_steps": Spec("int", 300, "DEM steps of flow spin-up in the published mode", minimum=0),
+        "time_step": Q("0.2 ms", "[time]", "flow time step of the steady spin-up", 0.0, True),
+        "tolerance": Spec("float", 1e-5, "steady when max|du| over 0.05 s is below this fraction of max u",
+                          minimum=0.0, exclusive_minimum=True),
+        "max_time": Q("10 s", "[time]", "longest steady spin-up (error after)", 0.0, True),
+    },
+    "run": {
+        "duration": Q("5 s", "[time]", "simulated time of the coupled run", 0.0),
+        "time_step": Spec("timestep", 0.05, "a time (\"2 us\") or a fraction of the smallest contact time t_c"),
+        "integrator": Spec("choice", "velocity-verlet", "time integrator", choices=INTEGRATORS),
+        "skin": Q("100 um", "[length]", "Verlet-list skin", 0.0, True),
+        "threads": Spec("int", 1, "numba threads (0 = all cores)", minimum=0),
+        "progress": Spec("bool", True, "show progress on stderr"),
+    },
+    "output": {
+        "path": Spec("str", "saltation_run.nc", "netCDF file of the run"),
+        "snapshot_interval": Q("0.1 s", "[time]", "simulated time between grain snapshots", 0.0, True),
+        "profile_interval": Q("10 ms", "[time]", "simulated time between wind / Phi / flux records", 0.0, True),
+        "sample_interval": Spec("int", 1, "DEM steps between samples of the Eq. 14 flux accumulators",
+                                minimum=1),
+    },
+    "output.windows": {
+        "transient": Spec("window", ["0 s", "end"], "averaging window of the whole run"),
+        "steady": Spec("window", ["2.5 s", "end"], "averaging window of the steady state"),
+    },
+}
+
+#: Sections whose remaining keys are the parameters of the law they name.
+LAW_SECTIONS = {
+    "contact": ("law", "contact_laws"),
+    "drag": ("law", "drag_laws"),
+    "flow": ("model", "flow_models"),
+    "flow.mixing_length": ("law", "mixing_lengths"),
+    "grains.size": ("distribution", "size_distributions"),
+}
+
+#: Sections that accept extra user-named entries (windows).
+OPEN_SECTIONS = {"output.windows"}
