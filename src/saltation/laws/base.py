@@ -26,7 +26,7 @@ import attrs
 import numpy as np
 
 from ..errors import SceneError
-from ..units import UnitParseError, describe, to_si
+from ..units import UnitParseError, describe, si_unit, to_si
 
 
 def param(default, dimension: str | None = None, doc: str = "", minimum: float | None = None,
@@ -77,14 +77,15 @@ def convert_value(path: str, raw, meta: dict):
         if math.isnan(value):
             raise SceneError(path, raw, "expected a number, not nan")
     lo, hi = meta.get("minimum"), meta.get("maximum")
-    unit = "" if dim is None else " (SI)"
+    what = f"{describe(dim)} " if dim is not None else "a number "
+    unit = f" {si_unit(dim)}" if dim is not None else ""
     if lo is not None:
         if meta.get("exclusive_minimum") and not value > lo:
-            raise SceneError(path, raw, f"expected a value > {lo:g}{unit}")
+            raise SceneError(path, raw, f"expected {what}> {lo:g}{unit}")
         if not meta.get("exclusive_minimum") and not value >= lo:
-            raise SceneError(path, raw, f"expected a value >= {lo:g}{unit}")
+            raise SceneError(path, raw, f"expected {what}>= {lo:g}{unit}")
     if hi is not None and not value <= hi:
-        raise SceneError(path, raw, f"expected a value <= {hi:g}{unit}")
+        raise SceneError(path, raw, f"expected {what}<= {hi:g}{unit}")
     return value
 
 

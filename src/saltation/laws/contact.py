@@ -52,7 +52,7 @@ class ContactLaw(Law, abc.ABC):
         """Largest stable explicit time step [s] for a contact of this effective mass."""
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def linear_spring_dashpot_kernel(p, delta, ddelta, vt, m_eff, d_eff):
     """Sec. 2.2: ``fn = k delta + nu_n ddelta`` [N]; ``ft = -nu_t vt`` [N], ``|ft| <= mu max(fn, 0)``.
 

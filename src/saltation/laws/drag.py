@@ -40,7 +40,7 @@ class DragLaw(Law, abc.ABC):
         return type(self).kernel.py_func(self.kernel_parameters(rho_f, nu), wx, wz, d)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def duran2012_kernel(p, wx, wz, d):
     """Eq. 3 with Eq. 5: ``f = pi/8 rho_f d^2 Cd |w| w`` [N], ``Cd = (sqrt(Cd_inf) + sqrt(Ru_c/Ru))^2``.
 
@@ -77,7 +77,7 @@ class Duran2012Drag(DragLaw):
         return s * s
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def no_drag_kernel(p, wx, wz, d):
     """No fluid drag at all (vacuum); the engine then skips the drag loop entirely."""
     return 0.0, 0.0

@@ -8,12 +8,15 @@ average the grains. Boundary conditions: ``u_0 = 0``; the shear stress
 
 Kernel signature of a dynamic flow model (numba ``njit``)::
 
-    kernel(p, u, l, Fd, dt, work)
+    kernel(p, u, l, Fd, beta, dt, work)
 
 advances ``u`` in place by one flow step ``dt`` [s] given the half-node
-mixing length ``l`` [m] and the body force ``Fd`` [N/m^3] of the grains on
-the fluid (Eq. 9) on the full nodes; ``p = model.kernel_parameters(...)``
-starts with ``(rho_f, nu, u_star, dz)``; ``work`` is a (4, n + 1) scratch array.
+mixing length ``l`` [m] and the body force of the grains on the fluid
+(Eq. 9) on the full nodes, ``Fd + beta u^{n+1}`` [N/m^3]: ``Fd`` is
+explicit, ``beta`` [kg/m^3/s] an optional implicit linear part (zero in the
+coupled run, the secant drag coefficient of resting grains in the initial
+spin-up); ``p = model.kernel_parameters(...)`` starts with
+``(rho_f, nu, u_star, dz)``; ``work`` is a (4, n + 1) scratch array.
 """
 
 from __future__ import annotations
@@ -46,9 +49,9 @@ class FlowModel(Law, abc.ABC):
         return np.concatenate(([rho_f, nu, u_star, dz], self.parameters()))
 
 
-@numba.njit(cache=True)
-def semi_implicit_kernel(p, u, l, Fd, dt, work):
-    """App. A: ``rho_f (u_j^{n+1} - u_j^n)/dt = (tau*_{j+1/2} - tau*_{j-1/2})/dz - Fd_j^n``.
+@numba.njit(cache=True, error_model="numpy")
+def semi_implicit_kernel(p, u, l, Fd, beta, dt, work):
+    """App. A: ``rho_f (u_j^{n+1} - u_j^n)/dt = (tau*_{j+1/2} - tau*_{j-1/2})/dz - Fd_j^n - beta_j u_j^{n+1}``.
 
     ``tau*_{j+1/2} = rho_f (nu + l_{j+1/2}^2 |u_{j+1}^n - u_j^n|/dz) (u_{j+1}^{n+1} - u_j^{n+1})/dz``
     (Eq. 7 with the eddy viscosity lagged), ``tau_top = rho_f u_*^2``, ``u_0 = 0``:
@@ -72,7 +75,7 @@ def semi_implicit_kernel(p, u, l, Fd, dt, work):
             kp = 0.0
         a[j] = -lam * km
         c[j] = -lam * kp
-        b[j] = 1.0 + lam * (km + kp)
+        b[j] = 1.0 + lam * (km + kp) + dt * beta[j] / rho
         r[j] = u[j] - dt * Fd[j] / rho
     r[n] += dt * ustar * ustar / dz
     for j in range(2, n + 1):

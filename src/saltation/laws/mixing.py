@@ -36,7 +36,7 @@ class MixingLength(Law, abc.ABC):
         return l
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def duran2012_mixing_kernel(p, u, l, dz, nu, u_star, steady):
     """Eq. 13 at ``z = dz/2`` then Eq. 8 marched upward, implicit per cell (App. A).
 
@@ -60,6 +60,10 @@ def duran2012_mixing_kernel(p, u, l, dz, nu, u_star, steady):
             l[j] = lp
             continue
         c = uj / (2.0 * nu * rc)
+        if c * lp < 1e-24:
+            # nearly still air (deep in the bed): the bracket is ~sqrt(2 c l) << 1, no iteration needed
+            l[j] = lp + kdz * (1.0 - math.exp(-math.sqrt(2.0 * c * lp)))
+            continue
         L = lp + kdz
         for _ in range(50):
             s = math.sqrt(c * (lp + L))

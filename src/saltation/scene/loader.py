@@ -31,7 +31,7 @@ import tomli_w
 from ..errors import SceneError
 from ..laws import registry
 from ..laws.base import convert_value
-from ..units import UnitParseError, describe, to_si
+from ..units import UnitParseError, describe, si_unit, to_si
 from .schema import LAW_SECTIONS, OPEN_SECTIONS, SCHEMA, Spec
 
 ALL_SECTIONS = list(dict.fromkeys(list(SCHEMA) + list(LAW_SECTIONS)))
@@ -162,14 +162,15 @@ def _check_spec(path: str, raw, spec: Spec):
         return (t0, t1)
     else:  # pragma: no cover
         raise AssertionError(kind)
-    unit = "" if spec.dimension is None else " (SI)"
+    what = f"{describe(spec.dimension)} " if spec.dimension is not None else "a number "
+    unit = f" {si_unit(spec.dimension)}" if spec.dimension is not None else ""
     if spec.minimum is not None:
         if spec.exclusive_minimum and not v > spec.minimum:
-            raise SceneError(path, raw, f"expected a value > {spec.minimum:g}{unit}")
+            raise SceneError(path, raw, f"expected {what}> {spec.minimum:g}{unit}")
         if not spec.exclusive_minimum and not v >= spec.minimum:
-            raise SceneError(path, raw, f"expected a value >= {spec.minimum:g}{unit}")
+            raise SceneError(path, raw, f"expected {what}>= {spec.minimum:g}{unit}")
     if spec.maximum is not None and not v <= spec.maximum:
-        raise SceneError(path, raw, f"expected a value <= {spec.maximum:g}{unit}")
+        raise SceneError(path, raw, f"expected {what}<= {spec.maximum:g}{unit}")
     return v
 
 

@@ -95,10 +95,10 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "bed_fraction": Spec("float", 0.3, "z_b is the highest level where Phi exceeds this (0.4 in the code)",
                              minimum=0.0, exclusive_minimum=True, maximum=1.0),
         "spinup_steps": Spec("int", 300, "DEM steps of flow spin-up in the published mode", minimum=0),
-        "time_step": Q("0.2 ms", "[time]", "flow time step of the steady spin-up", 0.0, True),
-        "tolerance": Spec("float", 1e-5, "steady when max|du| over 0.05 s is below this fraction of max u",
+        "time_step": Q("10 ms", "[time]", "flow time step of the steady spin-up (drag implicit)", 0.0, True),
+        "tolerance": Spec("float", 1e-6, "steady when max|du| over 0.05 s is below this fraction of max u",
                           minimum=0.0, exclusive_minimum=True),
-        "max_time": Q("10 s", "[time]", "longest steady spin-up (error after)", 0.0, True),
+        "max_time": Q("120 s", "[time]", "longest steady spin-up (error after)", 0.0, True),
     },
     "run": {
         "duration": Q("5 s", "[time]", "simulated time of the coupled run", 0.0),

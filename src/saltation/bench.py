@@ -1,0 +1,129 @@
+"""``saltation bench``: grain-steps per second of a scene, and the compile time.
+
+Measures, for each thread count, the wall time of ``--steps`` compiled
+steps of the scene (default: the embedded paper scene) started from the
+same state each repeat (the settled bed with its initial wind), and reports
+the median over ``--repeats``. The compile time is measured in a fresh
+process with an empty cache (cold) and again with the cache filled (warm).
+This is a measurement to quote, not a test.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+
+def add_arguments(p):
+    p.add_argument("scene", nargs="?", default=None, help="scene TOML file (default: the paper scene)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--steps", type=int, default=2000, help="steps per timed repeat (default 2000)")
+    p.add_argument("--repeats", type=int, default=5, help="repeats; the median is reported (default 5)")
+    p.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="thread counts (default 1 2)")
+    p.add_argument("--no-compile", action="store_true", help="skip the cold/warm compile measurement")
+    p.add_argument("--json", default=None, help="also write the results as JSON here")
+
+
+def _machine():
+    import numba
+    import numpy
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "numpy": numpy.__version__,
+            "numba": numba.__version__}
+
+
+def compile_times(scene_args) -> dict:
+    """Cold and warm build+first-call time of the compiled step, each in a fresh process."""
+    code = ("import time, sys; t=time.perf_counter(); from saltation import load_scene;"
+            "from saltation.coupling.coupler import Coupler;"
+            f"s=load_scene({scene_args[0]!r}, {scene_args[1]!r}); m=Coupler.from_scene(s).build();"
+            "import numpy as np; print(time.perf_counter()-t)")
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, SALTATION_CACHE=tmp)
+        for label in ("cold", "warm"):
+            t0 = time.perf_counter()
+            r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+            if r.returncode != 0:
+                raise RuntimeError(r.stderr)
+            out[f"{label}_build_s"] = float(r.stdout.strip().splitlines()[-1])
+            out[f"{label}_process_s"] = time.perf_counter() - t0
+    return out
+
+
+def measure(scene, steps: int, repeats: int, threads: int) -> dict:
+    import numba
+    import numpy as np
+
+    from .coupling.coupler import Simulation
+
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    sim = Simulation(scene, observers=[], progress=False)
+    saved = {k: getattr(sim, k).copy() for k in ("G", "u", "l", "Qg", "Qz", "start")}
+    nbl0 = sim.nbl[0].copy()
+    sim.advance(10)  # make sure everything is compiled
+    times = []
+    for _ in range(repeats):
+        for k, v in saved.items():
+            getattr(sim, k)[...] = v
+        sim.nbl[0] = nbl0.copy()
+        sim.step = 0
+        sim.G[14] = sim.G[1] + 1e6  # force a list rebuild, as at the start of a run
+        t0 = time.perf_counter()
+        sim.advance(steps)
+        times.append(time.perf_counter() - t0)
+    med = statistics.median(times)
+    n = sim.n
+    return {"threads": threads, "grains": n, "mobile": sim.nm, "steps": steps, "repeats": repeats,
+            "median_s": med, "us_per_step": med / steps * 1e6, "ns_per_grain_step": med / steps / n * 1e9,
+            "grain_steps_per_s": steps * n / med, "dt_s": sim.dt, "min_s": min(times), "max_s": max(times)}
+
+
+def main(args) -> int:
+    from .scene import load_scene
+
+    scene = load_scene(args.scene, args.overrides)
+    info = {"machine": _machine(), "scene": args.scene or "<paper default>", "overrides": args.overrides}
+    if not args.no_compile:
+        info["compile"] = compile_times((args.scene, list(args.overrides)))
+    rows = [measure(scene, args.steps, args.repeats, t) for t in args.threads]
+    info["results"] = rows
+    m = info["machine"]
+    print(f"machine: {m['cpu']}, {m['cores']} cores; python {m['python']}, numpy {m['numpy']}, numba {m['numba']}")
+    print(f"scene: {info['scene']} {' '.join(args.overrides)}; {rows[0]['grains']} grains "
+          f"({rows[0]['mobile']} mobile), dt = {rows[0]['dt_s']:.3g} s, {args.steps} steps x {args.repeats} repeats")
+    if "compile" in info:
+        c = info["compile"]
+        print(f"compile: cold {c['cold_build_s']:.1f} s, warm (numba cache) {c['warm_build_s']:.1f} s")
+    print(f"{'threads':>7} {'us/step':>10} {'ns/grain-step':>14} {'grain-steps/s':>14}   (median; min-max us/step)")
+    for r in rows:
+        lo, hi = r["min_s"] / r["steps"] * 1e6, r["max_s"] / r["steps"] * 1e6
+        print(f"{r['threads']:>7} {r['us_per_step']:>10.1f} {r['ns_per_grain_step']:>14.1f} "
+              f"{r['grain_steps_per_s']:>14.3g}   ({lo:.1f}-{hi:.1f})")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(info, fh, indent=2)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m saltation.bench")
+    add_arguments(p)
+    sys.exit(main(p.parse_args()))

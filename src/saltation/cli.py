@@ -1,0 +1,139 @@
+"""The ``saltation`` command.
+
+    saltation run [SCENE] [--set KEY=VALUE ...] [-o OUT.nc]
+    saltation scene [SCENE] [--set KEY=VALUE ...]
+    saltation bed SCENE [--set ...] -o bed.nc
+    saltation bench [--steps N] [--repeats R] [--threads 1 2]
+
+Without SCENE the embedded paper scene is used. Errors a user can cause
+(scene keys, units, grain files, an unstable time step) end with one line
+on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+
+def _add_scene_args(p, required=False):
+    if required:
+        p.add_argument("scene", help="scene TOML file")
+    else:
+        p.add_argument("scene", nargs="?", default=None, help="scene TOML file (default: the paper scene)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene key; VALUE is TOML, or a plain string where it is not valid TOML")
+
+
+def _load(args):
+    from .scene import load_scene
+
+    return load_scene(args.scene, args.overrides)
+
+
+def cmd_scene(args):
+    sys.stdout.write(_load(args).to_toml())
+    return 0
+
+
+def cmd_run(args):
+    from .coupling.coupler import Simulation
+    from .io.netcdf import write_dataset
+
+    scene = _load(args)
+    out = args.output or scene.tree["output"]["path"]
+    _check_writable(out)
+    t0 = time.perf_counter()
+    sim = Simulation(scene)
+    ds = sim.run()
+    path = write_dataset(ds, out)
+    wall = time.perf_counter() - t0
+    names = list(ds["window"].values)
+    w = "steady" if "steady" in names else names[-1]
+    q = float(ds["total_flux"].sel(window=w))
+    d50 = float(ds["d50_transport"].sel(window=w))
+    print(f"{path}: Q_{w} = {q:.4g} m^2/s ({q * scene.si['grains.density'] * 1e3:.4g} g/m/s), "
+          f"d50,t = {d50 * 1e6:.1f} um (d50,b = {float(ds['d50_bed']) * 1e6:.1f} um), "
+          f"{sim.step} steps of {sim.dt:.3g} s, wall {wall:.1f} s")
+    return 0
+
+
+def cmd_bed(args):
+    from .dem.bed import prepare_bed
+    from .io.bedfile import write_bed
+
+    scene = _load(args)
+    _check_writable(args.output)
+    g, info = prepare_bed(scene, progress=True)
+    write_bed(args.output, g, scene, info)
+    print(f"{args.output}: {g.mobile_count} mobile + {g.count - g.mobile_count} fixed grains, settled after "
+          f"{info['settle_time_s']:.2f} s (no mobile grain faster than {info['rest_speed_m_per_s']:g} m/s), "
+          f"wall {info['wall_time_s']:.1f} s")
+    return 0
+
+
+def cmd_bench(args):
+    from .bench import main as bench_main
+
+    return bench_main(args)
+
+
+def _check_writable(path):
+    import os
+    from pathlib import Path
+
+    from .errors import SceneError
+
+    p = Path(path).resolve()
+    folder = p.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SceneError("output.path", str(path), f"cannot create the folder ({exc.strerror})") from None
+    if not os.access(folder, os.W_OK):
+        raise SceneError("output.path", str(path), "expected a writable location")
+
+
+def build_parser():
+    from . import __version__
+
+    parser = argparse.ArgumentParser(prog="saltation", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--version", action="version", version=f"saltation {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("run", help="run a scene (default: the paper scene) and write its netCDF result")
+    _add_scene_args(p)
+    p.add_argument("-o", "--output", default=None, help="output netCDF (default: output.path of the scene)")
+    p.set_defaults(func=cmd_run)
+    p = sub.add_parser("scene", help="print the resolved scene with every default filled in")
+    _add_scene_args(p)
+    p.set_defaults(func=cmd_scene)
+    p = sub.add_parser("bed", help="prepare (place and settle) the bed of a scene and save it")
+    _add_scene_args(p, required=True)
+    p.add_argument("-o", "--output", required=True, help="bed netCDF to write")
+    p.set_defaults(func=cmd_bed)
+    p = sub.add_parser("bench", help="particle-steps per second of the default scene")
+    from .bench import add_arguments
+
+    add_arguments(p)
+    p.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv=None):
+    from .errors import SaltationError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except SaltationError as exc:
+        sys.stderr.write(f"saltation: error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("saltation: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,340 @@
+"""The Coupler composes a scene's laws into one compiled step; the Simulation runs it.
+
+Example
+-------
+>>> from saltation import load_scene
+>>> from saltation.coupling.coupler import Simulation
+>>> scene = load_scene(overrides=["grains.count=20", "bed.fixed_count=20", "domain.length=5 mm",
+...                               "flow.model=none", "run.duration=1 ms", "bed.cache=false",
+...                               "bed.placement_height=5 mm", "run.progress=false",
+...                               "bed.max_settle_time=0.5 s", "bed.min_settle_time=0.01 s"])
+>>> sim = Simulation(scene)
+>>> ds = sim.run()
+>>> float(ds["time"][-1]) >= 0.001 - sim.dt
+True
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+
+import attrs
+import numpy as np
+from numba.typed import List
+
+from .. import __version__
+from ..dem.integrators import INTEGRATORS
+from ..dem.state import Grains
+from ..errors import SceneError, SimulationError
+from ..laws.flow import steady_profile
+from ..observe import fluxes
+from ..observe.observers import ProfileRecorder, ProgressReporter, SnapshotRecorder
+from . import loops
+from .codegen import Composition, build
+
+FLOW_KINDS = {"none": 0, "frozen": 1, "dynamic": 2}
+
+
+@attrs.frozen
+class Coupler:
+    """The laws of one scene and the integrator, composed into a compiled step (built once, memoised).
+
+    Swapping a law means building a new Coupler: the compiled step is
+    immutable. Laws the scene does not use (``drag.law = "none"``,
+    ``flow.model = "none"``, ``grains.rotation = false``,
+    ``contact.floor = false``) are left out of the compiled code.
+    """
+
+    contact: object
+    drag: object
+    flow: object
+    mixing: object
+    integrator: type
+    rotation: bool = True
+    floor: bool = True
+
+    @classmethod
+    def from_scene(cls, scene):
+        return cls(scene.laws["contact"], scene.laws["drag"], scene.laws["flow"], scene.laws["mixing_length"],
+                   INTEGRATORS[scene.tree["run"]["integrator"]], scene.tree["grains"]["rotation"],
+                   scene.tree["contact"]["floor"])
+
+    @property
+    def flow_kind(self) -> int:
+        return FLOW_KINDS[type(self.flow).kind]
+
+    @property
+    def has_drag(self) -> bool:
+        return type(self.drag).name != "none"
+
+    def composition(self) -> Composition:
+        from ..laws.flow import semi_implicit_kernel
+
+        flow_kernel = type(self.flow).kernel if self.flow_kind == 2 else semi_implicit_kernel
+        return Composition(type(self.contact).kernel, type(self.drag).kernel, flow_kernel,
+                           type(self.mixing).kernel, tuple(self.integrator.stages), self.has_drag,
+                           self.flow_kind, bool(self.rotation), bool(self.floor))
+
+    def build(self):
+        """The compiled module (``run_chunk``, ``grain_forces``, ``spinup`` ...)."""
+        return build(self.composition())
+
+
+def time_step(scene, contact, d_min: float, rho_p: float) -> tuple[float, float, float]:
+    """(dt, t_c, stability limit) [s] for the smallest grain present (Sec. 2.2, physics.md).
+
+    ``t_c`` is the duration of a collision of two of the smallest grains
+    (``m_eff = m/2``); ``run.time_step`` is a fraction of it or a time, and
+    must not exceed the stability limit of that contact.
+    """
+    m = rho_p * math.pi / 6.0 * d_min**3
+    m_eff = 0.5 * m
+    tc = contact.collision_time(m_eff, 0.5 * d_min)
+    limit = contact.stability_limit(m_eff, 0.5 * d_min)
+    kind, value = scene.si["run.time_step"]
+    dt = value * tc if kind == "fraction" else value
+    if not dt <= limit or not math.isfinite(dt):
+        raise SceneError("run.time_step", scene.tree["run"]["time_step"],
+                         f"expected a time step below the stability limit {limit:.3g} s of the smallest grains "
+                         f"(d = {d_min * 1e6:.1f} um, t_c = {tc:.3g} s); gives dt = {dt:.3g} s")
+    return dt, tc, limit
+
+
+class Simulation:
+    """One run of a scene: grains, wind, compiled step, observers.
+
+    ``grains`` overrides the bed of the scene (otherwise ``grains.file`` or a
+    prepared, cached bed is used). ``prepare_flow=False`` skips the initial
+    flow of Sec. 2.3 (the wind starts at zero).
+    """
+
+    def __init__(self, scene, grains: Grains | None = None, coupler: Coupler | None = None, observers=None,
+                 prepare_flow: bool = True, progress: bool | None = None, settling: bool = False):
+        self.scene = scene
+        si = scene.si
+        self.coupler = coupler or Coupler.from_scene(scene)
+        self.module = self.coupler.build()
+        if grains is None:
+            from ..dem.bed import bed_for_scene, sample_diameters
+
+            if scene.grain_file() is None:  # refuse an unstable time step before settling a bed
+                d = sample_diameters(scene)
+                if d.size:
+                    time_step(scene, self.coupler.contact, float(d.min()), si["grains.density"])
+            grains = bed_for_scene(scene)
+        from ..dem.state import check_grains
+
+        grains = check_grains(grains.ordered(), si["domain.length"], "grains")
+        self.grains0 = grains
+        self.n = grains.count
+        self.nm = grains.mobile_count
+        self.rho_p = si["grains.density"]
+        self.G = grains.pack(self.rho_p)
+        d_min = float(grains.d.min()) if self.n else si["bed.fixed_diameter"]
+        self.dt, self.t_c, self.dt_limit = time_step(scene, self.coupler.contact, d_min, self.rho_p)
+        self.duration = si["run.duration"]
+        self.total_steps = int(round(self.duration / self.dt))
+        self.step = 0
+        self.settling = settling
+
+        # flow grid: nodes 0..nz, dz rounded so that the grid ends at Lz
+        Lz = si["domain.height"]
+        self.nz = max(1, int(round(Lz / si["flow.grid_spacing"])))
+        self.dz = Lz / self.nz
+        self.z = np.arange(self.nz + 1) * self.dz
+        self.u = np.zeros(self.nz + 1)
+        self.l = np.zeros(self.nz)
+        self.Fx = np.zeros(self.nz + 1)
+        self.Phi = np.zeros(self.nz + 1)
+        self.Fd = np.zeros(self.nz + 1)
+        self.beta = np.zeros(self.nz + 1)  # implicit drag coefficient: zero in the coupled run
+        self.work = np.zeros((4, self.nz + 1))
+        rho_f, nu = si["fluid.density"], si["fluid.viscosity"]
+        self.u_star = scene.shear_velocity
+
+        sp = np.zeros(loops.NSP)
+        sp[loops.SP_DT] = self.dt
+        sp[loops.SP_LX] = si["domain.length"]
+        sp[loops.SP_G] = si["domain.gravity"] * (1.0 - rho_f / self.rho_p)
+        sp[loops.SP_SKIN] = si["run.skin"]
+        sp[loops.SP_DZ] = self.dz
+        sp[loops.SP_ZTOP] = Lz
+        sp[loops.SP_NZ] = self.nz
+        sp[loops.SP_PHIMAX] = si["flow.phi_max"]
+        sp[loops.SP_FLOWEVERY] = si["flow.update_interval"]
+        sp[loops.SP_USTAR] = self.u_star
+        sp[loops.SP_NU] = nu
+        sp[loops.SP_SAMPLE] = si["output.sample_interval"]
+        self.sp = sp
+        self.cp = self.coupler.contact.parameters()
+        self.dp = self.coupler.drag.kernel_parameters(rho_f, nu)
+        self.fp = self.coupler.flow.kernel_parameters(rho_f, nu, self.u_star, self.dz)
+        self.mp = self.coupler.mixing.parameters()
+
+        # windows and in-loop accumulators (Eq. 14)
+        names = list(scene.tree["output"]["windows"])
+        self.window_names = names
+        self.windows = np.array([scene.si[f"output.windows.{k}"] for k in names], dtype=float).reshape(-1, 2)
+        self.Qg = np.zeros((len(names), self.nm))
+        self.Qz = np.zeros((len(names), self.nm, self.nz + 1))
+
+        self.start = np.zeros(self.n + 1, np.int64)
+        self.nbl = List()
+        self.nbl.append(np.empty(max(64, 16 * self.n), np.int64))
+        self.stats = np.zeros(5, np.int64)
+
+        if observers is None:
+            observers = [ProfileRecorder(si["output.profile_interval"]),
+                         SnapshotRecorder(si["output.snapshot_interval"])]
+            if scene.tree["run"]["progress"] if progress is None else progress:
+                observers.append(ProgressReporter())
+        self.observers = list(observers)
+        self.timings = {}
+        self._initial_forces()
+        self.z_bed = math.nan
+        self.spinup_time = 0.0
+        if prepare_flow and self.coupler.flow_kind > 0:
+            self.initial_flow()
+
+    # -- state views ------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self.step * self.dt
+
+    @property
+    def wind(self) -> np.ndarray:
+        return self.u
+
+    def grains(self) -> Grains:
+        return Grains.from_G(self.G, self.nm)
+
+    def volume_fraction(self) -> np.ndarray:
+        """Eq. 11 on the flow grid now."""
+        Fx = np.zeros(self.nz + 1)
+        Phi = np.zeros(self.nz + 1)
+        from .slabs import deposit
+
+        G = self.G
+        deposit(G[loops.Z], G[loops.D], G[loops.FDX], G[loops.VOL], self.n, self.sp[loops.SP_LX], self.dz,
+                self.nz, Fx, Phi)
+        return Phi
+
+    def instantaneous_flux(self) -> float:
+        """``sum_i V_i u_x,i / (d_i Lx)`` over the mobile grains [m^2/s]."""
+        G = self.G
+        nm = self.nm
+        return float(np.sum(G[loops.VOL, :nm] * G[loops.VX, :nm] / G[loops.D, :nm]) / self.sp[loops.SP_LX])
+
+    def kinetic_energy(self) -> float:
+        G = self.G
+        nm = self.nm
+        m = G[loops.M, :nm]
+        inertia = m * G[loops.D, :nm] ** 2 / 10.0
+        return float(0.5 * np.sum(m * (G[loops.VX, :nm] ** 2 + G[loops.VZ, :nm] ** 2))
+                     + 0.5 * np.sum(inertia * G[loops.OM, :nm] ** 2))
+
+    # -- set-up -------------------------------------------------------------------
+    def _initial_forces(self):
+        ok = self.module.grain_forces(self.G, self.n, self.nm, self.start, self.nbl, self.u, self.sp, self.cp,
+                                      self.dp, self.stats)
+        if not ok:
+            self._fail()
+
+    def bed_surface(self, fraction: float | None = None) -> float:
+        """z_b: the highest node where Phi exceeds ``flow.initial.bed_fraction`` (Sec. 2.3) [m]."""
+        fraction = self.scene.si["flow.initial.bed_fraction"] if fraction is None else fraction
+        phi = self.volume_fraction()
+        above = np.flatnonzero(phi > fraction)
+        return float(self.z[above[-1]]) if above.size else 0.0
+
+    def initial_flow(self):
+        """Sec. 2.3: particle-free profile over a wall at z_b, then the flow with the grains held fixed."""
+        si = self.scene.si
+        t0 = _time.perf_counter()
+        self.z_bed = self.bed_surface()
+        self.u, self.l = steady_profile(self.nz, self.dz, self.z_bed, self.u_star, si["fluid.viscosity"],
+                                        self.coupler.mixing)
+        if self.coupler.flow_kind == 2:
+            mode = self.scene.tree["flow"]["initial"]["mode"]
+            saved = self.G[[loops.VX, loops.VZ, loops.OM]].copy()
+            self.G[[loops.VX, loops.VZ, loops.OM]] = 0.0
+            args = (self.G, self.n, self.nm, self.u, self.l, self.Fx, self.Phi, self.Fd, self.beta, self.work,
+                    self.sp, self.fp, self.mp, self.dp)
+            dt_flow = self.dt * si["flow.update_interval"]
+            if mode == "published":
+                steps = int(self.scene.tree["flow"]["initial"]["spinup_steps"])
+                self.module.spinup(*args, dt_flow, steps, False)
+                self.spinup_time = steps * dt_flow
+            else:
+                dt_s = si["flow.initial.time_step"]
+                check = max(1, int(round(0.05 / dt_s)))
+                tol = si["flow.initial.tolerance"]
+                elapsed = 0.0
+                while True:
+                    before = self.u.copy()
+                    self.module.spinup(*args, dt_s, check, True)
+                    elapsed += check * dt_s
+                    change = np.max(np.abs(self.u - before)) / max(np.max(np.abs(self.u)), 1e-300)
+                    if change < tol:
+                        break
+                    if elapsed > si["flow.initial.max_time"]:
+                        raise SimulationError(
+                            f"initial flow not steady after {elapsed:.2f} s of spin-up (relative change "
+                            f"{change:.2e} per 0.05 s > flow.initial.tolerance = {tol:g}); raise "
+                            "flow.initial.max_time or the tolerance")
+                # polish the split-drag steady state with the coupled explicit scheme (bed time scale << 20 ms)
+                polish = max(1, int(round(0.02 / dt_flow)))
+                self.module.spinup(*args, dt_flow, polish, False)
+                self.spinup_time = elapsed + polish * dt_flow
+            self.G[[loops.VX, loops.VZ, loops.OM]] = saved
+        self.timings["initial_flow"] = _time.perf_counter() - t0
+        self._initial_forces()
+
+    # -- running --------------------------------------------------------------------
+    def _fail(self):
+        st = self.stats
+        i = int(st[loops.ST_GRAIN])
+        step = self.step + int(st[loops.ST_STEPS])
+        raise SimulationError(
+            f"non-finite state of grain {i} at step {step} (t = {step * self.dt:.6g} s): "
+            f"x = {self.G[loops.X, i]:.4g} m, z = {self.G[loops.Z, i]:.4g} m, vx = {self.G[loops.VX, i]:.4g} m/s, "
+            f"vz = {self.G[loops.VZ, i]:.4g} m/s; try a smaller run.time_step (now {self.dt:.3g} s)")
+
+    def advance(self, nsteps: int):
+        """Advance ``nsteps`` compiled steps (no observers)."""
+        done = self.module.run_chunk(nsteps, self.step, self.G, self.n, self.nm, self.start, self.nbl, self.u,
+                                     self.l, self.Fx, self.Phi, self.Fd, self.beta, self.work, self.sp, self.cp, self.dp,
+                                     self.fp, self.mp, self.windows, self.Qg, self.Qz, self.stats)
+        if self.stats[loops.ST_STATUS] != loops.OK:
+            self._fail()
+        self.step += int(done)
+
+    def run(self, duration: float | None = None, max_chunk: int = 50_000):
+        """Run to ``duration`` [s] (default ``run.duration``); returns the output Dataset."""
+        if duration is not None:
+            self.duration = duration
+            self.total_steps = int(round(duration / self.dt))
+        t0 = _time.perf_counter()
+        for ob in self.observers:
+            ob.attach(self)
+        while self.step < self.total_steps:
+            nxt = [ob.trigger.next_after(self.step) for ob in self.observers if ob.trigger is not None]
+            nxt = [s for s in nxt if s is not None]
+            target = min([self.total_steps, self.step + max_chunk] + nxt)
+            self.advance(target - self.step)
+            if not np.all(np.isfinite(self.u)):
+                raise SimulationError(f"non-finite wind at step {self.step} (t = {self.time:.6g} s); "
+                                      f"try a smaller run.time_step or flow.update_interval")
+            for ob in self.observers:
+                if ob.trigger is not None and ob.trigger.next_after(target - 1) == target:
+                    ob.fire(self)
+        for ob in self.observers:
+            ob.finish(self)
+        self.timings["run"] = _time.perf_counter() - t0
+        from ..io.netcdf import build_dataset
+
+        return build_dataset(self)
+
+    def flux_results(self) -> dict:
+        return fluxes.flux_outputs(self.Qg, self.Qz, self.G[loops.D, : self.nm], self.windows, self.time)

@@ -1,0 +1,380 @@
+"""The loops of one time step, written once, specialised per scene composition.
+
+This module is valid Python and compiles as it stands (with the paper's
+laws bound to the kernel names below). The
+:class:`~saltation.coupling.coupler.Coupler` copies its source into a
+generated module, rebinds the kernel names (``contact_kernel``,
+``drag_kernel``, ``flow_kernel``, ``mixing_kernel``) and the feature flags
+to what a scene names, and appends the chunk driver built from the
+integrator's stages. numba treats the flags as compile-time constants, so a
+feature a scene does not use (drag, flow, rotation, floor) is not in its
+compiled step at all, and the generated module is cached on disk by numba.
+
+Grain state is one float64 array ``G[row, grain]`` (rows below); mobile
+grains come first (``0 .. nm-1``), fixed grains after them (``nm .. n-1``,
+inverse mass and inertia zero). All values SI.
+"""
+
+import math
+
+import numba
+import numpy as np
+
+from saltation.coupling.slabs import deposit, slab_volume
+from saltation.laws.contact import linear_spring_dashpot_kernel as contact_kernel
+from saltation.laws.drag import duran2012_kernel as drag_kernel
+from saltation.laws.flow import semi_implicit_kernel as flow_kernel
+from saltation.laws.mixing import duran2012_mixing_kernel as mixing_kernel
+
+# rows of G
+X, Z, VX, VZ, OM, FX, FZ, TQ, D, INV_M, INV_I, M, FDX, XREF, ZREF, VOL = range(16)
+NROWS = 16
+
+# sim parameter slots of sp
+SP_DT, SP_LX, SP_G, SP_SKIN, SP_DZ, SP_ZTOP, SP_NZ, SP_PHIMAX, SP_FLOWEVERY, SP_USTAR, SP_NU, SP_SAMPLE = range(12)
+NSP = 12
+
+# stats slots
+ST_STATUS, ST_GRAIN, ST_REBUILDS, ST_STEPS, ST_PAIRS = range(5)
+OK, NOT_FINITE, NEED_CAPACITY = 0, 1, 2
+
+# feature flags (compile-time constants of the generated module)
+HAS_DRAG = True
+FLOW_KIND = 2  # 0 none (still air), 1 frozen, 2 dynamic
+HAS_ROTATION = True
+HAS_FLOOR = True
+
+
+@numba.njit(cache=True, error_model="numpy")
+def needs_rebuild(G, nm, Lx, half_skin, stats):
+    """True when a mobile grain moved more than skin/2 since the last list build (or is not finite)."""
+    lim = half_skin * half_skin
+    for i in range(nm):
+        dx = G[X, i] - G[XREF, i]
+        dx -= Lx * math.floor(dx / Lx + 0.5)
+        dz = G[Z, i] - G[ZREF, i]
+        r2 = dx * dx + dz * dz
+        if not (r2 <= lim):
+            if not (r2 == r2) or not math.isfinite(G[VX, i]) or not math.isfinite(G[VZ, i]):
+                stats[ST_STATUS] = NOT_FINITE
+                stats[ST_GRAIN] = i
+            return True
+    return False
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _build_into(G, n, nm, Lx, skin, start, nbr, stats):
+    """Verlet half list from a cell list: pairs (i, j > i) closer than (d_i + d_j)/2 + skin.
+
+    Fixed–fixed pairs are left out. Periodic in x (minimum image), open in z;
+    cells are (max d + skin) wide, at most 4096 rows (higher grains share
+    the top row, which keeps the search exact). Returns the pair count; when
+    it exceeds ``nbr.size`` nothing past the end is written and the caller
+    grows the list.
+    """
+    x = G[X]
+    z = G[Z]
+    d = G[D]
+    dmax = 0.0
+    zmin = np.inf
+    zmax = -np.inf
+    for i in range(n):
+        if d[i] > dmax:
+            dmax = d[i]
+        if z[i] < zmin:
+            zmin = z[i]
+        if z[i] > zmax:
+            zmax = z[i]
+    cut = dmax + skin
+    ncx = int(Lx // cut)
+    if ncx < 3:
+        ncx = 1
+    cw = Lx / ncx
+    ncz = int((zmax - zmin) // cut) + 1
+    if ncz > 4096:
+        ncz = 4096
+    ncell = ncx * ncz
+    count = np.zeros(ncell + 1, np.int64)
+    cell = np.empty(n, np.int64)
+    for i in range(n):
+        cx = int(x[i] / cw)
+        if cx >= ncx:
+            cx = ncx - 1
+        if cx < 0:
+            cx = 0
+        cz = int((z[i] - zmin) / cut)
+        if cz >= ncz:
+            cz = ncz - 1
+        c = cz * ncx + cx
+        cell[i] = c
+        count[c + 1] += 1
+    for c in range(ncell):
+        count[c + 1] += count[c]
+    fill = count[:-1].copy()
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        c = cell[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    cap = nbr.shape[0]
+    k = 0
+    nxo = 3 if ncx >= 3 else 1
+    for i in range(n):
+        start[i] = k
+        xi = x[i]
+        zi = z[i]
+        ri = 0.5 * d[i] + skin
+        c = cell[i]
+        cz0 = c // ncx
+        cx0 = c - cz0 * ncx
+        fixed_i = i >= nm
+        for dzc in range(-1, 2):
+            cz = cz0 + dzc
+            if cz < 0 or cz >= ncz:
+                continue
+            for a in range(nxo):
+                cx = cx0 + a - 1 if nxo == 3 else cx0
+                if cx < 0:
+                    cx += ncx
+                elif cx >= ncx:
+                    cx -= ncx
+                cc = cz * ncx + cx
+                for q in range(count[cc], count[cc + 1]):
+                    j = order[q]
+                    if j <= i or (fixed_i and j >= nm):
+                        continue
+                    dx = xi - x[j]
+                    dx -= Lx * math.floor(dx / Lx + 0.5)
+                    dz = zi - z[j]
+                    rc = ri + 0.5 * d[j]
+                    if dx * dx + dz * dz < rc * rc:
+                        if k < cap:
+                            nbr[k] = j
+                        k += 1
+    start[n] = k
+    return k
+
+
+@numba.njit(cache=True, error_model="numpy")
+def build_neighbours(G, n, nm, Lx, skin, start, nbl, stats):
+    """Rebuild the Verlet list ``nbl[0]`` (a one-array typed list, grown here when full)."""
+    while True:
+        k = _build_into(G, n, nm, Lx, skin, start, nbl[0], stats)
+        if k <= nbl[0].shape[0]:
+            break
+        nbl[0] = np.empty(k + k // 2 + 64, np.int64)
+    for i in range(n):
+        G[XREF, i] = G[X, i]
+        G[ZREF, i] = G[Z, i]
+    stats[ST_REBUILDS] += 1
+    stats[ST_PAIRS] = k
+    return k
+
+
+@numba.njit(cache=True, error_model="numpy")
+def contact_forces(G, n, start, nbr, Lx, cp):
+    """Sec. 2.2 over the Verlet list: the law gives (fn, ft), the loop applies them (Eq. 1–2)."""
+    x = G[X]
+    z = G[Z]
+    vx = G[VX]
+    vz = G[VZ]
+    om = G[OM]
+    d = G[D]
+    im = G[INV_M]
+    fx = G[FX]
+    fz = G[FZ]
+    tq = G[TQ]
+    for i in range(n):
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            dx = x[i] - x[j]
+            dx -= Lx * math.floor(dx / Lx + 0.5)
+            dz = z[i] - z[j]
+            R = 0.5 * (d[i] + d[j])
+            r2 = dx * dx + dz * dz
+            if r2 >= R * R:
+                continue
+            r = math.sqrt(r2)
+            nx = dx / r
+            nz = dz / r
+            delta = R - r
+            dvx = vx[i] - vx[j]
+            dvz = vz[i] - vz[j]
+            ddelta = -(dvx * nx + dvz * nz)
+            if HAS_ROTATION:
+                vt = -dvx * nz + dvz * nx + 0.5 * (d[i] * om[i] + d[j] * om[j])
+            else:
+                vt = -dvx * nz + dvz * nx
+            m_eff = 1.0 / (im[i] + im[j])
+            d_eff = d[i] * d[j] / (d[i] + d[j])
+            fn, ft = contact_kernel(cp, delta, ddelta, vt, m_eff, d_eff)
+            px = fn * nx - ft * nz
+            pz = fn * nz + ft * nx
+            fx[i] += px
+            fz[i] += pz
+            fx[j] -= px
+            fz[j] -= pz
+            tq[i] += 0.5 * d[i] * ft
+            tq[j] += 0.5 * d[j] * ft
+
+
+@numba.njit(cache=True, error_model="numpy")
+def floor_forces(G, nm, cp):
+    """A flat floor at z = 0 (published code): the normal part of the contact law, wall of infinite mass."""
+    for i in range(nm):
+        r = 0.5 * G[D, i]
+        delta = r - G[Z, i]
+        if delta > 0.0:
+            fn, ft = contact_kernel(cp, delta, -G[VZ, i], 0.0, G[M, i], G[D, i])
+            G[FZ, i] += fn
+
+
+@numba.njit(cache=True, error_model="numpy")
+def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
+    """Reset forces; reduced gravity ``m g (1 - rho_f/rho_p)`` (Eq. 1 with Eq. 4); drag Eq. 3–5.
+
+    The wind at a grain is interpolated linearly between nodes; a grain whose
+    centre is above the top of the grid feels no drag. Drag is evaluated for
+    fixed grains too (its x part feeds Eq. 10) but moves only mobile grains.
+    """
+    for i in range(n):
+        G[FX, i] = 0.0
+        G[FZ, i] = -G[M, i] * g_eff if i < nm else 0.0
+        G[TQ, i] = 0.0
+        G[FDX, i] = 0.0
+    if HAS_DRAG:
+        for i in range(n):
+            zi = G[Z, i]
+            if FLOW_KIND == 0:
+                ui = 0.0
+            else:
+                if zi > ztop:
+                    continue
+                if zi <= 0.0:
+                    ui = 0.0
+                else:
+                    s = zi / dz
+                    j = int(s)
+                    if j >= nz:
+                        ui = u[nz]
+                    else:
+                        w = s - j
+                        ui = (1.0 - w) * u[j] + w * u[j + 1]
+            fdx, fdz = drag_kernel(dp, ui - G[VX, i], -G[VZ, i], G[D, i])
+            G[FDX, i] = fdx
+            if i < nm:
+                G[FX, i] += fdx
+                G[FZ, i] += fdz
+
+
+@numba.njit(cache=True, error_model="numpy")
+def flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dt_flow):
+    """Two-way coupling (Eq. 9–12) then one flow step (Eq. 6–7, App. A) and the mixing length (Eq. 8, 13)."""
+    nz = int(sp[SP_NZ])
+    dz = sp[SP_DZ]
+    deposit(G[Z], G[D], G[FDX], G[VOL], n, sp[SP_LX], dz, nz, Fx, Phi)
+    phimax = sp[SP_PHIMAX]
+    for j in range(nz + 1):
+        ph = Phi[j] if Phi[j] < phimax else phimax
+        Fd[j] = Fx[j] / (1.0 - ph)
+    flow_kernel(fp, u, l, Fd, beta, dt_flow, work)
+    mixing_kernel(mp, u, l, dz, sp[SP_NU], sp[SP_USTAR], False)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def kick(G, nm, h):
+    """``v += h F/m``, ``w += h T/I`` for the mobile grains."""
+    for i in range(nm):
+        G[VX, i] += h * G[FX, i] * G[INV_M, i]
+        G[VZ, i] += h * G[FZ, i] * G[INV_M, i]
+        if HAS_ROTATION:
+            G[OM, i] += h * G[TQ, i] * G[INV_I, i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def drift(G, nm, h, Lx):
+    """``x += h v`` for the mobile grains, wrapped into ``[0, Lx)``."""
+    for i in range(nm):
+        x = G[X, i] + h * G[VX, i]
+        if x >= Lx or x < 0.0:
+            x -= Lx * math.floor(x / Lx)
+            if x >= Lx:
+                x = 0.0
+        G[X, i] = x
+        G[Z, i] += h * G[VZ, i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def grain_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats):
+    """All forces on the grains at the current state (list rebuilt when due). False: stop (not finite)."""
+    Lx = sp[SP_LX]
+    if needs_rebuild(G, nm, Lx, 0.5 * sp[SP_SKIN], stats):
+        if stats[ST_STATUS] != OK:
+            return False
+        build_neighbours(G, n, nm, Lx, sp[SP_SKIN], start, nbl, stats)
+    body_and_fluid_forces(G, n, nm, sp[SP_G], u, sp[SP_DZ], int(sp[SP_NZ]), sp[SP_ZTOP], dp)
+    contact_forces(G, n, start, nbl[0], Lx, cp)
+    if HAS_FLOOR:
+        floor_forces(G, nm, cp)
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy")
+def spinup(G, n, nm, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, dt, nsteps, implicit_drag):
+    """Flow with the grains held fixed (Sec. 2.3 initial flow), ``nsteps`` steps of ``dt``.
+
+    With ``implicit_drag`` the drag of the resting grains enters the flow
+    solve implicitly through its secant coefficient ``beta_j = Fd_j / u_j``
+    (``Fd = beta u^{n+1}``): the fixed point is exactly the steady state of
+    Eq. 6 with the grains at rest wherever ``u_j > 1e-3 u_*`` (deeper in the
+    bed the secant is taken at that floor, so that a node cannot switch its
+    drag on and off), reached with flow steps far longer than the explicit
+    drag allows. Without it, this is the coupled scheme itself.
+    """
+    nz = int(sp[SP_NZ])
+    zero = np.zeros(nz + 1)
+    ufloor = 1e-3 * sp[SP_USTAR] + 1e-12
+    for s in range(nsteps):
+        body_and_fluid_forces(G, n, nm, 0.0, u, sp[SP_DZ], nz, sp[SP_ZTOP], dp)
+        if implicit_drag:
+            deposit(G[Z], G[D], G[FDX], G[VOL], n, sp[SP_LX], sp[SP_DZ], nz, Fx, Phi)
+            for j in range(nz + 1):
+                ph = Phi[j] if Phi[j] < sp[SP_PHIMAX] else sp[SP_PHIMAX]
+                Fd[j] = Fx[j] / (1.0 - ph)
+                beta[j] = Fd[j] / max(u[j], ufloor) if Fd[j] > 0.0 else 0.0
+            flow_kernel(fp, u, l, zero, beta, dt, work)
+            mixing_kernel(mp, u, l, sp[SP_DZ], sp[SP_NU], sp[SP_USTAR], False)
+        else:
+            flow_update(G, n, u, l, Fx, Phi, Fd, zero, work, sp, fp, mp, dt)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def accumulate(G, nm, t, weight, windows, Qg, Qz, sp):
+    """Eq. 14 per grain and its slab-resolved profile, for every window containing ``t``.
+
+    ``Qg[w, i] += (V_i / d_i) u_x,i weight / Lx`` [m^3/m] and
+    ``Qz[w, i, j] += V_ij / (Lx d_i dz) u_x,i weight`` [m]; dividing by the
+    window length gives Q_i [m^2/s] and q(z) [m/s]. Parts of a grain above or
+    below the grid are not counted in the profile.
+    """
+    Lx = sp[SP_LX]
+    dz = sp[SP_DZ]
+    nz = Qz.shape[2] - 1
+    for w in range(windows.shape[0]):
+        if t < windows[w, 0] or t >= windows[w, 1]:
+            continue
+        for i in range(nm):
+            vx = G[VX, i]
+            di = G[D, i]
+            Qg[w, i] += G[VOL, i] / di * vx * weight / Lx
+            zi = G[Z, i]
+            r = 0.5 * di
+            jlo = int(math.floor((zi - r) / dz + 0.5))
+            jhi = int(math.floor((zi + r) / dz + 0.5))
+            if jlo < 0:
+                jlo = 0
+            if jhi > nz:
+                jhi = nz
+            c = vx * weight / (Lx * di * dz)
+            for j in range(jlo, jhi + 1):
+                Qz[w, i, j] += c * slab_volume(r, (j - 0.5) * dz - zi, (j + 0.5) * dz - zi)

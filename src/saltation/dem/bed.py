@@ -1,0 +1,228 @@
+"""Bed preparation (Sec. 2.5): fixed row, random placement, settling, caching.
+
+1. ``bed.fixed_count`` fixed grains of ``bed.fixed_diameter`` with centres at
+   z = 0, evenly spaced over the periodic length.
+2. ``grains.count`` mobile grains with sizes from ``grains.size``, placed at
+   random without overlap above the fixed row and below
+   ``bed.placement_height`` (largest first; a sample that cannot be placed is
+   refused).
+3. Settling in still air (``flow.model = "none"``, the scene's contact and
+   drag laws, a time step of 0.05 t_c of the smallest grain) until **no
+   mobile grain moves faster than ``bed.rest_speed``** (default 1 mm/s),
+   tested every 10 ms after ``bed.min_settle_time``; after
+   ``bed.max_settle_time`` without rest the preparation fails.
+
+The settled bed depends only on the *sample* (its key: sizes, seed, counts,
+densities, domain length, gravity, fluid, contact and drag laws, the
+settling settings), not on the wind or the run settings, so one bed serves
+all Shields numbers of a sigma_phi, as in the paper. Beds are looked up in
+the package data (``saltation/data/beds``) and then in the user cache
+(``$SALTATION_CACHE/beds``), and stored in the user cache after settling.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import sys
+import time as _time
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import SceneError, SimulationError
+from .state import Grains
+
+#: Scene keys that define a bed sample (its cache key).
+SAMPLE_KEYS = ("domain.length", "domain.gravity", "fluid.density", "fluid.viscosity", "grains.count",
+               "grains.density", "grains.seed", "bed.fixed_count", "bed.fixed_diameter", "bed.placement_height",
+               "bed.rest_speed", "bed.min_settle_time", "bed.max_settle_time")
+SAMPLE_SECTIONS = ("grains.size", "contact", "drag")
+
+
+def sample_key(scene) -> str:
+    """Hash of everything that defines the settled bed (SI values, 12 significant digits)."""
+    def norm(v):
+        if isinstance(v, float):
+            return float(f"{v:.12g}")
+        if isinstance(v, tuple):
+            return [norm(x) for x in v]
+        return v
+
+    items = {k: norm(scene.si[k]) for k in SAMPLE_KEYS}
+    for sec in SAMPLE_SECTIONS:
+        for k, v in sorted(scene.si.items()):
+            if k.startswith(sec + "."):
+                items[k] = norm(v)
+        name_key = "distribution" if sec == "grains.size" else "law"
+        items[f"{sec}.{name_key}"] = _lookup(scene.tree, sec)[name_key]
+    items["grains.rotation"] = scene.tree["grains"]["rotation"]
+    items["contact.floor"] = scene.tree["contact"]["floor"]
+    text = json.dumps(items, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _lookup(tree, dotted):
+    node = tree
+    for part in dotted.split("."):
+        node = node[part]
+    return node
+
+
+def fixed_row(count: int, d: float, Lx: float) -> Grains:
+    """The fixed grains: centres at z = 0, evenly spaced over [0, Lx)."""
+    x = (np.arange(count) + 0.5) * Lx / max(count, 1)
+    z = np.zeros(count)
+    return Grains(x, z, np.full(count, d), z.copy(), z.copy(), z.copy(), np.ones(count, bool))
+
+
+def place_random(d, Lx, z_low, z_high, rng, key="grains.count", max_tries=20000) -> tuple[np.ndarray, np.ndarray]:
+    """Random sequential placement of circles of diameters ``d`` without overlap (periodic x).
+
+    Centres lie in ``[z_low + d/2, z_high - d/2]``. Largest grains first.
+    """
+    n = d.size
+    x = np.empty(n)
+    z = np.empty(n)
+    area = float(np.sum(np.pi * d**2 / 4))
+    avail = Lx * (z_high - z_low)
+    if n and area > 0.45 * avail:
+        raise SceneError(key, n, f"cannot place these grains: their area {area:.3g} m^2 exceeds 45 % of the "
+                                 f"placement region {avail:.3g} m^2; raise bed.placement_height")
+    order = np.argsort(-d, kind="stable")
+    placed = 0
+    px = np.empty(n)
+    pz = np.empty(n)
+    pr = np.empty(n)
+    for i in order:
+        r = 0.5 * d[i]
+        lo, hi = z_low + r, z_high - r
+        if hi < lo:
+            raise SceneError("bed.placement_height", f"{z_high} m", f"expected room for a grain of {d[i]:.3g} m")
+        for _ in range(max_tries):
+            xi = rng.uniform(0.0, Lx)
+            zi = rng.uniform(lo, hi)
+            dx = px[:placed] - xi
+            dx -= Lx * np.round(dx / Lx)
+            dz = pz[:placed] - zi
+            if not np.any(dx * dx + dz * dz < (pr[:placed] + r) ** 2):
+                break
+        else:
+            raise SceneError(key, n, "cannot place the grains without overlap; raise bed.placement_height")
+        px[placed], pz[placed], pr[placed] = xi, zi, r
+        x[i], z[i] = xi, zi
+        placed += 1
+    return x, z
+
+
+def _streams(scene):
+    ss = np.random.SeedSequence(int(scene.si["grains.seed"]))
+    return [np.random.default_rng(s) for s in ss.spawn(2)]
+
+
+def sample_diameters(scene) -> np.ndarray:
+    """The mobile grains' diameters [m] of the scene's sample (the first random stream of the seed)."""
+    size_rng = _streams(scene)[0]
+    d = np.asarray(scene.laws["size"].sample(int(scene.si["grains.count"]), size_rng), dtype=float)
+    if d.size and not np.all(np.isfinite(d) & (d > 0)):
+        raise SceneError("grains.size", scene.tree["grains"]["size"], "expected positive diameters")
+    return d
+
+
+def unsettled_sample(scene) -> Grains:
+    """Fixed row plus randomly placed mobile grains (steps 1–2), reproducible from ``grains.seed``."""
+    si = scene.si
+    d = sample_diameters(scene)
+    place_rng = _streams(scene)[1]
+    Lx = si["domain.length"]
+    dfix = si["bed.fixed_diameter"]
+    nfix = int(si["bed.fixed_count"])
+    if nfix and nfix * dfix > Lx * (1 + 1e-9):
+        raise SceneError("bed.fixed_count", nfix, f"expected at most {int(Lx / dfix)} fixed grains of "
+                                                  f"{dfix:.3g} m in domain.length = {Lx:.3g} m")
+    x, z = place_random(d, Lx, 0.5 * dfix if nfix else 0.0, si["bed.placement_height"], place_rng)
+    zero = np.zeros(d.size)
+    mobile = Grains(x, z, d, zero.copy(), zero.copy(), zero.copy(), np.zeros(d.size, bool))
+    fixed = fixed_row(nfix, dfix, Lx)
+    return Grains(*(np.concatenate([getattr(mobile, c), getattr(fixed, c)]) for c in
+                    ("x", "z", "d", "vx", "vz", "omega", "fixed")))
+
+
+def settle(scene, grains: Grains, progress: bool = True) -> tuple[Grains, float]:
+    """Step 3: settle in still air until at rest; returns the bed and the settling time [s]."""
+    from ..coupling.coupler import Simulation
+    from ..scene.loader import load_scene
+
+    tree = scene.to_dict()
+    tree["flow"] = {"model": "none", "shields": 0.0}
+    tree["run"]["time_step"] = 0.05
+    tree["grains"]["file"] = ""
+    settle_scene = load_scene(tree)
+    sim = Simulation(settle_scene, grains=grains, observers=[], prepare_flow=False)
+    si = scene.si
+    chunk = max(1, int(round(0.01 / sim.dt)))
+    tmin, tmax, vrest = si["bed.min_settle_time"], si["bed.max_settle_time"], si["bed.rest_speed"]
+    t0 = _time.perf_counter()
+    from ..coupling import loops
+
+    while True:
+        sim.advance(chunk)
+        vmax = float(np.max(np.hypot(sim.G[loops.VX, :sim.nm], sim.G[loops.VZ, :sim.nm]), initial=0.0))
+        if progress:
+            sys.stderr.write(f"\rsettling bed: t = {sim.time:.2f} s  max speed {vmax:.2e} m/s "
+                             f"(rest below {vrest:.1e})  wall {_time.perf_counter() - t0:.0f} s   ")
+            sys.stderr.flush()
+        if sim.time >= tmin and vmax < vrest:
+            break
+        if sim.time > tmax:
+            raise SimulationError(f"bed not at rest after bed.max_settle_time = {tmax} s (max speed {vmax:.3g} m/s "
+                                  f"> bed.rest_speed = {vrest:.3g} m/s)")
+    if progress:
+        sys.stderr.write("\n")
+    g = sim.grains()
+    g.vx[:] = 0.0
+    g.vz[:] = 0.0
+    g.omega[:] = 0.0
+    return g, sim.time
+
+
+def cache_paths(key: str):
+    from ..coupling.codegen import cache_dir
+
+    pkg = resources.files("saltation") / "data" / "beds" / f"{key}.nc"
+    user = cache_dir() / "beds" / f"{key}.nc"
+    return Path(str(pkg)), user
+
+
+def prepare_bed(scene, progress: bool = True) -> tuple[Grains, dict]:
+    """Generate and settle the bed of a scene (no cache); returns (grains, info)."""
+    t0 = _time.perf_counter()
+    g = unsettled_sample(scene)
+    g, t_settle = settle(scene, g, progress=progress)
+    info = {"sample_key": sample_key(scene), "settle_time_s": t_settle, "rest_speed_m_per_s":
+            scene.si["bed.rest_speed"], "wall_time_s": _time.perf_counter() - t0}
+    return g, info
+
+
+def bed_for_scene(scene, progress: bool | None = None) -> Grains:
+    """The grains a run starts from: ``grains.file``, a cached bed, or a freshly settled one."""
+    from ..io.bedfile import read_bed, write_bed
+    from .state import read_grain_file
+
+    f = scene.grain_file()
+    if f is not None:
+        return read_grain_file(f)
+    progress = scene.tree["run"]["progress"] if progress is None else progress
+    key = sample_key(scene)
+    if scene.tree["bed"]["cache"]:
+        for path in cache_paths(key):
+            if path.exists():
+                return read_bed(path)
+    g, info = prepare_bed(scene, progress=progress)
+    if scene.tree["bed"]["cache"]:
+        user = cache_paths(key)[1]
+        user.parent.mkdir(parents=True, exist_ok=True)
+        write_bed(user, g, scene, info)
+    return g

@@ -1,0 +1,65 @@
+"""Time integrators as sequences of stages.
+
+A stage is ``("kick", h)`` (``v += h dt F/m``, ``w += h dt T/I``),
+``("drift", h)`` (``x += h dt v``) or ``("force",)`` (all forces at the
+current state: contacts, fluid, gravity, and the flow update when due). The
+:class:`~saltation.coupling.coupler.Coupler` turns the sequence into straight
+code inside the compiled step, so a new scheme is a subclass with a new
+``stages`` tuple, registered by name.
+
+Forces that depend on velocity (damping, drag) are evaluated with the
+velocity available at the force stage: the half-step velocity in velocity
+Verlet, the start-of-step velocity in position Verlet. Both schemes are
+second order for conservative forces and first order in the damping.
+
+Example
+-------
+>>> from saltation.dem.integrators import INTEGRATORS
+>>> INTEGRATORS["velocity-verlet"].stages
+(('kick', 0.5), ('drift', 1.0), ('force',), ('kick', 0.5))
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+
+class Integrator:
+    """Base class: ``stages`` and whether forces must exist before the first step."""
+
+    name: ClassVar[str] = ""
+    stages: ClassVar[tuple] = ()
+    needs_initial_forces: ClassVar[bool] = False
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        for st in cls.stages:
+            if st[0] not in ("kick", "drift", "force"):
+                raise TypeError(f"{cls.__name__}: unknown stage {st!r}")
+        if cls.name:
+            INTEGRATORS[cls.name] = cls
+
+
+INTEGRATORS: dict[str, type[Integrator]] = {}
+
+
+class VelocityVerlet(Integrator):
+    """Kick–drift–kick (velocity Verlet)."""
+
+    name = "velocity-verlet"
+    stages = (("kick", 0.5), ("drift", 1.0), ("force",), ("kick", 0.5))
+    needs_initial_forces = True
+
+
+class PositionVerlet(Integrator):
+    """Drift–kick–drift (position Verlet), the scheme of the authors' published code."""
+
+    name = "position-verlet"
+    stages = (("drift", 0.5), ("force",), ("kick", 1.0), ("drift", 0.5))
+
+
+class SymplecticEuler(Integrator):
+    """Force, kick, drift: first order, cheapest; for convergence studies."""
+
+    name = "symplectic-euler"
+    stages = (("force",), ("kick", 1.0), ("drift", 1.0))
