@@ -51,7 +51,7 @@ def compile_times(scene_args) -> dict:
     """Cold and warm build+first-call time of the compiled step, each in a fresh process."""
     code = ("import time, sys; t=time.perf_counter(); from saltation import load_scene;"
             "from saltation.coupling.coupler import Coupler;"
-            f"s=load_scene({scene_args[0]!r}, {scene_args[1]!r}); m=Coupler.from_scene(s).build();"
+            f"s=load_scene({scene_args[0]!r}, {scene_args[1]!r}); m=Coupler.from_scene(s).compile();"
             "import numpy as np; print(time.perf_counter()-t)")
     out = {}
     with tempfile.TemporaryDirectory() as tmp:

@@ -80,6 +80,44 @@ class Coupler:
         """The compiled module (``run_chunk``, ``grain_forces``, ``spinup`` ...)."""
         return build(self.composition())
 
+    def compile(self):
+        """Build and compile every entry point now (numba compiles lazily otherwise); returns the module."""
+        module = self.build()
+        warm_up(module, self)
+        return module
+
+
+def warm_up(module, coupler):
+    """Call each compiled entry point once on a two-grain dummy state, so that compilation happens here."""
+    G = np.zeros((loops.NROWS, 2))
+    G[loops.D] = 1e-4
+    G[loops.X] = [0.0, 0.5e-3]
+    G[loops.M] = G[loops.VOL] = 1.0
+    G[loops.INV_M] = G[loops.INV_I] = 1.0
+    nz = 2
+    u, Fx, Phi, Fd, beta = (np.zeros(nz + 1) for _ in range(5))
+    l = np.zeros(nz)
+    work = np.zeros((4, nz + 1))
+    sp = np.zeros(loops.NSP)
+    sp[[loops.SP_DT, loops.SP_LX, loops.SP_SKIN, loops.SP_DZ, loops.SP_ZTOP]] = [1e-9, 1e-2, 1e-5, 1e-3, 2e-3]
+    sp[[loops.SP_NZ, loops.SP_FLOWEVERY, loops.SP_SAMPLE, loops.SP_NU, loops.SP_PHIMAX]] = [nz, 1, 1, 1e-5, 0.9]
+    cp = coupler.contact.parameters()
+    dp = coupler.drag.kernel_parameters(1.0, 1e-5)
+    fp = coupler.flow.kernel_parameters(1.0, 1e-5, 0.0, 1e-3)
+    mp = coupler.mixing.parameters()
+    start = np.zeros(3, np.int64)
+    nbl = List()
+    nbl.append(np.zeros(8, np.int64))
+    stats = np.zeros(5, np.int64)
+    windows = np.zeros((1, 2))
+    Qg = np.zeros((1, 2))
+    Qz = np.zeros((1, 2, nz + 1))
+    module.run_chunk(0, 0, G, 2, 2, start, nbl, u, l, Fx, Phi, Fd, beta, work, sp, cp, dp, fp, mp, windows, Qg,
+                     Qz, stats)
+    module.grain_forces(G, 2, 2, start, nbl, u, sp, cp, dp, stats)
+    module.spinup(G, 2, 2, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, 1e-9, 0, True)
+    module.deposit(G[loops.Z], G[loops.D], G[loops.FDX], G[loops.VOL], 2, 1e-2, 1e-3, nz, Fx, Phi)
+
 
 def time_step(scene, contact, d_min: float, rho_p: float) -> tuple[float, float, float]:
     """(dt, t_c, stability limit) [s] for the smallest grain present (Sec. 2.2, physics.md).
@@ -114,7 +152,7 @@ class Simulation:
         self.scene = scene
         si = scene.si
         self.coupler = coupler or Coupler.from_scene(scene)
-        self.module = self.coupler.build()
+        self.module = self.coupler.compile()
         if grains is None:
             from ..dem.bed import bed_for_scene, sample_diameters
 

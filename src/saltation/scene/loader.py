@@ -313,7 +313,7 @@ def _resolve(user: dict[str, dict], base_dir: Path) -> Scene:
     buoyant = (si["grains.density"] - si["fluid.density"]) * si["domain.gravity"] * d50
     if "flow.shields" in si:
         if si["fluid.density"] <= 0 or buoyant <= 0:
-            if si["flow.shields"] != 0:
+            if si["flow.shields"] != 0 and type(laws["flow"]).kind != "none":
                 raise SceneError("flow.shields", resolved["flow"]["shields"],
                                  "cannot be converted to a shear velocity with zero gravity or fluid density; "
                                  "give flow.shear_velocity")

@@ -1,0 +1,151 @@
+"""Contact law (Sec. 2.2): closed forms, Newton's third law, no energy gain, rolling sign."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from saltation.coupling import loops
+from saltation.laws.contact import LinearSpringDashpot
+
+from conftest import grains, simulation
+
+RHO = 2700.0
+LAW = LinearSpringDashpot()
+
+
+def mass(d):
+    return RHO * math.pi / 6 * d**3
+
+
+def momentum(sim):
+    G = sim.G
+    nm = sim.nm
+    return np.array([np.sum(G[loops.M, :nm] * G[loops.VX, :nm]), np.sum(G[loops.M, :nm] * G[loops.VZ, :nm])])
+
+
+def energy(sim):
+    return sim.kinetic_energy()
+
+
+def test_closed_forms_of_physics_md():
+    """The figures physics.md quotes for 250 um and 88 um pairs.
+
+    physics.md gives two significant figures; with Table 1's rounded k and nu_n the
+    88 um restitution is 0.475 (0.48 with the unrounded Duran et al. formulas), so the
+    tolerance is one unit in the last quoted figure.
+    """
+    m250 = mass(250e-6)
+    assert LAW.collision_time(m250 / 2) == pytest.approx(1.59e-4, rel=5e-3)
+    assert LAW.restitution(m250 / 2) == pytest.approx(0.86, abs=5e-3)
+    m88 = mass(88e-6)
+    assert LAW.collision_time(m88 / 2) == pytest.approx(3.4e-5, rel=1e-2)
+    assert LAW.restitution(m88 / 2) == pytest.approx(0.48, abs=1e-2)
+
+
+def _head_on(d=250e-6, v=1.0, fraction=0.005):
+    g = grains([0.010, 0.010 + d + 2e-6], [0.05, 0.05], [d, d], vx=[v / 2, -v / 2])
+    sim = simulation(g, f"run.time_step={fraction}", "run.skin=50 um")
+    t, delta, vrel = [], [], []
+    for _ in range(int(3 / fraction)):
+        sim.advance(1)
+        G = sim.G
+        t.append(sim.time)
+        delta.append(0.5 * (G[loops.D, 0] + G[loops.D, 1]) - abs(G[loops.X, 1] - G[loops.X, 0]))
+        vrel.append(G[loops.VX, 1] - G[loops.VX, 0])
+    return sim, np.array(t), np.array(delta), np.array(vrel)
+
+
+def test_binary_head_on_collision_matches_closed_forms():
+    """Two 250 um grains: duration and restitution within 1 % of t_c and e_n (physics.md)."""
+    d = 250e-6
+    v = 1.0
+    sim, t, delta, vrel = _head_on(d, v)
+    inside = np.flatnonzero(delta > 0)
+    assert inside.size > 10
+    a, b = inside[0], inside[-1]
+    # linear interpolation of the zero crossings of the overlap
+    t_in = t[a - 1] + (t[a] - t[a - 1]) * (-delta[a - 1]) / (delta[a] - delta[a - 1])
+    t_out = t[b] + (t[b + 1] - t[b]) * delta[b] / (delta[b] - delta[b + 1])
+    m_eff = mass(d) / 2
+    assert (t_out - t_in) == pytest.approx(LAW.collision_time(m_eff), rel=0.01)
+    e = vrel[-1] / v  # the relative velocity was -v before the impact
+    assert e == pytest.approx(LAW.restitution(m_eff), rel=0.01)
+    # no rotation from a head-on impact
+    assert np.all(np.abs(sim.G[loops.OM, :2]) < 1e-9)
+
+
+pair = st.tuples(st.floats(50e-6, 700e-6), st.floats(50e-6, 700e-6), st.floats(-math.pi, math.pi),
+                 st.floats(0.05, 5.0), st.floats(-2000.0, 2000.0), st.floats(-2000.0, 2000.0),
+                 st.floats(-1.0, 1.0))
+
+
+@settings(max_examples=25, deadline=None)
+@given(pair)
+def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
+    d1, d2, angle, speed, w1, w2, tang = p
+    c, s = math.cos(angle), math.sin(angle)
+    gap = 0.5 * (d1 + d2) + 1e-6
+    x1, z1 = 0.0125, 0.05
+    x2, z2 = x1 + gap * c, z1 + gap * s
+    # approach along the line of centres, plus a tangential part and spins
+    vn = speed
+    vx = [0.5 * vn * c - tang * s, -0.5 * vn * c + tang * s]
+    vz = [0.5 * vn * s + tang * c, -0.5 * vn * s - tang * c]
+    g = grains([x1, x2 % 0.025], [z1, z2], [d1, d2], vx=vx, vz=vz, omega=[w1, w2])
+    sim = simulation(g, "run.time_step=0.05")
+    p0 = momentum(sim)
+    e0 = energy(sim)
+    m1, m2 = mass(d1), mass(d2)
+    tc = LAW.collision_time(m1 * m2 / (m1 + m2))
+    steps = int(4 * (tc + 2e-6 / max(speed, 1e-3)) / sim.dt) + 10
+    sim.advance(steps)
+    p1 = momentum(sim)
+    scale = np.abs(m1 * np.array(vx[0:1] + vz[0:1])).max() + 1e-30
+    assert np.all(np.abs(p1 - p0) <= 1e-12 * (scale + np.abs(p0).max()))
+    assert energy(sim) <= e0 * (1 + 1e-12)
+
+
+def test_contact_forces_are_equal_and_opposite(rng):
+    """A dense random cluster: the contact forces sum to zero to round-off."""
+    n = 60
+    d = rng.uniform(80e-6, 400e-6, n)
+    x = 0.005 + rng.uniform(0, 2e-3, n)
+    z = 0.05 + rng.uniform(0, 2e-3, n)
+    g = grains(x, z, d, vx=rng.normal(0, 1, n), vz=rng.normal(0, 1, n), omega=rng.normal(0, 1e3, n))
+    sim = simulation(g)
+    G = sim.G
+    fx, fz = G[loops.FX, :n], G[loops.FZ, :n]
+    assert np.count_nonzero(fx) > n // 2  # the cluster really is in contact
+    scale = np.abs(fx).max()
+    assert abs(fx.sum()) < 1e-12 * scale * n
+    assert abs(fz.sum()) < 1e-12 * scale * n
+    p0 = momentum(sim)
+    sim.advance(500)
+    assert np.allclose(momentum(sim), p0, rtol=0, atol=1e-13 * np.abs(p0).max() + 1e-22)
+
+
+def test_sliding_grain_is_spun_up_towards_rolling():
+    """Sign convention of Eq. 2: a grain sliding in +x over a fixed grain gains positive w (rolling)."""
+    d = 250e-6
+    v = 0.2
+    g = grains([0.0100, 0.0100], [d - 1e-7, 0.0], [d, d], vx=[v, 0.0], fixed=[False, True])
+    sim = simulation(g, "run.time_step=0.02")
+    slip0 = v - 0.5 * d * 0.0
+    sim.advance(50)
+    w = sim.G[loops.OM, 0]
+    vx = sim.G[loops.VX, 0]
+    assert w > 0
+    assert abs(vx - 0.5 * d * w) < slip0
+
+
+def test_coulomb_cap_limits_tangential_force():
+    law = LinearSpringDashpot(tangential_damping=1.0, friction=0.3)
+    fn, ft = law.evaluate(1e-7, 0.0, 2.0, 1e-8, 1e-4)
+    assert fn == pytest.approx(4.3e-7)
+    assert ft == pytest.approx(-0.3 * fn)
+    law = LinearSpringDashpot(clamp_attractive=True)
+    fn, _ = law.evaluate(1e-9, -10.0, 0.0, 1e-8, 1e-4)
+    assert fn == 0.0

@@ -1,0 +1,78 @@
+"""The Coupler: one compiled step per composition, user laws as fast as ours, stability refusal."""
+
+import attrs
+import numba
+import numpy as np
+import pytest
+
+from saltation import SceneError
+from saltation.coupling.coupler import Coupler, Simulation
+from saltation.coupling import loops
+from saltation.laws.base import param
+from saltation.laws.drag import DragLaw
+
+from conftest import VACUUM, grains, scene, simulation
+
+
+@numba.njit(cache=True)
+def stokes_kernel(p, wx, wz, d):
+    """Stokes drag 3 pi rho_f nu d w [N]; p = (rho_f, nu, factor)."""
+    c = 3.0 * np.pi * p[0] * p[1] * d * p[2]
+    return c * wx, c * wz
+
+
+@attrs.frozen
+class StokesDrag(DragLaw):
+    """A user's drag law: Stokes drag times a factor."""
+
+    name = "test-stokes"
+    kernel = stokes_kernel
+    factor: float = param(1.0, None, "multiplier", minimum=0.0)
+
+
+def test_parameter_sweep_does_not_recompile():
+    a = Coupler.from_scene(scene("flow.shields=0.02")).build()
+    b = Coupler.from_scene(scene("flow.shields=0.06", "contact.stiffness=5 N/m")).build()
+    assert a is b
+
+
+def test_unused_physics_is_not_compiled_in():
+    full = Coupler.from_scene(scene()).build()
+    bare = Coupler.from_scene(scene(*VACUUM, "grains.rotation=false")).build()
+    assert full is not bare
+    assert (full.FLOW_KIND, full.HAS_DRAG, full.HAS_ROTATION, full.HAS_FLOOR) == (2, True, True, True)
+    assert (bare.FLOW_KIND, bare.HAS_DRAG, bare.HAS_ROTATION, bare.HAS_FLOOR) == (0, False, False, False)
+
+
+def test_user_drag_law_by_import_path_runs_compiled_and_cached():
+    s = scene(f"drag.law={__name__}:StokesDrag", "drag.factor=2.0", "flow.model=none", "contact.floor=false",
+              "run.progress=false")
+    assert isinstance(s.laws["drag"], StokesDrag) and s.laws["drag"].factor == 2.0
+    module = Coupler.from_scene(s).build()
+    assert module.CACHEABLE  # importable kernel: numba's disk cache is used
+    d = 100e-6
+    sim = Simulation(s, grains=grains([0.01], [1.0], [d]), observers=[], prepare_flow=False, progress=False)
+    # terminal velocity of Stokes drag x2: m g' = 2 * 3 pi rho nu d v
+    m = 2700 * np.pi / 6 * d**3
+    v_t = m * 9.81 * (1 - 1.225 / 2700) / (2 * 3 * np.pi * 1.225 * 1.4e-5 * d)
+    sim.advance(int(10 * v_t / 9.81 / sim.dt))
+    assert -sim.G[loops.VZ, 0] == pytest.approx(v_t, rel=1e-3)
+
+
+def test_time_step_above_stability_limit_is_refused_with_the_limit():
+    g = grains([0.01, 0.0103], [0.05, 0.05], [250e-6, 100e-6])
+    with pytest.raises(SceneError) as info:
+        simulation(g, "run.time_step=1e-4 s")
+    msg = str(info.value)
+    assert msg.startswith('run.time_step = "1e-4 s": expected a time step below the stability limit')
+    assert "d = 100.0 um" in msg
+
+
+def test_same_scene_same_result():
+    g = grains(np.linspace(0.001, 0.02, 12), np.full(12, 0.002), np.full(12, 2e-4), vx=np.linspace(-1, 1, 12))
+    base = ["flow.model=none", "run.progress=false", "bed.cache=false"]
+    a = simulation(g.copy(), base=base)
+    b = simulation(g.copy(), base=base)
+    a.advance(3000)
+    b.advance(3000)
+    assert np.array_equal(a.G, b.G)
