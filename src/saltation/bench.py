@@ -74,7 +74,7 @@ def measure(scene, steps: int, repeats: int, threads: int) -> dict:
 
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     sim = Simulation(scene, observers=[], progress=False)
-    saved = {k: getattr(sim, k).copy() for k in ("G", "u", "l", "Qg", "Qz", "start")}
+    saved = {k: getattr(sim, k).copy() for k in ("G", "u", "l", "Qg", "Qz", "wtime", "start")}
     nbl0 = sim.nbl[0].copy()
     sim.advance(10)  # make sure everything is compiled
     times = []

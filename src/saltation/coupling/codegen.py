@@ -128,7 +128,7 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
         "",
         "@numba.njit(cache=True, error_model=\"numpy\")",
         "def run_chunk(nsteps, step0, G, n, nm, start, nbl, u, l, Fx, Phi, Fd, beta, work, sp, cp, dp, fp, mp,",
-        "              windows, Qg, Qz, stats):",
+        "              windows, wtime, Qg, Qz, stats):",
         '    """Advance ``nsteps`` steps from step ``step0``; returns the steps done (fewer on failure)."""',
         "    dt = sp[SP_DT]",
         "    Lx = sp[SP_LX]",
@@ -140,7 +140,7 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
     footer += ["        " + line for line in _stage_code(comp.stages)]
     footer += [
         "        if (step + 1) % sample == 0:",
-        "            accumulate(G, nm, (step + 1) * dt, sample * dt, windows, Qg, Qz, sp)",
+        "            accumulate(G, nm, (step + 1) * dt, sample * dt, windows, wtime, Qg, Qz, sp)",
         "    stats[ST_STEPS] = nsteps",
         "    return nsteps",
         "",

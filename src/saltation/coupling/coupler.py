@@ -112,8 +112,8 @@ def warm_up(module, coupler):
     windows = np.zeros((1, 2))
     Qg = np.zeros((1, 2))
     Qz = np.zeros((1, 2, nz + 1))
-    module.run_chunk(0, 0, G, 2, 2, start, nbl, u, l, Fx, Phi, Fd, beta, work, sp, cp, dp, fp, mp, windows, Qg,
-                     Qz, stats)
+    module.run_chunk(0, 0, G, 2, 2, start, nbl, u, l, Fx, Phi, Fd, beta, work, sp, cp, dp, fp, mp, windows,
+                     np.zeros(1), Qg, Qz, stats)
     module.grain_forces(G, 2, 2, start, nbl, u, sp, cp, dp, stats)
     module.spinup(G, 2, 2, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, 1e-9, 0, True)
     module.deposit(G[loops.Z], G[loops.D], G[loops.FDX], G[loops.VOL], 2, 1e-2, 1e-3, nz, Fx, Phi)
@@ -215,6 +215,7 @@ class Simulation:
         self.window_names = names
         self.windows = np.array([scene.si[f"output.windows.{k}"] for k in names], dtype=float).reshape(-1, 2)
         self.Qg = np.zeros((len(names), self.nm))
+        self.wtime = np.zeros(len(names))  # sampled length of each window [s]
         self.Qz = np.zeros((len(names), self.nm, self.nz + 1))
 
         self.start = np.zeros(self.n + 1, np.int64)
@@ -343,7 +344,7 @@ class Simulation:
         """Advance ``nsteps`` compiled steps (no observers)."""
         done = self.module.run_chunk(nsteps, self.step, self.G, self.n, self.nm, self.start, self.nbl, self.u,
                                      self.l, self.Fx, self.Phi, self.Fd, self.beta, self.work, self.sp, self.cp, self.dp,
-                                     self.fp, self.mp, self.windows, self.Qg, self.Qz, self.stats)
+                                     self.fp, self.mp, self.windows, self.wtime, self.Qg, self.Qz, self.stats)
         if self.stats[loops.ST_STATUS] != loops.OK:
             self._fail()
         self.step += int(done)
@@ -375,4 +376,4 @@ class Simulation:
         return build_dataset(self)
 
     def flux_results(self) -> dict:
-        return fluxes.flux_outputs(self.Qg, self.Qz, self.G[loops.D, : self.nm], self.windows, self.time)
+        return fluxes.flux_outputs(self.Qg, self.Qz, self.G[loops.D, : self.nm], self.wtime)

@@ -349,13 +349,14 @@ def spinup(G, n, nm, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, dt, nsteps, 
 
 
 @numba.njit(cache=True, error_model="numpy")
-def accumulate(G, nm, t, weight, windows, Qg, Qz, sp):
+def accumulate(G, nm, t, weight, windows, wtime, Qg, Qz, sp):
     """Eq. 14 per grain and its slab-resolved profile, for every window containing ``t``.
 
     ``Qg[w, i] += (V_i / d_i) u_x,i weight / Lx`` [m^3/m] and
-    ``Qz[w, i, j] += V_ij / (Lx d_i dz) u_x,i weight`` [m]; dividing by the
-    window length gives Q_i [m^2/s] and q(z) [m/s]. Parts of a grain above or
-    below the grid are not counted in the profile.
+    ``Qz[w, i, j] += V_ij / (Lx d_i dz) u_x,i weight`` [m]; ``wtime[w]`` sums
+    the weights, so dividing by it (the sampled length of the window) gives
+    Q_i [m^2/s] and q(z) [m/s]. Parts of a grain above or below the grid are
+    not counted in the profile.
     """
     Lx = sp[SP_LX]
     dz = sp[SP_DZ]
@@ -363,6 +364,7 @@ def accumulate(G, nm, t, weight, windows, Qg, Qz, sp):
     for w in range(windows.shape[0]):
         if t < windows[w, 0] or t >= windows[w, 1]:
             continue
+        wtime[w] += weight
         for i in range(nm):
             vx = G[VX, i]
             di = G[D, i]

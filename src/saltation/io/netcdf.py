@@ -38,6 +38,7 @@ VARIABLES = {
     "d50_bed": ("m", "median diameter of the mobile grains by volume"),
     "window_start": ("s", "start of the averaging window"),
     "window_end": ("s", "end of the averaging window (clipped to the run)"),
+    "window_length": ("s", "sampled length T of the averaging window (Eq. 14)"),
     "snapshot_time": ("s", "simulated time of the grain snapshot"),
     "grain_x": ("m", "horizontal grain position"),
     "grain_z": ("m", "height of the grain centre"),
@@ -82,6 +83,7 @@ def build_dataset(sim) -> xr.Dataset:
         "d50_bed": ((), volume_median(d[:nm]) if nm else np.nan),
         "window_start": (("window",), sim.windows[:, 0].copy()),
         "window_end": (("window",), np.minimum(sim.windows[:, 1], sim.time)),
+        "window_length": (("window",), fl["window_length"]),
         "mixing_length": (("z_half",), sim.l.copy()),
     }
     if getattr(sim, "u_initial", None) is not None:

@@ -27,16 +27,14 @@ def d50_transport(d, q) -> float:
     return float(d[order][min(k, d.size - 1)])
 
 
-def window_lengths(windows: np.ndarray, duration: float) -> np.ndarray:
-    """Length [s] of each window inside the run ``[0, duration]`` (0 when empty)."""
-    t0 = windows[:, 0]
-    t1 = np.minimum(windows[:, 1], duration)
-    return np.maximum(t1 - t0, 0.0)
+def flux_outputs(Qg, Qz, d, wtime):
+    """The output variables of Eq. 14–15 for every window (see docs/output.md).
 
-
-def flux_outputs(Qg, Qz, d, windows, duration):
-    """The output variables of Eq. 14–15 for every window (see docs/output.md)."""
-    T = window_lengths(windows, duration)
+    ``wtime[w]`` is the sampled length T of window w (the sum of the sample
+    weights, so a window that does not fall on whole samples is still
+    normalised exactly); an empty window gives NaN.
+    """
+    T = np.asarray(wtime, dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):
         inv = np.where(T > 0, 1.0 / np.where(T > 0, T, 1.0), np.nan)
     grain_flux = Qg * inv[:, None]

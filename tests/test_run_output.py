@@ -1,0 +1,150 @@
+"""A short coupled run end to end: bed preparation, initial flow, the netCDF output contract, the CLI."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from saltation import load_scene
+from saltation.coupling.coupler import Simulation
+from saltation.coupling import loops
+from saltation.dem import bed as bedmod
+from saltation.io.netcdf import VARIABLES, write_dataset
+
+#: a small but complete scene: 120 mobile + 20 fixed grains over 5 mm, strong wind, 20 ms
+SMALL = ["grains.count=120", "bed.fixed_count=20", "domain.length=5 mm", "bed.placement_height=12 mm",
+         "flow.shields=0.06", "run.duration=20 ms", "run.progress=false", "output.snapshot_interval=5 ms",
+         "output.profile_interval=2 ms", "output.windows.steady=[\"10 ms\", \"end\"]",
+         "bed.min_settle_time=0.05 s", "bed.max_settle_time=2 s"]
+
+REQUIRED = ["wind_speed", "volume_fraction", "flux", "grain_diameter", "grain_fixed", "grain_flux", "total_flux",
+            "flux_profile", "d50_transport", "d50_transport_profile", "d50_bed", "grain_x", "grain_z", "grain_vx",
+            "grain_vz", "grain_omega", "snapshot_time"]
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    cache = tmp_path_factory.mktemp("beds")
+    orig = bedmod.cache_paths
+    bedmod.cache_paths = lambda key: (cache / "pkg" / f"{key}.nc", cache / f"{key}.nc")
+    try:
+        scene = load_scene(overrides=SMALL)
+        sim = Simulation(scene)
+        ds = sim.run()
+        path = write_dataset(ds, tmp_path_factory.mktemp("out") / "run.nc")
+        yield scene, sim, ds, path, cache
+    finally:
+        bedmod.cache_paths = orig
+
+
+def test_output_contract(small_run):
+    scene, sim, ds, path, _ = small_run
+    with xr.open_dataset(path) as back:
+        for name in REQUIRED + ["time", "z", "grain", "window"]:
+            assert name in back.variables, name
+            assert back[name].attrs["units"] == VARIABLES[name][0]
+            assert back[name].attrs["long_name"]
+        assert back["wind_speed"].dims == ("time", "z")
+        assert back["grain_flux"].dims == ("window", "grain")
+        assert back["grain_x"].dims == ("snapshot", "grain")
+        assert list(back["window"].values) == ["transient", "steady"]
+        assert load_scene(text=back.attrs["scene"]).tree == scene.tree
+        assert back.attrs["seed"] == 1
+        assert back.attrs["time_step"] == pytest.approx(sim.dt)
+        assert back.attrs["saltation_version"]
+
+
+def test_flux_observables_are_consistent(small_run):
+    scene, sim, ds, _, _ = small_run
+    # Eq. 14 summed is the total; the profile integrates to it (grains stay inside the grid)
+    assert np.allclose(ds["grain_flux"].sum("grain"), ds["total_flux"], rtol=1e-12)
+    integral = ds["flux_profile"].sum("z") * sim.dz
+    assert np.allclose(integral, ds["total_flux"], rtol=1e-9)
+    # fixed grains carry no flux
+    fixed = ds["grain_fixed"].values == 1
+    assert np.all(ds["grain_flux"].values[:, fixed] == 0)
+    d50 = float(ds["d50_transport"].sel(window="transient"))
+    assert float(ds["grain_diameter"].min()) <= d50 <= float(ds["grain_diameter"].max())
+
+
+def test_run_is_physical(small_run):
+    scene, sim, ds, _, _ = small_run
+    u = ds["wind_speed"].values
+    assert np.all(np.isfinite(u))
+    assert u[0, -1] > 5  # a strong wind at the top
+    assert np.all(u[:, 0] == 0)  # no-slip at z = 0
+    phi = ds["volume_fraction"].values
+    assert 0.3 < phi[0].max() < 0.95  # a packed bed
+    assert float(ds["total_flux"].sel(window="transient")) > 0  # the wind moves grains forward
+    G = sim.G
+    assert np.all(G[loops.Z, : sim.nm] > 0)
+
+
+def test_bed_is_at_rest_cached_and_reused(small_run, monkeypatch):
+    scene, sim, ds, _, cache = small_run
+    key = bedmod.sample_key(scene)
+    assert (cache / f"{key}.nc").exists()
+    g = bedmod.read_bed = bedmod.__dict__["read_bed"] if "read_bed" in bedmod.__dict__ else None
+    from saltation.io.bedfile import read_bed
+
+    g = read_bed(cache / f"{key}.nc")
+    assert g.mobile_count == 120 and g.count == 140
+    # no overlap beyond a small fraction of a diameter in the settled bed
+    x, z, d = g.x, g.z, g.d
+    dx = x[:, None] - x[None, :]
+    dx -= 0.005 * np.round(dx / 0.005)
+    dist = np.hypot(dx, z[:, None] - z[None, :])
+    np.fill_diagonal(dist, np.inf)
+    overlap = 0.5 * (d[:, None] + d[None, :]) - dist
+    assert overlap.max() < 0.01 * d.min()
+
+    def no_settling(*a, **k):
+        raise AssertionError("the cached bed should have been reused")
+
+    monkeypatch.setattr(bedmod, "prepare_bed", no_settling)
+    again = bedmod.bed_for_scene(scene)
+    assert np.array_equal(again.x, g.x)
+    # another Shields number is the same sample: same bed
+    other = load_scene(overrides=SMALL + ["flow.shields=0.02"])
+    assert bedmod.sample_key(other) == key
+    # another seed is another sample
+    assert bedmod.sample_key(load_scene(overrides=SMALL + ["grains.seed=2"])) != key
+
+
+def test_cli_errors_exit_2_with_one_line():
+    r = subprocess.run([sys.executable, "-m", "saltation", "run", "--set", "flow.shear_velocity=0.4 m"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [
+        'saltation: error: flow.shear_velocity = "0.4 m": expected a velocity [length]/[time]']
+
+
+def test_cli_scene_prints_the_resolved_scene():
+    r = subprocess.run([sys.executable, "-m", "saltation", "scene", "--set", "flow.shields=0.05"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0
+    s = load_scene(text=r.stdout)
+    assert s.tree["flow"]["shields"] == 0.05
+    assert s.tree["run"]["integrator"] == "velocity-verlet"
+
+
+def test_eq14_for_grains_in_uniform_motion():
+    """Grains coasting at constant velocity in vacuum: Q_i = V_i u_i / (d_i Lx) in every window, exactly."""
+    from conftest import VACUUM, grains
+
+    d = np.array([100e-6, 200e-6, 400e-6])
+    u = np.array([0.5, -1.0, 2.0])
+    g = grains([0.002, 0.010, 0.020], [0.01, 0.02, 0.03], d, vx=u)
+    scene = load_scene(overrides=VACUUM + ["run.duration=2 ms", 'output.windows.steady=["1 ms", "end"]',
+                                           'output.windows.middle=["0.5 ms", "1.5 ms"]'])
+    sim = Simulation(scene, grains=g, observers=[], prepare_flow=False)
+    ds = sim.run()
+    expect = np.pi / 6 * d**3 * u / (d * 0.025)
+    for w in ("transient", "steady", "middle"):
+        assert np.allclose(ds["grain_flux"].sel(window=w).values, expect, rtol=1e-9), w
+        assert float(ds["flux_profile"].sel(window=w).sum() * sim.dz) == pytest.approx(expect.sum(), rel=1e-9)
+    # Eq. 15: d50,t is the diameter where the cumulative flux (by size) reaches half the total
+    assert float(ds["d50_transport"].sel(window="steady")) == pytest.approx(400e-6)
