@@ -67,3 +67,12 @@ def test_compiled_drag_equals_plain_python(wx, wz, d):
     a = Duran2012Drag.kernel(p, wx, wz, d)
     b = LAW.evaluate(RHO_F, NU, wx, wz, d)
     assert np.allclose(a, b, rtol=1e-13, atol=0)
+
+
+def test_generic_terminal_velocity_equals_closed_form():
+    """The base-class root finder (any drag law) agrees with Duran2012Drag's closed form."""
+    from saltation.laws.drag import DragLaw
+
+    for d in (80e-6, 250e-6, 700e-6):
+        generic = DragLaw.terminal_velocity(LAW, d, RHO_P, RHO_F, NU, G)
+        assert generic == pytest.approx(LAW.terminal_velocity(d, RHO_P, RHO_F, NU, G), rel=1e-10)

@@ -148,3 +148,17 @@ def test_eq14_for_grains_in_uniform_motion():
         assert float(ds["flux_profile"].sel(window=w).sum() * sim.dz) == pytest.approx(expect.sum(), rel=1e-9)
     # Eq. 15: d50,t is the diameter where the cumulative flux (by size) reaches half the total
     assert float(ds["d50_transport"].sel(window="steady")) == pytest.approx(400e-6)
+
+
+def test_initial_flow_is_steady_for_the_coupled_scheme_with_grains_held(small_run):
+    """Sec. 2.3: the starting wind is the steady state of Eq. 6 over the bed held fixed. Running the
+    coupled compiled step with every grain immobilised must leave it (and the stress profile) unchanged."""
+    scene, *_ = small_run
+    sim = Simulation(scene, observers=[], progress=False)
+    u0 = sim.u.copy()
+    assert np.all(sim.beta == 0)
+    sim.G[loops.INV_M] = 0.0
+    sim.G[loops.INV_I] = 0.0
+    sim.G[[loops.VX, loops.VZ, loops.OM]] = 0.0
+    sim.advance(2000)
+    assert np.max(np.abs(sim.u - u0)) < 1e-3 * u0.max()

@@ -13,5 +13,13 @@ __version__ = "0.1.0"
 
 from .errors import SaltationError, SceneError, SimulationError  # noqa: E402
 from .scene import Scene, load_scene  # noqa: E402
+from .coupling.coupler import Coupler, Simulation  # noqa: E402
+from .dem.state import Grains  # noqa: E402
+from .laws.contact import ContactLaw  # noqa: E402
+from .laws.drag import DragLaw  # noqa: E402
+from .laws.flow import FlowModel  # noqa: E402
+from .laws.mixing import MixingLength  # noqa: E402
+from .laws.sizes import SizeDistribution  # noqa: E402
 
-__all__ = ["__version__", "load_scene", "Scene", "SaltationError", "SceneError", "SimulationError"]
+__all__ = ["__version__", "load_scene", "Scene", "Simulation", "Coupler", "Grains", "ContactLaw", "DragLaw",
+           "FlowModel", "MixingLength", "SizeDistribution", "SaltationError", "SceneError", "SimulationError"]

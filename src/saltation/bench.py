@@ -72,7 +72,9 @@ def measure(scene, steps: int, repeats: int, threads: int) -> dict:
 
     from .coupling.coupler import Simulation
 
-    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    from .scene import load_scene
+
+    scene = load_scene(scene.tree, [("run.threads", threads)])
     sim = Simulation(scene, observers=[], progress=False)
     saved = {k: getattr(sim, k).copy() for k in ("G", "u", "l", "Qg", "Qz", "wtime", "start")}
     nbl0 = sim.nbl[0].copy()

@@ -84,7 +84,10 @@ def to_si(value, dimension: str) -> float:
 
 def si_unit(dimension: str) -> str:
     """The SI base unit of a dimension, as a short string (``m/s``)."""
-    u = ureg.Quantity(1.0, _REPRESENTATIVE[dimension]).to_base_units().units
+    rep = _REPRESENTATIVE.get(dimension)
+    if rep is None:
+        return "(SI base units)"
+    u = ureg.Quantity(1.0, rep).to_base_units().units
     return f"{u:~}".replace(" ", "").replace("**", "^") or "1"
 
 
@@ -98,4 +101,6 @@ _REPRESENTATIVE = {
     "[length]^2/[time]": "m^2/s",
     "[mass]/[time]^2": "kg/s^2",
     "[mass]/[time]": "kg/s",
+    "[mass]/[length]/[time]^2": "Pa",
+    "[mass]/[length]/[time]": "Pa*s",
 }

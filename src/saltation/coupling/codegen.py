@@ -48,6 +48,7 @@ class Composition:
     flow_kind: int
     has_rotation: bool
     has_floor: bool
+    parallel: bool = False
 
 
 def _kernel_ref(kernel):
@@ -93,6 +94,8 @@ def _stage_code(stages) -> list[str]:
 def generate_source(comp: Composition) -> tuple[str, dict, bool]:
     """The module source, the objects to inject, and whether the disk cache may be used."""
     body = inspect.getsource(loops)
+    if comp.parallel:
+        body = body.replace("\nPARALLEL = False\n", "\nPARALLEL = True\n", 1)
     footer = ["", "", "# ---- composition ----"]
     inject = {}
     cacheable = True
@@ -124,6 +127,7 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
         f"FLOW_KIND = {int(comp.flow_kind)}",
         f"HAS_ROTATION = {bool(comp.has_rotation)}",
         f"HAS_FLOOR = {bool(comp.has_floor)}",
+        f"# PARALLEL = {bool(comp.parallel)} (set in the body, before the decorators run)",
         "",
         "",
         "@numba.njit(cache=True, error_model=\"numpy\")",

@@ -53,12 +53,13 @@ class Coupler:
     integrator: type
     rotation: bool = True
     floor: bool = True
+    parallel: bool = False
 
     @classmethod
     def from_scene(cls, scene):
         return cls(scene.laws["contact"], scene.laws["drag"], scene.laws["flow"], scene.laws["mixing_length"],
                    INTEGRATORS[scene.tree["run"]["integrator"]], scene.tree["grains"]["rotation"],
-                   scene.tree["contact"]["floor"])
+                   scene.tree["contact"]["floor"], threads_of(scene) > 1)
 
     @property
     def flow_kind(self) -> int:
@@ -74,7 +75,7 @@ class Coupler:
         flow_kernel = type(self.flow).kernel if self.flow_kind == 2 else semi_implicit_kernel
         return Composition(type(self.contact).kernel, type(self.drag).kernel, flow_kernel,
                            type(self.mixing).kernel, tuple(self.integrator.stages), self.has_drag,
-                           self.flow_kind, bool(self.rotation), bool(self.floor))
+                           self.flow_kind, bool(self.rotation), bool(self.floor), bool(self.parallel))
 
     def build(self):
         """The compiled module (``run_chunk``, ``grain_forces``, ``spinup`` ...)."""
@@ -119,6 +120,14 @@ def warm_up(module, coupler):
     module.deposit(G[loops.Z], G[loops.D], G[loops.FDX], G[loops.VOL], 2, 1e-2, 1e-3, nz, Fx, Phi)
 
 
+def threads_of(scene) -> int:
+    """``run.threads`` (0 = every core numba may use)."""
+    import numba
+
+    t = int(scene.si["run.threads"])
+    return numba.config.NUMBA_NUM_THREADS if t == 0 else min(t, numba.config.NUMBA_NUM_THREADS)
+
+
 def time_step(scene, contact, d_min: float, rho_p: float) -> tuple[float, float, float]:
     """(dt, t_c, stability limit) [s] for the smallest grain present (Sec. 2.2, physics.md).
 
@@ -152,6 +161,11 @@ class Simulation:
         self.scene = scene
         si = scene.si
         self.coupler = coupler or Coupler.from_scene(scene)
+        self.threads = threads_of(scene)
+        if self.coupler.parallel:
+            import numba
+
+            numba.set_num_threads(self.threads)
         self.module = self.coupler.compile()
         if grains is None:
             from ..dem.bed import bed_for_scene, sample_diameters
@@ -233,6 +247,7 @@ class Simulation:
         self._initial_forces()
         self.z_bed = math.nan
         self.spinup_time = 0.0
+        self.u_initial = None
         if prepare_flow and self.coupler.flow_kind > 0:
             self.initial_flow()
 
@@ -327,6 +342,8 @@ class Simulation:
                 self.module.spinup(*args, dt_flow, polish, False)
                 self.spinup_time = elapsed + polish * dt_flow
             self.G[[loops.VX, loops.VZ, loops.OM]] = saved
+            self.beta[:] = 0.0  # the implicit drag is a spin-up device only: the coupled run is explicit (App. A)
+        self.u_initial = self.u.copy()
         self.timings["initial_flow"] = _time.perf_counter() - t0
         self._initial_forces()
 

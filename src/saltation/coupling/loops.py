@@ -19,6 +19,7 @@ import math
 
 import numba
 import numpy as np
+from numba import prange
 
 from saltation.coupling.slabs import deposit, slab_volume
 from saltation.laws.contact import linear_spring_dashpot_kernel as contact_kernel
@@ -36,7 +37,13 @@ NSP = 12
 
 # stats slots
 ST_STATUS, ST_GRAIN, ST_REBUILDS, ST_STEPS, ST_PAIRS = range(5)
-OK, NOT_FINITE, NEED_CAPACITY = 0, 1, 2
+OK, NOT_FINITE = 0, 1
+
+# threading: PARALLEL compiles the per-grain loops with prange and the contact loop as a
+# per-grain gather over a full neighbour list (each pair computed from both sides, no write
+# conflicts, results independent of the thread count); serial runs use the half list.
+PARALLEL = False
+FULL_LIST = PARALLEL
 
 # feature flags (compile-time constants of the generated module)
 HAS_DRAG = True
@@ -64,7 +71,7 @@ def needs_rebuild(G, nm, Lx, half_skin, stats):
 
 @numba.njit(cache=True, error_model="numpy")
 def _build_into(G, n, nm, Lx, skin, start, nbr, stats):
-    """Verlet half list from a cell list: pairs (i, j > i) closer than (d_i + d_j)/2 + skin.
+    """Verlet list from a cell list: pairs (i, j > i) closer than (d_i + d_j)/2 + skin (j != i with FULL_LIST).
 
     Fixed–fixed pairs are left out. Periodic in x (minimum image), open in z;
     cells are (max d + skin) wide, at most 4096 rows (higher grains share
@@ -141,7 +148,7 @@ def _build_into(G, n, nm, Lx, skin, start, nbr, stats):
                 cc = cz * ncx + cx
                 for q in range(count[cc], count[cc + 1]):
                     j = order[q]
-                    if j <= i or (fixed_i and j >= nm):
+                    if (j == i if FULL_LIST else j <= i) or (fixed_i and j >= nm):
                         continue
                     dx = xi - x[j]
                     dx -= Lx * math.floor(dx / Lx + 0.5)
@@ -171,57 +178,73 @@ def build_neighbours(G, n, nm, Lx, skin, start, nbl, stats):
     return k
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
 def contact_forces(G, n, start, nbr, Lx, cp):
     """Sec. 2.2 over the Verlet list: the law gives (fn, ft), the loop applies them (Eq. 1–2)."""
-    x = G[X]
-    z = G[Z]
-    vx = G[VX]
-    vz = G[VZ]
-    om = G[OM]
-    d = G[D]
-    im = G[INV_M]
-    fx = G[FX]
-    fz = G[FZ]
-    tq = G[TQ]
-    for i in range(n):
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            dx = x[i] - x[j]
-            dx -= Lx * math.floor(dx / Lx + 0.5)
-            dz = z[i] - z[j]
-            R = 0.5 * (d[i] + d[j])
-            r2 = dx * dx + dz * dz
-            if r2 >= R * R:
-                continue
-            r = math.sqrt(r2)
-            nx = dx / r
-            nz = dz / r
-            delta = R - r
-            dvx = vx[i] - vx[j]
-            dvz = vz[i] - vz[j]
-            ddelta = -(dvx * nx + dvz * nz)
-            if HAS_ROTATION:
-                vt = -dvx * nz + dvz * nx + 0.5 * (d[i] * om[i] + d[j] * om[j])
-            else:
-                vt = -dvx * nz + dvz * nx
-            m_eff = 1.0 / (im[i] + im[j])
-            d_eff = d[i] * d[j] / (d[i] + d[j])
-            fn, ft = contact_kernel(cp, delta, ddelta, vt, m_eff, d_eff)
-            px = fn * nx - ft * nz
-            pz = fn * nz + ft * nx
-            fx[i] += px
-            fz[i] += pz
-            fx[j] -= px
-            fz[j] -= pz
-            tq[i] += 0.5 * d[i] * ft
-            tq[j] += 0.5 * d[j] * ft
+    if PARALLEL:
+        for i in prange(n):
+            sx = 0.0
+            sz = 0.0
+            st = 0.0
+            for k in range(start[i], start[i + 1]):
+                px, pz, ft = _pair(G, i, nbr[k], Lx, cp)
+                sx += px
+                sz += pz
+                st += ft
+            G[FX, i] += sx
+            G[FZ, i] += sz
+            G[TQ, i] += 0.5 * G[D, i] * st
+    else:
+        for i in range(n):
+            for k in range(start[i], start[i + 1]):
+                j = nbr[k]
+                px, pz, ft = _pair(G, i, j, Lx, cp)
+                if px == 0.0 and pz == 0.0 and ft == 0.0:
+                    continue
+                G[FX, i] += px
+                G[FZ, i] += pz
+                G[FX, j] -= px
+                G[FZ, j] -= pz
+                G[TQ, i] += 0.5 * G[D, i] * ft
+                G[TQ, j] += 0.5 * G[D, j] * ft
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _pair(G, i, j, Lx, cp):
+    """Force (px, pz) on grain i from grain j and the tangential force ft; zeros when apart.
+
+    n = (r_i - r_j)/|r_i - r_j| (minimum image in x), delta = (d_i + d_j)/2 - |r_i - r_j|,
+    ddelta = -(v_i - v_j).n, vt = (v_i - v_j).t + (d_i w_i + d_j w_j)/2 with t = (-n_z, n_x);
+    the force on i is fn n + ft t, on j its opposite; both get the torque d/2 ft (Eq. 2).
+    """
+    dx = G[X, i] - G[X, j]
+    dx -= Lx * math.floor(dx / Lx + 0.5)
+    dz = G[Z, i] - G[Z, j]
+    R = 0.5 * (G[D, i] + G[D, j])
+    r2 = dx * dx + dz * dz
+    if r2 >= R * R:
+        return 0.0, 0.0, 0.0
+    r = math.sqrt(r2)
+    nx = dx / r
+    nz = dz / r
+    delta = R - r
+    dvx = G[VX, i] - G[VX, j]
+    dvz = G[VZ, i] - G[VZ, j]
+    ddelta = -(dvx * nx + dvz * nz)
+    if HAS_ROTATION:
+        vt = -dvx * nz + dvz * nx + 0.5 * (G[D, i] * G[OM, i] + G[D, j] * G[OM, j])
+    else:
+        vt = -dvx * nz + dvz * nx
+    m_eff = 1.0 / (G[INV_M, i] + G[INV_M, j])
+    d_eff = G[D, i] * G[D, j] / (G[D, i] + G[D, j])
+    fn, ft = contact_kernel(cp, delta, ddelta, vt, m_eff, d_eff)
+    return fn * nx - ft * nz, fn * nz + ft * nx, ft
+
+
+@numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
 def floor_forces(G, nm, cp):
     """A flat floor at z = 0 (published code): the normal part of the contact law, wall of infinite mass."""
-    for i in range(nm):
+    for i in prange(nm):
         r = 0.5 * G[D, i]
         delta = r - G[Z, i]
         if delta > 0.0:
@@ -229,7 +252,7 @@ def floor_forces(G, nm, cp):
             G[FZ, i] += fn
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
 def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
     """Reset forces; reduced gravity ``m g (1 - rho_f/rho_p)`` (Eq. 1 with Eq. 4); drag Eq. 3–5.
 
@@ -237,13 +260,13 @@ def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
     centre is above the top of the grid feels no drag. Drag is evaluated for
     fixed grains too (its x part feeds Eq. 10) but moves only mobile grains.
     """
-    for i in range(n):
+    for i in prange(n):
         G[FX, i] = 0.0
         G[FZ, i] = -G[M, i] * g_eff if i < nm else 0.0
         G[TQ, i] = 0.0
         G[FDX, i] = 0.0
     if HAS_DRAG:
-        for i in range(n):
+        for i in prange(n):
             zi = G[Z, i]
             if FLOW_KIND == 0:
                 ui = 0.0
@@ -281,20 +304,20 @@ def flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dt_flow):
     mixing_kernel(mp, u, l, dz, sp[SP_NU], sp[SP_USTAR], False)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
 def kick(G, nm, h):
     """``v += h F/m``, ``w += h T/I`` for the mobile grains."""
-    for i in range(nm):
+    for i in prange(nm):
         G[VX, i] += h * G[FX, i] * G[INV_M, i]
         G[VZ, i] += h * G[FZ, i] * G[INV_M, i]
         if HAS_ROTATION:
             G[OM, i] += h * G[TQ, i] * G[INV_I, i]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
 def drift(G, nm, h, Lx):
     """``x += h v`` for the mobile grains, wrapped into ``[0, Lx)``."""
-    for i in range(nm):
+    for i in prange(nm):
         x = G[X, i] + h * G[VX, i]
         if x >= Lx or x < 0.0:
             x -= Lx * math.floor(x / Lx)
@@ -348,7 +371,7 @@ def spinup(G, n, nm, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, dt, nsteps, 
             flow_update(G, n, u, l, Fx, Phi, Fd, zero, work, sp, fp, mp, dt)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
 def accumulate(G, nm, t, weight, windows, wtime, Qg, Qz, sp):
     """Eq. 14 per grain and its slab-resolved profile, for every window containing ``t``.
 
@@ -365,7 +388,7 @@ def accumulate(G, nm, t, weight, windows, wtime, Qg, Qz, sp):
         if t < windows[w, 0] or t >= windows[w, 1]:
             continue
         wtime[w] += weight
-        for i in range(nm):
+        for i in prange(nm):
             vx = G[VX, i]
             di = G[D, i]
             Qg[w, i] += G[VOL, i] / di * vx * weight / Lx

@@ -7,7 +7,7 @@
    ``bed.placement_height`` (largest first; a sample that cannot be placed is
    refused).
 3. Settling in still air (``flow.model = "none"``, the scene's contact and
-   drag laws, a time step of 0.05 t_c of the smallest grain) until **no
+   drag laws, velocity Verlet with a time step of 0.05 t_c of the smallest grain, one thread) until **no
    mobile grain moves faster than ``bed.rest_speed``** (default 1 mm/s),
    tested every 10 ms after ``bed.min_settle_time``; after
    ``bed.max_settle_time`` without rest the preparation fails.
@@ -158,6 +158,8 @@ def settle(scene, grains: Grains, progress: bool = True) -> tuple[Grains, float]
     tree = scene.to_dict()
     tree["flow"] = {"model": "none", "shields": 0.0}
     tree["run"]["time_step"] = 0.05
+    tree["run"]["integrator"] = "velocity-verlet"  # settling numerics are part of the sample, not of the run
+    tree["run"]["threads"] = 1
     tree["grains"]["file"] = ""
     settle_scene = load_scene(tree)
     sim = Simulation(settle_scene, grains=grains, observers=[], prepare_flow=False)

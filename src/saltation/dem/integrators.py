@@ -25,11 +25,10 @@ from typing import ClassVar
 
 
 class Integrator:
-    """Base class: ``stages`` and whether forces must exist before the first step."""
+    """Base class: ``name`` and ``stages``; forces are always evaluated once before the first step."""
 
     name: ClassVar[str] = ""
     stages: ClassVar[tuple] = ()
-    needs_initial_forces: ClassVar[bool] = False
 
     def __init_subclass__(cls, **kw):
         super().__init_subclass__(**kw)
@@ -48,7 +47,6 @@ class VelocityVerlet(Integrator):
 
     name = "velocity-verlet"
     stages = (("kick", 0.5), ("drift", 1.0), ("force",), ("kick", 0.5))
-    needs_initial_forces = True
 
 
 class PositionVerlet(Integrator):

@@ -120,6 +120,7 @@ def build_dataset(sim) -> xr.Dataset:
         "shear_velocity": sim.u_star,
         "shields": float(scene.si["flow.shields"]),
         "bed_surface_z": float(sim.z_bed),
+        "initial_flow_spinup_time_s": float(sim.spinup_time),
         "steps": int(sim.step),
         "neighbour_rebuilds": int(sim.stats[loops.ST_REBUILDS]),
         "wall_time_run_s": float(sim.timings.get("run", np.nan)),
@@ -135,7 +136,6 @@ def write_dataset(ds: xr.Dataset, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    enc = {"window": {"dtype": str}} if "window" in ds.coords else {}
     try:
         ds.to_netcdf(tmp, engine="netcdf4")
         os.replace(tmp, path)

@@ -1,6 +1,6 @@
 """Grain–grain and grain–floor contact forces (Sec. 2.2; Luding 1998).
 
-Geometry is computed once by the engine (:mod:`saltation.dem.forces`): for a
+Geometry is computed once by the engine (:func:`saltation.coupling.loops._pair`): for a
 pair (i, j) the unit normal ``n = (r_i - r_j)/|r_i - r_j|`` points from j to
 i, the overlap is ``delta = (d_i + d_j)/2 - |r_i - r_j|`` [m], its rate
 ``ddelta = -(v_i - v_j).n`` [m/s] is positive while the grains approach, and
@@ -90,7 +90,8 @@ class LinearSpringDashpot(ContactLaw):
                                   minimum=0.0)
     tangential_damping: float = param("4.4e-8 kg/s", "[mass]/[time]", "tangential viscous damping nu_t (Table 1)",
                                       minimum=0.0)
-    friction: float = param(0.5, None, "Coulomb cap mu on |ft|/fn (published code); inf removes it", minimum=0.0)
+    friction: float = param(0.5, None, "Coulomb cap |ft| <= mu max(fn, 0) (published code); inf: no cap while "
+                            "pressed together", minimum=0.0)
     clamp_attractive: bool = param(False, None, "clamp the attractive tail of the normal damping to zero")
 
     def collision_time(self, m_eff, d_eff=0.0):
@@ -107,14 +108,15 @@ class LinearSpringDashpot(ContactLaw):
     def stability_limit(self, m_eff, d_eff=0.0):
         """Central-difference limit of the damped oscillator, ``(2/w0)(sqrt(1+z^2)-z)`` [s].
 
-        ``w0 = sqrt(k/m_eff)``, ``z = nu_n/(2 m_eff w0)``; the tangential mode
-        ``2/(nu_t (1/m_eff + 10/m_eff))`` is also respected (I = m d^2/10).
+        ``w0 = sqrt(k/m_eff)``, ``z = nu_n/(2 m_eff w0)``. The tangential slip of
+        a contact relaxes at ``nu_t (1/m_eff + d_i^2/(4 I_i) + d_j^2/(4 I_j))``, which
+        for two equal grains (``I = m d^2/10``) is ``3.5 nu_t / m_eff``; its explicit
+        limit ``2 / rate`` is respected too.
         """
         w0 = math.sqrt(self.stiffness / m_eff)
         zeta = self.normal_damping / (2.0 * m_eff * w0)
         limit = (2.0 / w0) * (math.sqrt(1.0 + zeta * zeta) - zeta)
         if self.tangential_damping > 0.0:
-            # slip relaxation rate of a contact including both rotations: nu_t (1/m_eff + d^2/4 (1/I_i + 1/I_j))
-            rate = self.tangential_damping * (1.0 / m_eff) * (1.0 + 2.5 * 2.0)
+            rate = 3.5 * self.tangential_damping / m_eff
             limit = min(limit, 2.0 / rate)
         return limit

@@ -39,6 +39,27 @@ class DragLaw(Law, abc.ABC):
         """Plain-Python evaluation (the kernel's source run by the interpreter)."""
         return type(self).kernel.py_func(self.kernel_parameters(rho_f, nu), wx, wz, d)
 
+    def terminal_velocity(self, d, rho_p, rho_f, nu, g):
+        """Settling speed [m/s] in still air: the root of ``drag(v) = m g (1 - rho_f/rho_p)`` (scipy brentq).
+
+        Works for any drag law through its kernel; subclasses may override it with a closed form.
+        """
+        from scipy.optimize import brentq
+
+        weight = (rho_p - rho_f) * math.pi / 6.0 * d**3 * g
+        p = self.kernel_parameters(rho_f, nu)
+        kernel = type(self).kernel
+
+        def excess(v):
+            return kernel(p, 0.0, v, d)[1] - weight
+
+        hi = 1.0
+        while excess(hi) < 0.0:
+            hi *= 2.0
+            if hi > 1e6:
+                return math.inf
+        return brentq(excess, 0.0, hi, xtol=1e-14, rtol=1e-13)
+
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def duran2012_kernel(p, wx, wz, d):

@@ -83,15 +83,17 @@ def duran2012_mixing_kernel(p, u, l, dz, nu, u_star, steady):
 class Duran2012MixingLength(MixingLength):
     """Eq. 8 (Durán et al. 2012) from the van Driest-like wall value Eq. 13.
 
-    ``kappa`` (Table 1: 0.41) is used in the wall value and the steady
-    initial profile; ``kappa_transient`` (0.40 in the authors' published code,
-    and the value the paper's text gives with Eq. 8) in the transient march.
+    ``kappa`` (Table 1: 0.41) is used in the wall value and in the
+    particle-free profile that starts the initial flow; ``kappa_transient``
+    (0.40 in the authors' published code, and the value the paper's text
+    gives with Eq. 8) in every march of the time-dependent flow, including
+    the spin-up with the grains held fixed (Sec. 2.3).
     """
 
     name = "duran2012"
     kernel = duran2012_mixing_kernel
 
-    kappa: float = param(0.41, None, "von Karman constant of the wall value and the steady profile (Table 1)",
+    kappa: float = param(0.41, None, "von Karman constant of the wall value and the particle-free profile (Table 1)",
                          minimum=0.0, exclusive_minimum=True)
     kappa_transient: float = param(0.40, None, "von Karman constant of the transient march (published code)",
                                    minimum=0.0, exclusive_minimum=True)

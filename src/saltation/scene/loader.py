@@ -108,8 +108,9 @@ def _check_spec(path: str, raw, spec: Spec):
     kind = spec.kind
     if kind == "quantity":
         if not isinstance(raw, str):
+            example = spec.default or f"1 {si_unit(spec.dimension)}"
             raise SceneError(path, raw, f"expected {describe(spec.dimension)} as a string with units, "
-                                        f"e.g. \"{spec.default or '1 ' + 'm/s'}\"")
+                                        f"e.g. \"{example}\"")
         try:
             v = to_si(raw, spec.dimension)
         except UnitParseError:
@@ -134,8 +135,13 @@ def _check_spec(path: str, raw, spec: Spec):
             raise SceneError(path, raw, "expected a string")
         return raw
     elif kind == "choice":
-        if raw not in spec.choices:
-            raise SceneError(path, raw, f"expected one of {', '.join(spec.choices)}")
+        choices = spec.choices
+        if path == "run.integrator":  # integrators register themselves by subclassing
+            from ..dem.integrators import INTEGRATORS
+
+            choices = tuple(INTEGRATORS)
+        if raw not in choices:
+            raise SceneError(path, raw, f"expected one of {', '.join(choices)}")
         return raw
     elif kind == "timestep":
         if isinstance(raw, str):
@@ -308,6 +314,12 @@ def _resolve(user: dict[str, dict], base_dir: Path) -> Scene:
             node = node.setdefault(part, {})
         node.setdefault(parts[-1], {}).update(out)
 
+    if si["grains.density"] <= si["fluid.density"]:
+        raise SceneError("grains.density", resolved["grains"]["density"],
+                         f"expected a grain density above the fluid density ({resolved['fluid']['density']})")
+    if "flow.shields" not in si and "flow.shear_velocity" not in si:
+        si["flow.shields"] = _check_spec("flow.shields", SCHEMA["flow"]["shields"].default, SCHEMA["flow"]["shields"])
+        resolved["flow"]["shields"] = SCHEMA["flow"]["shields"].default
     # Eq. 16: Theta = rho_f u_*^2 / ((rho_p - rho_f) g d50,b)
     d50 = getattr(laws["size"], "d50", si["bed.fixed_diameter"])
     buoyant = (si["grains.density"] - si["fluid.density"]) * si["domain.gravity"] * d50
@@ -323,7 +335,4 @@ def _resolve(user: dict[str, dict], base_dir: Path) -> Scene:
     else:
         u = si["flow.shear_velocity"]
         si["flow.shields"] = (si["fluid.density"] * u * u / buoyant) if buoyant > 0 else math.nan
-    if si["grains.density"] <= si["fluid.density"]:
-        raise SceneError("grains.density", resolved["grains"]["density"],
-                         f"expected a grain density above the fluid density ({resolved['fluid']['density']})")
     return Scene(resolved, si, laws, base_dir)
