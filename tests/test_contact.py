@@ -149,3 +149,29 @@ def test_coulomb_cap_limits_tangential_force():
     law = LinearSpringDashpot(clamp_attractive=True)
     fn, _ = law.evaluate(1e-9, -10.0, 0.0, 1e-8, 1e-4)
     assert fn == 0.0
+
+
+@pytest.mark.parametrize("integrator", ["velocity-verlet", "position-verlet", "symplectic-euler"])
+def test_every_integrator_reproduces_the_binary_collision(integrator):
+    """Each registered integrator converges to the closed-form restitution (within 1 % at dt = t_c/200)."""
+    d, v = 250e-6, 1.0
+    g = grains([0.010, 0.010 + d + 2e-6], [0.05, 0.05], [d, d], vx=[v / 2, -v / 2])
+    sim = simulation(g, "run.time_step=0.005", f"run.integrator={integrator}")
+    sim.advance(int(3 / 0.005))
+    e = (sim.G[loops.VX, 1] - sim.G[loops.VX, 0]) / v
+    assert e == pytest.approx(LAW.restitution(mass(d) / 2), rel=0.01)
+
+
+def test_a_new_integrator_is_a_subclass():
+    from saltation.dem.integrators import INTEGRATORS, Integrator
+
+    class LeapfrogForceFirst(Integrator):
+        name = "test-kick-drift"
+        stages = (("force",), ("kick", 1.0), ("drift", 1.0))
+
+    assert INTEGRATORS["test-kick-drift"] is LeapfrogForceFirst
+    d, v = 250e-6, 1.0
+    g = grains([0.010, 0.010 + d + 2e-6], [0.05, 0.05], [d, d], vx=[v / 2, -v / 2])
+    sim = simulation(g, "run.time_step=0.005", "run.integrator=test-kick-drift")
+    sim.advance(600)
+    assert (sim.G[loops.VX, 1] - sim.G[loops.VX, 0]) / v == pytest.approx(LAW.restitution(mass(d) / 2), rel=0.01)
