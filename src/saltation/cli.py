@@ -50,7 +50,8 @@ def cmd_run(args):
     path = write_dataset(ds, out)
     wall = time.perf_counter() - t0
     names = list(ds["window"].values)
-    w = "steady" if "steady" in names else names[-1]
+    lengths = dict(zip(names, ds["window_length"].values))
+    w = "steady" if lengths.get("steady", 0) > 0 else ("transient" if "transient" in names else names[0])
     q = float(ds["total_flux"].sel(window=w))
     d50 = float(ds["d50_transport"].sel(window=w))
     print(f"{path}: Q_{w} = {q:.4g} m^2/s ({q * scene.si['grains.density'] * 1e3:.4g} g/m/s), "

@@ -245,6 +245,7 @@ class Simulation:
         self.observers = list(observers)
         self.timings = {}
         self._initial_forces()
+        self._check_overlaps(si["grains.overlap_limit"])
         self.z_bed = math.nan
         self.spinup_time = 0.0
         self.u_initial = None
@@ -294,6 +295,27 @@ class Simulation:
                                       self.dp, self.stats)
         if not ok:
             self._fail()
+
+    def _check_overlaps(self, limit: float):
+        """Refuse a start with an overlap above ``limit`` of the smaller diameter (it would explode)."""
+        start, nbr = self.start, self.nbl[0]
+        G = self.G
+        counts = np.diff(start)
+        if counts.sum() == 0:
+            return
+        i = np.repeat(np.arange(self.n), counts)
+        j = nbr[: start[-1]]
+        dx = G[loops.X, i] - G[loops.X, j]
+        Lx = self.sp[loops.SP_LX]
+        dx -= Lx * np.floor(dx / Lx + 0.5)
+        dist = np.hypot(dx, G[loops.Z, i] - G[loops.Z, j])
+        frac = (0.5 * (G[loops.D, i] + G[loops.D, j]) - dist) / np.minimum(G[loops.D, i], G[loops.D, j])
+        k = int(np.argmax(frac))
+        if frac[k] > limit:
+            raise SceneError("grains.overlap_limit", limit,
+                             f"grains {i[k]} and {j[k]} start overlapping by {frac[k]:.1%} of the smaller diameter "
+                             f"(at x = {G[loops.X, i[k]]:.4g} m, z = {G[loops.Z, i[k]]:.4g} m); separate them or "
+                             "let them relax by raising grains.overlap_limit")
 
     def bed_surface(self, fraction: float | None = None) -> float:
         """z_b: the highest node where Phi exceeds ``flow.initial.bed_fraction`` (Sec. 2.3) [m]."""

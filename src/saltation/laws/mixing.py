@@ -65,6 +65,10 @@ def duran2012_mixing_kernel(p, u, l, dz, nu, u_star, steady):
             l[j] = lp + kdz * (1.0 - math.exp(-math.sqrt(2.0 * c * lp)))
             continue
         L = lp + kdz
+        if c * (lp + L) > 1600.0:
+            # sqrt(...) > 40: exp(-40) ~ 4e-18, the bracket is 1 to round-off (most of the boundary layer)
+            l[j] = L
+            continue
         for _ in range(50):
             s = math.sqrt(c * (lp + L))
             e = math.exp(-s)

@@ -52,6 +52,8 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "seed": Spec("int", 1, "seed of the sample (sizes and placement): same seed, same sample", minimum=0),
         "file": Spec("str", "", "CSV (x,z,d,vx,vz,omega,fixed; SI) or bed netCDF that replaces generation"),
         "rotation": Spec("bool", True, "integrate grain rotation (Eq. 2); false compiles a path without it"),
+        "overlap_limit": Spec("float", 0.05, "largest initial overlap, as a fraction of the smaller diameter",
+                              minimum=0.0),
     },
     "grains.size": {
         "distribution": Spec("str", "lognormal-phi", "size distribution (registered name or module:Class)"),
