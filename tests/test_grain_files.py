@@ -60,7 +60,7 @@ def test_bed_command_writes_a_bed_that_runs_take(tmp_path):
                         "--set", "run.duration=2 ms", "--set", "run.progress=false", "-o", str(out)],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert "Q_steady" in r.stdout and "d50,t" in r.stdout
+    assert "Q_transient" in r.stdout and "d50,t" in r.stdout  # the steady window is empty in 2 ms
     import xarray as xr
 
     with xr.open_dataset(out) as ds:
