@@ -4,10 +4,12 @@ The generated module is the source of :mod:`saltation.coupling.loops`
 followed by a footer that rebinds the kernel names and feature flags and
 defines ``run_chunk`` from the integrator's stages. It is written to
 ``$SALTATION_CACHE/numba`` (default ``~/.cache/saltation/numba``) under a
-name that hashes everything it depends on (the kernels' source, the flags,
-the stages, the package and numba versions), so numba's on-disk cache is
-reused across processes and a changed kernel never picks up a stale
-binary. A kernel that cannot be imported by name (defined in ``__main__``
+name that hashes everything it depends on (the source of the modules that
+define the kernels, the flags, the stages, the package and numba versions),
+so numba's on-disk cache is reused across processes and a changed kernel
+never picks up a stale binary. (A kernel calling helpers from a third
+module is hashed without that module: change its own module, or clear the
+cache, when only such a helper changes.) A kernel that cannot be imported by name (defined in ``__main__``
 or inside a function) is injected into the module instead, and that module
 is compiled without the disk cache.
 """
@@ -68,11 +70,15 @@ def _kernel_ref(kernel):
 
 
 def _kernel_source(kernel) -> str:
+    """The source of the kernel's whole module (so same-module helpers count too), else of the function."""
     func = getattr(kernel, "py_func", kernel)
     try:
-        return inspect.getsource(func)
-    except (OSError, TypeError):
-        return repr(func)
+        return inspect.getsource(sys.modules[func.__module__])
+    except (OSError, TypeError, KeyError):
+        try:
+            return inspect.getsource(func)
+        except (OSError, TypeError):
+            return repr(func)
 
 
 def _stage_code(stages) -> list[str]:
