@@ -76,3 +76,25 @@ def test_same_scene_same_result():
     a.advance(3000)
     b.advance(3000)
     assert np.array_equal(a.G, b.G)
+
+
+def test_parallel_gather_matches_serial_half_list(rng):
+    """run.threads = 2 compiles the per-grain gather; it gives the serial forces to round-off and
+    conserves momentum (each pair is evaluated from both sides with the same arithmetic)."""
+    n = 80
+    d = rng.uniform(80e-6, 400e-6, n)
+    g = grains(0.005 + rng.uniform(0, 3e-3, n), 0.05 + rng.uniform(0, 3e-3, n), d, vx=rng.normal(0, 1, n),
+               vz=rng.normal(0, 1, n), omega=rng.normal(0, 1e3, n))
+    serial = simulation(g.copy(), "grains.overlap_limit=10")
+    par = simulation(g.copy(), "grains.overlap_limit=10", "run.threads=2")
+    assert par.coupler.parallel and not serial.coupler.parallel
+    for row in (loops.FX, loops.FZ, loops.TQ):
+        scale = np.abs(serial.G[row]).max()
+        assert np.allclose(par.G[row], serial.G[row], rtol=0, atol=1e-12 * scale)
+    m = par.G[loops.M, :n]
+    p0 = np.array([np.sum(m * par.G[loops.VX, :n]), np.sum(m * par.G[loops.VZ, :n])])
+    serial.advance(100)
+    par.advance(100)
+    assert np.allclose(par.G[loops.X], serial.G[loops.X], rtol=0, atol=1e-12)
+    p1 = np.array([np.sum(m * par.G[loops.VX, :n]), np.sum(m * par.G[loops.VZ, :n])])
+    assert np.allclose(p1, p0, rtol=0, atol=1e-13 * np.abs(m).max())

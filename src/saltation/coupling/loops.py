@@ -135,6 +135,8 @@ def _build_into(G, n, nm, Lx, skin, start, nbr, stats):
         cz0 = c // ncx
         cx0 = c - cz0 * ncx
         fixed_i = i >= nm
+        if FULL_LIST and fixed_i:
+            continue  # the force on a fixed grain is never used
         for dzc in range(-1, 2):
             cz = cz0 + dzc
             if cz < 0 or cz >= ncz:
