@@ -28,6 +28,8 @@ def add_arguments(p):
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="thread counts (default 1 2)")
     p.add_argument("--no-compile", action="store_true", help="skip the cold/warm compile measurement")
     p.add_argument("--json", default=None, help="also write the results as JSON here")
+    p.add_argument("--compare-user-law", action="store_true",
+                   help="also time the scene with benchmarks/user_law.py:UserDrag (a user's copy of the drag law)")
 
 
 def _machine():
@@ -66,7 +68,7 @@ def compile_times(scene_args) -> dict:
     return out
 
 
-def measure(scene, steps: int, repeats: int, threads: int) -> dict:
+def measure(scene, steps: int, repeats: int, threads: int, grains=None) -> dict:
     import numba
     import numpy as np
 
@@ -75,7 +77,7 @@ def measure(scene, steps: int, repeats: int, threads: int) -> dict:
     from .scene import load_scene
 
     scene = load_scene(scene.tree, [("run.threads", threads)])
-    sim = Simulation(scene, observers=[], progress=False)
+    sim = Simulation(scene, grains=grains, observers=[], progress=False)
     saved = {k: getattr(sim, k).copy() for k in ("G", "u", "l", "Qg", "Qz", "wtime", "start")}
     nbl0 = sim.nbl[0].copy()
     sim.advance(10)  # make sure everything is compiled
@@ -105,6 +107,21 @@ def main(args) -> int:
         info["compile"] = compile_times((args.scene, list(args.overrides)))
     rows = [measure(scene, args.steps, args.repeats, t) for t in args.threads]
     info["results"] = rows
+    if args.compare_user_law:
+        here = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                            "benchmarks")
+        sys.path.insert(0, os.getcwd())
+        sys.path.insert(0, here)
+        user = load_scene(args.scene, list(args.overrides) + ["drag.law=user_law:UserDrag"])
+        from .dem.bed import bed_for_scene
+
+        bed = bed_for_scene(scene)  # the same bed for both
+        pairs = []
+        for _ in range(3):  # interleaved, so that machine noise hits both alike
+            pairs.append((measure(scene, args.steps, args.repeats, 1, bed)["median_s"],
+                          measure(user, args.steps, args.repeats, 1, bed)["median_s"]))
+        info["user_law"] = {"builtin_median_s": statistics.median(p[0] for p in pairs),
+                            "user_median_s": statistics.median(p[1] for p in pairs)}
     m = info["machine"]
     print(f"machine: {m['cpu']}, {m['cores']} cores; python {m['python']}, numpy {m['numpy']}, numba {m['numba']}")
     print(f"scene: {info['scene']} {' '.join(args.overrides)}; {rows[0]['grains']} grains "
@@ -117,6 +134,11 @@ def main(args) -> int:
         lo, hi = r["min_s"] / r["steps"] * 1e6, r["max_s"] / r["steps"] * 1e6
         print(f"{r['threads']:>7} {r['us_per_step']:>10.1f} {r['ns_per_grain_step']:>14.1f} "
               f"{r['grain_steps_per_s']:>14.3g}   ({lo:.1f}-{hi:.1f})")
+    if "user_law" in info:
+        u = info["user_law"]
+        print(f"user drag law (benchmarks/user_law.py) vs built-in, 1 thread: "
+              f"{u['user_median_s'] / args.steps * 1e6:.1f} vs {u['builtin_median_s'] / args.steps * 1e6:.1f} us/step "
+              f"(ratio {u['user_median_s'] / u['builtin_median_s']:.3f})")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(info, fh, indent=2)

@@ -62,26 +62,32 @@ def semi_implicit_kernel(p, u, l, Fd, beta, dt, work):
     ustar = p[2]
     dz = p[3]
     n = u.shape[0] - 1
-    a = work[0]
-    b = work[1]
-    c = work[2]
-    r = work[3]
+    b = work[1]  # eliminated diagonal
+    c = work[2]  # upper diagonal
+    r = work[3]  # eliminated right-hand side
     lam = dt / (dz * dz)
+    inv_dz = 1.0 / dz
+    km = nu + l[0] * l[0] * abs(u[1] - u[0]) * inv_dz  # eddy viscosity at z_{1/2}
     for j in range(1, n + 1):
-        km = nu + l[j - 1] * l[j - 1] * abs(u[j] - u[j - 1]) / dz
+        # one fused sweep: coefficients of row j (Eq. 7 with K lagged) and forward elimination
         if j < n:
-            kp = nu + l[j] * l[j] * abs(u[j + 1] - u[j]) / dz
+            kp = nu + l[j] * l[j] * abs(u[j + 1] - u[j]) * inv_dz
         else:
             kp = 0.0
-        a[j] = -lam * km
-        c[j] = -lam * kp
-        b[j] = 1.0 + lam * (km + kp) + dt * beta[j] / rho
-        r[j] = u[j] - dt * Fd[j] / rho
-    r[n] += dt * ustar * ustar / dz
-    for j in range(2, n + 1):
-        w = a[j] / b[j - 1]
-        b[j] -= w * c[j - 1]
-        r[j] -= w * r[j - 1]
+        a = -lam * km
+        cj = -lam * kp
+        bj = 1.0 + lam * (km + kp) + dt * beta[j] / rho
+        rj = u[j] - dt * Fd[j] / rho
+        if j == n:
+            rj += dt * ustar * ustar * inv_dz
+        if j > 1:
+            w = a / b[j - 1]
+            bj -= w * c[j - 1]
+            rj -= w * r[j - 1]
+        b[j] = bj
+        c[j] = cj
+        r[j] = rj
+        km = kp
     u[n] = r[n] / b[n]
     for j in range(n - 1, 0, -1):
         u[j] = (r[j] - c[j] * u[j + 1]) / b[j]
