@@ -21,7 +21,7 @@ import numba
 import numpy as np
 from numba import prange
 
-from saltation.coupling.slabs import deposit, slab_volume
+from saltation.coupling.slabs import deposit, slab_range, slab_volume
 from saltation.laws.contact import linear_spring_dashpot_kernel as contact_kernel
 from saltation.laws.drag import duran2012_kernel as drag_kernel
 from saltation.laws.flow import semi_implicit_kernel as flow_kernel
@@ -396,12 +396,7 @@ def accumulate(G, nm, t, weight, windows, wtime, Qg, Qz, sp):
             Qg[w, i] += G[VOL, i] / di * vx * weight / Lx
             zi = G[Z, i]
             r = 0.5 * di
-            jlo = int(math.floor((zi - r) / dz + 0.5))
-            jhi = int(math.floor((zi + r) / dz + 0.5))
-            if jlo < 0:
-                jlo = 0
-            if jhi > nz:
-                jhi = nz
+            jlo, jhi = slab_range(zi, r, dz, nz)
             c = vx * weight / (Lx * di * dz)
             for j in range(jlo, jhi + 1):
                 Qz[w, i, j] += c * slab_volume(r, (j - 0.5) * dz - zi, (j + 0.5) * dz - zi)

@@ -32,6 +32,21 @@ def slab_volume(r, s_lo, s_hi):
     return math.pi * (r * r * (s_hi - s_lo) - (s_hi * s_hi * s_hi - s_lo * s_lo * s_lo) / 3.0)
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def slab_range(zi, r, dz, nz):
+    """First and last slab (clipped to ``0..nz``) that a sphere of radius ``r`` centred at ``zi`` cuts.
+
+    ``jlo > jhi`` when the sphere lies wholly outside the grid.
+    """
+    jlo = int(math.floor((zi - r) / dz + 0.5))
+    jhi = int(math.floor((zi + r) / dz + 0.5))
+    if jlo < 0:
+        jlo = 0
+    if jhi > nz:
+        jhi = nz
+    return jlo, jhi
+
+
 def slab_volumes(z_centre: float, d: float, edges) -> np.ndarray:
     """Eq. 12 for every slab between consecutive ``edges`` [m] (plain Python, for tests and plots)."""
     edges = np.asarray(edges, dtype=float)
@@ -54,13 +69,8 @@ def deposit(z, d, fdx, vol, n, Lx, dz, nz, Fx, Phi):
     for i in range(n):
         zi = z[i]
         r = 0.5 * d[i]
-        jlo = int(math.floor((zi - r) / dz + 0.5))
-        jhi = int(math.floor((zi + r) / dz + 0.5))
-        if jlo < 0:
-            jlo = 0
-        if jhi > nz:
-            jhi = nz
-        if jlo > nz or jhi < 0:
+        jlo, jhi = slab_range(zi, r, dz, nz)
+        if jlo > jhi:
             continue
         w = 1.0 / (Lx * d[i] * dz)
         share = fdx[i] / vol[i]
