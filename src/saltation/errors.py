@@ -7,6 +7,8 @@ exits with status 2 instead of showing a traceback.
 
 from __future__ import annotations
 
+import json
+
 
 class SaltationError(Exception):
     """Base class of every error the package raises on purpose."""
@@ -36,7 +38,7 @@ class SimulationError(SaltationError, RuntimeError):
 
 def _show(value) -> str:
     if isinstance(value, str):
-        return '"' + value + '"'
+        return json.dumps(value, ensure_ascii=False)
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, dict):

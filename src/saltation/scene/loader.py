@@ -92,6 +92,8 @@ def _split_sections(tree: dict) -> dict[str, dict[str, Any]]:
             if isinstance(val, dict) and path in ALL_SECTIONS:
                 out.setdefault(path, {})
                 walk(val, path)
+            elif path in ALL_SECTIONS:
+                raise SceneError(path, val, f"expected a table of keys [{path}], not a value")
             elif prefix == "":
                 raise SceneError(path, val, f"unknown section; expected one of {', '.join(ALL_SECTIONS)}")
             else:
