@@ -120,7 +120,7 @@ def test_contact_forces_are_equal_and_opposite(rng):
     x = 0.005 + rng.uniform(0, 2e-3, n)
     z = 0.05 + rng.uniform(0, 2e-3, n)
     g = grains(x, z, d, vx=rng.normal(0, 1, n), vz=rng.normal(0, 1, n), omega=rng.normal(0, 1e3, n))
-    sim = simulation(g, "grains.overlap_limit=10")  # deliberately crushed together
+    sim = simulation(g, "grains.overlap_limit=10", "run.max_overlap=10")  # crushed together
     G = sim.G
     fx, fz = G[loops.FX, :n], G[loops.FZ, :n]
     assert np.count_nonzero(fx) > n // 2  # the cluster really is in contact

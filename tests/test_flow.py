@@ -111,7 +111,7 @@ def test_wind_loses_the_momentum_the_grains_gain(seed):
     g = grains(x, z, d, vx=rng.normal(2, 2, n), vz=rng.normal(0, 1, n))
     sim = simulation(g, base=["flow.model=mixing-length", "contact.floor=false", "run.progress=false",
                               "bed.cache=false", "domain.gravity=0 m/s^2", "flow.shear_velocity=0.4 m/s",
-                              "grains.overlap_limit=10"])
+                              "grains.overlap_limit=10", "run.max_overlap=10"])
     sim.u[:] = np.linspace(0, 10, sim.nz + 1)
     sim._initial_forces()  # drag for this wind
     G = sim.G

@@ -102,6 +102,7 @@ def warm_up(module, coupler):
     sp = np.zeros(loops.NSP)
     sp[[loops.SP_DT, loops.SP_LX, loops.SP_SKIN, loops.SP_DZ, loops.SP_ZTOP]] = [1e-9, 1e-2, 1e-5, 1e-3, 2e-3]
     sp[[loops.SP_NZ, loops.SP_FLOWEVERY, loops.SP_SAMPLE, loops.SP_NU, loops.SP_PHIMAX]] = [nz, 1, 1, 1e-5, 0.9]
+    sp[[loops.SP_MAXOVERLAP, loops.SP_MAXSPEED]] = [np.inf, np.inf]
     cp = coupler.contact.parameters()
     dp = coupler.drag.kernel_parameters(1.0, 1e-5)
     fp = coupler.flow.kernel_parameters(1.0, 1e-5, 0.0, 1e-3)
@@ -109,7 +110,7 @@ def warm_up(module, coupler):
     start = np.zeros(3, np.int64)
     nbl = List()
     nbl.append(np.zeros(8, np.int64))
-    stats = np.zeros(5, np.int64)
+    stats = np.zeros(loops.NSTATS, np.int64)
     windows = np.zeros((1, 2))
     Qg = np.zeros((1, 2))
     Qz = np.zeros((1, 2, nz + 1))
@@ -157,7 +158,7 @@ class Simulation:
     """
 
     def __init__(self, scene, grains: Grains | None = None, coupler: Coupler | None = None, observers=None,
-                 prepare_flow: bool = True, progress: bool | None = None, settling: bool = False):
+                 prepare_flow: bool = True, progress: bool | None = None):
         self.scene = scene
         si = scene.si
         self.coupler = coupler or Coupler.from_scene(scene)
@@ -188,7 +189,6 @@ class Simulation:
         self.duration = si["run.duration"]
         self.total_steps = int(round(self.duration / self.dt))
         self.step = 0
-        self.settling = settling
 
         # flow grid: nodes 0..nz, dz rounded so that the grid ends at Lz
         Lz = si["domain.height"]
@@ -218,6 +218,8 @@ class Simulation:
         sp[loops.SP_USTAR] = self.u_star
         sp[loops.SP_NU] = nu
         sp[loops.SP_SAMPLE] = si["output.sample_interval"]
+        sp[loops.SP_MAXOVERLAP] = si["run.max_overlap"]
+        sp[loops.SP_MAXSPEED] = si["run.max_speed"]
         self.sp = sp
         self.cp = self.coupler.contact.parameters()
         self.dp = self.coupler.drag.kernel_parameters(rho_f, nu)
@@ -235,7 +237,7 @@ class Simulation:
         self.start = np.zeros(self.n + 1, np.int64)
         self.nbl = List()
         self.nbl.append(np.empty(max(64, 16 * self.n), np.int64))
-        self.stats = np.zeros(5, np.int64)
+        self.stats = np.zeros(loops.NSTATS, np.int64)
 
         if observers is None:
             observers = [ProfileRecorder(si["output.profile_interval"]),
@@ -371,13 +373,49 @@ class Simulation:
 
     # -- running --------------------------------------------------------------------
     def _fail(self):
+        """Raise a SimulationError that names the grain, the step, the time and the quantity."""
         st = self.stats
+        code = int(st[loops.ST_STATUS])
         i = int(st[loops.ST_GRAIN])
         step = self.step + int(st[loops.ST_STEPS])
-        raise SimulationError(
-            f"non-finite state of grain {i} at step {step} (t = {step * self.dt:.6g} s): "
-            f"x = {self.G[loops.X, i]:.4g} m, z = {self.G[loops.Z, i]:.4g} m, vx = {self.G[loops.VX, i]:.4g} m/s, "
-            f"vz = {self.G[loops.VZ, i]:.4g} m/s; try a smaller run.time_step (now {self.dt:.3g} s)")
+        G = self.G
+        where = (f"grain {i} (d = {G[loops.D, i] * 1e6:.1f} um) at step {step} (t = {step * self.dt:.6g} s), "
+                 f"x = {G[loops.X, i]:.4g} m, z = {G[loops.Z, i]:.4g} m, "
+                 f"v = ({G[loops.VX, i]:.4g}, {G[loops.VZ, i]:.4g}) m/s")
+        hint = f"try a smaller run.time_step (now {self.dt:.3g} s = {self.dt / self.t_c:.3g} t_c)"
+        if code == loops.NOT_FINITE:
+            what = f"non-finite state of {where}"
+        elif code == loops.OVERLAP:
+            j = int(st[loops.ST_OTHER])
+            what = (f"overlap beyond run.max_overlap = {self.sp[loops.SP_MAXOVERLAP]:g} of the smaller diameter "
+                    f"between {where} and grain {j} (d = {G[loops.D, j] * 1e6:.1f} um)")
+            hint = ("the grains are about to pass through each other: the contact is too soft for this impact "
+                    "(raise contact.stiffness) or the time step too long; " + hint)
+        elif code == loops.BELOW_FLOOR:
+            what = f"grain centre below the floor: {where}"
+        elif code == loops.TOO_FAST:
+            what = f"energy jump: speed above run.max_speed = {self.sp[loops.SP_MAXSPEED]:g} m/s of {where}"
+        else:  # pragma: no cover
+            what = f"status {code} at {where}"
+        saved = self._save_failure()
+        raise SimulationError(f"{what}; {hint}" + (f"; state saved to {saved}" if saved else ""))
+
+    def _save_failure(self):
+        """Write the state before the failing chunk and the failing state, for inspection."""
+        path = getattr(self, "failure_path", None)
+        if path is None:
+            return None
+        import os
+
+        try:
+            good = getattr(self, "_last_good", None) or {}
+            tmp = f"{path}.{os.getpid()}.tmp.npz"
+            np.savez(tmp, failing_G=self.G, failing_u=self.u, stats=self.stats, dt=self.dt,
+                     **{f"before_{k}": v for k, v in good.items()})
+            os.replace(tmp, path)
+            return path
+        except OSError:
+            return None
 
     def advance(self, nsteps: int):
         """Advance ``nsteps`` compiled steps (no observers)."""

@@ -32,12 +32,15 @@ X, Z, VX, VZ, OM, FX, FZ, TQ, D, INV_M, INV_I, M, FDX, XREF, ZREF, VOL = range(1
 NROWS = 16
 
 # sim parameter slots of sp
-SP_DT, SP_LX, SP_G, SP_SKIN, SP_DZ, SP_ZTOP, SP_NZ, SP_PHIMAX, SP_FLOWEVERY, SP_USTAR, SP_NU, SP_SAMPLE = range(12)
-NSP = 12
+(SP_DT, SP_LX, SP_G, SP_SKIN, SP_DZ, SP_ZTOP, SP_NZ, SP_PHIMAX, SP_FLOWEVERY, SP_USTAR, SP_NU, SP_SAMPLE,
+ SP_MAXOVERLAP, SP_MAXSPEED) = range(14)
+NSP = 14
 
 # stats slots
-ST_STATUS, ST_GRAIN, ST_REBUILDS, ST_STEPS, ST_PAIRS = range(5)
-OK, NOT_FINITE = 0, 1
+ST_STATUS, ST_GRAIN, ST_REBUILDS, ST_STEPS, ST_PAIRS, ST_OTHER = range(6)
+NSTATS = 6
+# status codes: why a chunk stopped early (the grain in ST_GRAIN, its partner in ST_OTHER)
+OK, NOT_FINITE, OVERLAP, BELOW_FLOOR, TOO_FAST = range(5)
 
 # threading: PARALLEL compiles the per-grain loops with prange and the contact loop as a
 # per-grain gather over a full neighbour list (each pair computed from both sides, no write
@@ -53,20 +56,35 @@ HAS_FLOOR = True
 
 
 @numba.njit(cache=True, error_model="numpy")
-def needs_rebuild(G, nm, Lx, half_skin, stats):
-    """True when a mobile grain moved more than skin/2 since the last list build (or is not finite)."""
+def needs_rebuild(G, nm, Lx, half_skin, vmax, stats):
+    """True when a mobile grain moved more than skin/2 since the last list build.
+
+    Also the per-step health check of every mobile grain: a non-finite
+    state, a speed above ``vmax`` (an energy jump) or, with the floor, a
+    centre below z = 0 set ``stats[ST_STATUS]`` and the grain index, and
+    the caller stops.
+    """
     lim = half_skin * half_skin
+    vmax2 = vmax * vmax
+    rebuild = False
     for i in range(nm):
         dx = G[X, i] - G[XREF, i]
         dx -= Lx * math.floor(dx / Lx + 0.5)
         dz = G[Z, i] - G[ZREF, i]
         r2 = dx * dx + dz * dz
-        if not (r2 <= lim):
-            if not (r2 == r2) or not math.isfinite(G[VX, i]) or not math.isfinite(G[VZ, i]):
-                stats[ST_STATUS] = NOT_FINITE
-                stats[ST_GRAIN] = i
+        v2 = G[VX, i] * G[VX, i] + G[VZ, i] * G[VZ, i]
+        if not (v2 <= vmax2 and r2 == r2 and G[OM, i] == G[OM, i]):
+            finite = math.isfinite(v2) and math.isfinite(r2) and math.isfinite(G[OM, i])
+            stats[ST_STATUS] = TOO_FAST if finite else NOT_FINITE
+            stats[ST_GRAIN] = i
             return True
-    return False
+        if HAS_FLOOR and G[Z, i] < 0.0:
+            stats[ST_STATUS] = BELOW_FLOOR
+            stats[ST_GRAIN] = i
+            return True
+        if r2 > lim:
+            rebuild = True
+    return rebuild
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -181,18 +199,26 @@ def build_neighbours(G, n, nm, Lx, skin, start, nbl, stats):
 
 
 @numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
-def contact_forces(G, n, start, nbr, Lx, cp):
-    """Sec. 2.2 over the Verlet list: the law gives (fn, ft), the loop applies them (Eq. 1–2)."""
+def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, stats):
+    """Sec. 2.2 over the Verlet list: the law gives (fn, ft), the loop applies them (Eq. 1–2).
+
+    An overlap above ``max_overlap`` times the smaller diameter (a grain about
+    to tunnel through another) sets ``stats`` to OVERLAP with both grains.
+    """
     if PARALLEL:
         for i in prange(n):
             sx = 0.0
             sz = 0.0
             st = 0.0
             for k in range(start[i], start[i + 1]):
-                px, pz, ft = _pair(G, i, nbr[k], Lx, cp)
+                px, pz, ft, frac = _pair(G, i, nbr[k], Lx, cp)
                 sx += px
                 sz += pz
                 st += ft
+                if frac > max_overlap:
+                    stats[ST_STATUS] = OVERLAP
+                    stats[ST_GRAIN] = i
+                    stats[ST_OTHER] = nbr[k]
             G[FX, i] += sx
             G[FZ, i] += sz
             G[TQ, i] += 0.5 * G[D, i] * st
@@ -200,9 +226,13 @@ def contact_forces(G, n, start, nbr, Lx, cp):
         for i in range(n):
             for k in range(start[i], start[i + 1]):
                 j = nbr[k]
-                px, pz, ft = _pair(G, i, j, Lx, cp)
-                if px == 0.0 and pz == 0.0 and ft == 0.0:
+                px, pz, ft, frac = _pair(G, i, j, Lx, cp)
+                if frac <= 0.0:
                     continue
+                if frac > max_overlap:
+                    stats[ST_STATUS] = OVERLAP
+                    stats[ST_GRAIN] = i
+                    stats[ST_OTHER] = j
                 G[FX, i] += px
                 G[FZ, i] += pz
                 G[FX, j] -= px
@@ -213,7 +243,8 @@ def contact_forces(G, n, start, nbr, Lx, cp):
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _pair(G, i, j, Lx, cp):
-    """Force (px, pz) on grain i from grain j and the tangential force ft; zeros when apart.
+    """Force (px, pz) on grain i from grain j, the tangential force ft and the overlap as a fraction
+    of the smaller diameter (zeros when apart).
 
     n = (r_i - r_j)/|r_i - r_j| (minimum image in x), delta = (d_i + d_j)/2 - |r_i - r_j|,
     ddelta = -(v_i - v_j).n, vt = (v_i - v_j).t + (d_i w_i + d_j w_j)/2 with t = (-n_z, n_x);
@@ -225,7 +256,7 @@ def _pair(G, i, j, Lx, cp):
     R = 0.5 * (G[D, i] + G[D, j])
     r2 = dx * dx + dz * dz
     if r2 >= R * R:
-        return 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0
     r = math.sqrt(r2)
     nx = dx / r
     nz = dz / r
@@ -240,7 +271,7 @@ def _pair(G, i, j, Lx, cp):
     m_eff = 1.0 / (G[INV_M, i] + G[INV_M, j])
     d_eff = G[D, i] * G[D, j] / (G[D, i] + G[D, j])
     fn, ft = contact_kernel(cp, delta, ddelta, vt, m_eff, d_eff)
-    return fn * nx - ft * nz, fn * nz + ft * nx, ft
+    return fn * nx - ft * nz, fn * nz + ft * nx, ft, delta / min(G[D, i], G[D, j])
 
 
 @numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
@@ -333,15 +364,15 @@ def drift(G, nm, h, Lx):
 def grain_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats):
     """All forces on the grains at the current state (list rebuilt when due). False: stop (not finite)."""
     Lx = sp[SP_LX]
-    if needs_rebuild(G, nm, Lx, 0.5 * sp[SP_SKIN], stats):
+    if needs_rebuild(G, nm, Lx, 0.5 * sp[SP_SKIN], sp[SP_MAXSPEED], stats):
         if stats[ST_STATUS] != OK:
             return False
         build_neighbours(G, n, nm, Lx, sp[SP_SKIN], start, nbl, stats)
     body_and_fluid_forces(G, n, nm, sp[SP_G], u, sp[SP_DZ], int(sp[SP_NZ]), sp[SP_ZTOP], dp)
-    contact_forces(G, n, start, nbl[0], Lx, cp)
+    contact_forces(G, n, start, nbl[0], Lx, cp, sp[SP_MAXOVERLAP], stats)
     if HAS_FLOOR:
         floor_forces(G, nm, cp)
-    return True
+    return stats[ST_STATUS] == OK
 
 
 @numba.njit(cache=True, error_model="numpy")

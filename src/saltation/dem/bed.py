@@ -160,6 +160,7 @@ def settle(scene, grains: Grains, progress: bool = True) -> tuple[Grains, float]
     tree["run"]["time_step"] = 0.05
     tree["run"]["integrator"] = "velocity-verlet"  # settling numerics are part of the sample, not of the run
     tree["run"]["threads"] = 1
+    tree["run"]["skin"] = "100 um"  # the list skin orders the force sums: fix it so that the key decides the bed
     tree["grains"]["file"] = ""
     settle_scene = load_scene(tree)
     sim = Simulation(settle_scene, grains=grains, observers=[], prepare_flow=False)

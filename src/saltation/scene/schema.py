@@ -33,8 +33,6 @@ def Q(default, dimension, doc, minimum=None, exclusive_minimum=False, maximum=No
     return Spec("quantity", default, doc, dimension, minimum, exclusive_minimum, maximum)
 
 
-INTEGRATORS = ("velocity-verlet", "position-verlet", "symplectic-euler")
-
 #: Fixed keys, by section. Law parameters are added from the law classes.
 SCHEMA: dict[str, dict[str, Spec]] = {
     "domain": {
@@ -106,9 +104,12 @@ SCHEMA: dict[str, dict[str, Spec]] = {
     "run": {
         "duration": Q("5 s", "[time]", "simulated time of the coupled run", 0.0),
         "time_step": Spec("timestep", 0.05, "a time (\"2 us\") or a fraction of the smallest contact time t_c"),
-        "integrator": Spec("choice", "velocity-verlet", "time integrator", choices=INTEGRATORS),
+        "integrator": Spec("choice", "velocity-verlet", "time integrator (any registered Integrator subclass)"),
         "skin": Q("100 um", "[length]", "Verlet-list skin", 0.0, True),
         "threads": Spec("int", 1, "numba threads (0 = all cores)", minimum=0),
+        "max_overlap": Spec("float", 1.0, "stop when an overlap exceeds this fraction of the smaller diameter",
+                            minimum=0.0, exclusive_minimum=True),
+        "max_speed": Q("50 m/s", "[length]/[time]", "stop when a grain moves faster (an energy jump)", 0.0, True),
         "progress": Spec("bool", True, "show progress on stderr"),
     },
     "output": {
