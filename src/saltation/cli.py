@@ -1,6 +1,7 @@
 """The ``saltation`` command.
 
     saltation run [SCENE] [--set KEY=VALUE ...] [-o OUT.nc]
+    saltation run --resume OUT.nc.checkpoints
     saltation scene [SCENE] [--set KEY=VALUE ...]
     saltation bed SCENE [--set ...] -o bed.nc
     saltation bench [--steps N] [--repeats R] [--threads 1 2]
@@ -38,16 +39,40 @@ def cmd_scene(args):
 
 
 def cmd_run(args):
+    import shutil
+    from pathlib import Path
+
     from .coupling.coupler import Simulation
+    from .io import checkpoint
     from .io.netcdf import write_dataset
 
-    scene = _load(args)
-    out = args.output or scene.tree["output"]["path"]
-    _check_writable(out)
     t0 = time.perf_counter()
-    sim = Simulation(scene)
-    ds = sim.run()
+    if args.resume:
+        if args.scene or args.overrides:
+            from .errors import SceneError
+
+            raise SceneError("--resume", args.resume, "expected no SCENE and no --set: the run folder holds the scene")
+        folder = Path(args.resume)
+        scene, out = checkpoint.read_run_info(folder)
+        if args.output:
+            out = Path(args.output)
+        path, state = checkpoint.newest(folder)
+        sim = Simulation(scene, resume=state)
+        sys.stderr.write(f"resuming from {path.name} (t = {sim.time:.4g} s)\n")
+    else:
+        scene = _load(args)
+        out = Path(args.output or scene.tree["output"]["path"])
+        _check_writable(out)
+        folder = out.with_name(out.name + ".checkpoints")
+        sim = Simulation(scene)
+        if scene.si["output.checkpoint_interval"] > 0:
+            checkpoint.write_run_info(folder, scene, out)
+    sim.failure_path = str(out.with_name(out.name + ".failure.npz"))
+    use_ckpt = scene.si["output.checkpoint_interval"] > 0
+    ds = sim.run(checkpoint_dir=folder if use_ckpt else None, output=out if use_ckpt else None)
     path = write_dataset(ds, out)
+    if use_ckpt and not scene.tree["output"]["keep_checkpoints"]:
+        shutil.rmtree(folder, ignore_errors=True)
     wall = time.perf_counter() - t0
     names = list(ds["window"].values)
     lengths = dict(zip(names, ds["window_length"].values))
@@ -105,6 +130,8 @@ def build_parser():
     p = sub.add_parser("run", help="run a scene (default: the paper scene) and write its netCDF result")
     _add_scene_args(p)
     p.add_argument("-o", "--output", default=None, help="output netCDF (default: output.path of the scene)")
+    p.add_argument("--resume", default=None, metavar="DIR",
+                   help="continue a killed run from the newest valid checkpoint in its folder (OUT.nc.checkpoints)")
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("scene", help="print the resolved scene with every default filled in")
     _add_scene_args(p)

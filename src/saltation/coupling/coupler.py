@@ -158,7 +158,7 @@ class Simulation:
     """
 
     def __init__(self, scene, grains: Grains | None = None, coupler: Coupler | None = None, observers=None,
-                 prepare_flow: bool = True, progress: bool | None = None):
+                 prepare_flow: bool = True, progress: bool | None = None, resume: dict | None = None):
         self.scene = scene
         si = scene.si
         self.coupler = coupler or Coupler.from_scene(scene)
@@ -168,6 +168,9 @@ class Simulation:
 
             numba.set_num_threads(self.threads)
         self.module = self.coupler.compile()
+        if resume is not None:
+            grains = Grains.from_G(resume["G"], int(resume["nm"]))
+            prepare_flow = False
         if grains is None:
             from ..dem.bed import bed_for_scene, sample_diameters
 
@@ -246,13 +249,48 @@ class Simulation:
                 observers.append(ProgressReporter())
         self.observers = list(observers)
         self.timings = {}
+        self.failure_path = None
         self._initial_forces()
-        self._check_overlaps(si["grains.overlap_limit"])
+        if resume is None:
+            self._check_overlaps(si["grains.overlap_limit"])
         self.z_bed = math.nan
         self.spinup_time = 0.0
         self.u_initial = None
         if prepare_flow and self.coupler.flow_kind > 0:
             self.initial_flow()
+        if resume is not None:
+            self.restore(resume)
+
+    # -- checkpoint state ------------------------------------------------------------
+    _STATE = ("G", "u", "l", "start", "stats", "wtime", "Qg", "Qz")
+
+    def state_arrays(self) -> dict:
+        """Everything the next step depends on, plus the records so far (see saltation.io.checkpoint)."""
+        st = {k: getattr(self, k) for k in self._STATE}
+        st["nbr"] = self.nbl[0][: self.start[-1]]
+        st["step"] = np.array(self.step)
+        st["nm"] = np.array(self.nm)
+        st["scalars"] = np.array([self.z_bed, self.spinup_time])
+        if self.u_initial is not None:
+            st["u_initial"] = self.u_initial
+        for k, ob in enumerate(self.observers):
+            for name, value in ob.get_state().items():
+                st[f"obs{k}_{name}"] = value
+        return st
+
+    def restore(self, st: dict):
+        """Put a checkpoint's state back (the arrays must match this scene's shapes)."""
+        for k in self._STATE:
+            getattr(self, k)[...] = st[k]
+        nbr = np.asarray(st["nbr"], np.int64)
+        self.nbl[0] = np.concatenate([nbr, np.empty(max(64, nbr.size // 2), np.int64)])
+        self.step = int(st["step"])
+        self.z_bed, self.spinup_time = (float(v) for v in st["scalars"])
+        self.u_initial = st.get("u_initial")
+        for k, ob in enumerate(self.observers):
+            names = [n[len(f"obs{k}_"):] for n in st if n.startswith(f"obs{k}_")]
+            if names:
+                ob.set_state({n: st[f"obs{k}_{n}"] for n in names})
 
     # -- state views ------------------------------------------------------------
     @property
@@ -426,11 +464,23 @@ class Simulation:
             self._fail()
         self.step += int(done)
 
-    def run(self, duration: float | None = None, max_chunk: int = 50_000):
-        """Run to ``duration`` [s] (default ``run.duration``); returns the output Dataset."""
+    def run(self, duration: float | None = None, max_chunk: int = 50_000, checkpoint_dir=None, output=None):
+        """Run to ``duration`` [s] (default ``run.duration``); returns the output Dataset.
+
+        With ``checkpoint_dir``, a checkpoint is written there every
+        ``output.checkpoint_interval`` of simulated time, and with ``output``
+        also the results so far (netCDF, attribute ``complete = 0``).
+        """
         if duration is not None:
             self.duration = duration
             self.total_steps = int(round(duration / self.dt))
+        interval = self.scene.si["output.checkpoint_interval"]
+        writer = None
+        if checkpoint_dir is not None and interval > 0:
+            from ..observe.observers import CheckpointWriter
+
+            writer = CheckpointWriter(interval, checkpoint_dir, output)
+            self.observers = [ob for ob in self.observers if not isinstance(ob, CheckpointWriter)] + [writer]
         t0 = _time.perf_counter()
         for ob in self.observers:
             ob.attach(self)
@@ -438,16 +488,23 @@ class Simulation:
             nxt = [ob.trigger.next_after(self.step) for ob in self.observers if ob.trigger is not None]
             nxt = [s for s in nxt if s is not None]
             target = min([self.total_steps, self.step + max_chunk] + nxt)
+            self._last_good = {"G": self.G.copy(), "u": self.u.copy(), "step": np.array(self.step)}
             self.advance(target - self.step)
             if not np.all(np.isfinite(self.u)):
-                raise SimulationError(f"non-finite wind at step {self.step} (t = {self.time:.6g} s); "
-                                      f"try a smaller run.time_step or flow.update_interval")
+                j = int(np.flatnonzero(~np.isfinite(self.u))[0])
+                saved = self._save_failure()
+                raise SimulationError(f"non-finite wind at node {j} (z = {self.z[j]:.4g} m) by step {self.step} "
+                                      f"(t = {self.time:.6g} s); try a smaller run.time_step or flow.update_interval"
+                                      + (f"; state saved to {saved}" if saved else ""))
             for ob in self.observers:
                 if ob.trigger is not None and ob.trigger.next_after(target - 1) == target:
                     ob.fire(self)
         for ob in self.observers:
             ob.finish(self)
         self.timings["run"] = _time.perf_counter() - t0
+        if writer is not None:
+            self.timings["checkpoints"] = writer.seconds
+            self.timings["checkpoint_count"] = writer.count
         from ..io.netcdf import build_dataset
 
         return build_dataset(self)

@@ -13,6 +13,7 @@ Grain files: a CSV with the header ``x,z,d,vx,vz,omega,fixed`` (SI units,
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import attrs
@@ -96,11 +97,15 @@ def read_grain_file(path: Path, key: str = "grains.file") -> Grains:
         missing = [c for c in COLUMNS if c not in header]
         if missing:
             raise SceneError(key, str(path), f"expected CSV columns {','.join(COLUMNS)}; missing {','.join(missing)}")
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # numpy warns on an empty file; refused below
+            data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     except SceneError:
         raise
     except Exception as exc:
         raise SceneError(key, str(path), f"cannot be read as CSV ({type(exc).__name__}: {exc})") from None
+    if data.size == 0:
+        raise SceneError(key, str(path), "expected at least one grain row below the header")
     if data.shape[1] != len(header):
         raise SceneError(key, str(path), f"expected {len(header)} values per row")
     cols = {h: data[:, i] for i, h in enumerate(header)}

@@ -56,8 +56,12 @@ def _attrs(name):
     return {"units": units, "long_name": long_name}
 
 
-def build_dataset(sim) -> xr.Dataset:
-    """The run's Dataset (see docs/output.md for every variable)."""
+def build_dataset(sim, complete: bool = True) -> xr.Dataset:
+    """The run's Dataset (see docs/output.md for every variable).
+
+    ``complete=False`` marks a file written during the run (at a checkpoint):
+    its attribute ``complete`` is 0 and its title says up to which time it goes.
+    """
     rec = {}
     for ob in sim.observers:
         rec.update(ob.variables(sim))
@@ -109,7 +113,9 @@ def build_dataset(sim) -> xr.Dataset:
             ds[name].attrs.update(_attrs(name))
     scene = sim.scene
     ds.attrs.update({
-        "title": "saltation run",
+        "title": "saltation run" if complete else f"saltation run (incomplete: up to t = {sim.time:.6g} s)",
+        "complete": int(bool(complete)),
+        "simulated_time_s": float(sim.time),
         "saltation_version": __version__,
         "scene": scene.to_toml(),
         "seed": int(scene.si["grains.seed"]),
@@ -125,6 +131,7 @@ def build_dataset(sim) -> xr.Dataset:
         "neighbour_rebuilds": int(sim.stats[loops.ST_REBUILDS]),
         "wall_time_run_s": float(sim.timings.get("run", np.nan)),
         "wall_time_initial_flow_s": float(sim.timings.get("initial_flow", np.nan)),
+        "wall_time_checkpoints_s": float(sim.timings.get("checkpoints", 0.0)),
         "compiled_step": getattr(sim.module, "COMPOSITION_KEY", ""),
         "conventions": "units are SI; see docs/output.md",
     })

@@ -21,9 +21,19 @@ from .triggers import Periodic
 
 class Observer:
     trigger = None
+    #: names of the list attributes that make up the observer's record (saved in checkpoints)
+    record = ()
 
     def attach(self, sim):
         """Called once when the run starts (the time step is known)."""
+
+    def get_state(self) -> dict:
+        return {name: np.array(getattr(self, name)) for name in self.record}
+
+    def set_state(self, state: dict):
+        for name in self.record:
+            setattr(self, name, list(state[name]))
+        self.restored = True
 
     def fire(self, sim):
         raise NotImplementedError
@@ -38,13 +48,18 @@ class Observer:
 class ProfileRecorder(Observer):
     """Every ``interval`` [s]: the wind ``u(z)`` [m/s], ``Phi(z)`` and the instantaneous flux [m^2/s]."""
 
+    record = ("t", "u", "phi", "q")
+
     def __init__(self, interval: float):
         self.interval = interval
+        self.t, self.u, self.phi, self.q = [], [], [], []
+        self.restored = False
 
     def attach(self, sim):
         self.trigger = Periodic.every_time(self.interval, sim.dt)
-        self.t, self.u, self.phi, self.q = [], [], [], []
-        self.fire(sim)
+        if not self.restored:
+            self.t, self.u, self.phi, self.q = [], [], [], []
+            self.fire(sim)
 
     def fire(self, sim):
         self.t.append(sim.time)
@@ -60,13 +75,18 @@ class ProfileRecorder(Observer):
 class SnapshotRecorder(Observer):
     """Every ``interval`` [s]: positions, velocities and angular velocities of every grain."""
 
+    record = ("t", "rows")
+
     def __init__(self, interval: float):
         self.interval = interval
+        self.t, self.rows = [], []
+        self.restored = False
 
     def attach(self, sim):
         self.trigger = Periodic.every_time(self.interval, sim.dt)
-        self.t, self.rows = [], []
-        self.fire(sim)
+        if not self.restored:
+            self.t, self.rows = [], []
+            self.fire(sim)
 
     def fire(self, sim):
         G = sim.G
@@ -118,3 +138,34 @@ def _hms(seconds: float) -> str:
     h, rem = divmod(seconds, 3600)
     m, s = divmod(rem, 60)
     return f"{h}h{m:02d}m{s:02d}s" if h else f"{m}m{s:02d}s"
+
+
+class CheckpointWriter(Observer):
+    """Every ``interval`` [s] of simulated time: a checkpoint, and the output so far (marked incomplete).
+
+    It fires after the other observers of the same step, so their records
+    up to that step are in the checkpoint. ``seconds`` accumulates the wall
+    time spent writing (reported in the output attributes).
+    """
+
+    def __init__(self, interval: float, folder, output=None):
+        self.interval = interval
+        self.folder = folder
+        self.output = output
+        self.seconds = 0.0
+        self.count = 0
+
+    def attach(self, sim):
+        self.trigger = Periodic.every_time(self.interval, sim.dt)
+
+    def fire(self, sim):
+        from ..io import checkpoint
+
+        t0 = _time.perf_counter()
+        checkpoint.save(sim, self.folder)
+        if self.output is not None:
+            from ..io.netcdf import build_dataset, write_dataset
+
+            write_dataset(build_dataset(sim, complete=False), self.output)
+        self.seconds += _time.perf_counter() - t0
+        self.count += 1

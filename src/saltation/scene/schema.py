@@ -107,7 +107,7 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "integrator": Spec("choice", "velocity-verlet", "time integrator (any registered Integrator subclass)"),
         "skin": Q("100 um", "[length]", "Verlet-list skin", 0.0, True),
         "threads": Spec("int", 1, "numba threads (0 = all cores)", minimum=0),
-        "max_overlap": Spec("float", 1.0, "stop when an overlap exceeds this fraction of the smaller diameter",
+        "max_overlap": Spec("float", 0.5, "stop when an overlap exceeds this fraction of the smaller diameter",
                             minimum=0.0, exclusive_minimum=True),
         "max_speed": Q("50 m/s", "[length]/[time]", "stop when a grain moves faster (an energy jump)", 0.0, True),
         "progress": Spec("bool", True, "show progress on stderr"),
@@ -118,6 +118,8 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "profile_interval": Q("10 ms", "[time]", "simulated time between wind / Phi / flux records", 0.0, True),
         "sample_interval": Spec("int", 1, "DEM steps between samples of the Eq. 14 flux accumulators",
                                 minimum=1),
+        "checkpoint_interval": Q("0.25 s", "[time]", "simulated time between checkpoints (0: none)", 0.0),
+        "keep_checkpoints": Spec("bool", False, "keep the checkpoint folder after a run that completed"),
     },
     "output.windows": {
         "transient": Spec("window", ["0 s", "end"], "averaging window of the whole run"),

@@ -1,0 +1,101 @@
+"""Checkpoints: the complete state of a run, written atomically, and exact restarts.
+
+A checkpoint holds everything the next step depends on: the grain array
+(positions, velocities, angular velocities, forces, list reference
+positions), the Verlet list itself, the wind and mixing length, the
+in-loop flux accumulators, the step counter and the observers' records. The
+run uses no random numbers after the bed is made, so there is no generator
+state to keep. A resumed run therefore continues bit for bit as the
+uninterrupted one would (same machine, same thread count).
+
+Files are ``checkpoint_<step>.npz`` in the run's checkpoint folder, written
+to a temporary name, fsync'ed and renamed; the newest one that loads is used,
+and the two newest are kept.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import SceneError
+
+KEEP = 2
+
+
+def _fsync_dir(folder: Path):
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def write_atomic(path: Path, writer):
+    """Call ``writer(file object)`` on a temporary file, fsync it, then rename it to ``path``."""
+    path = Path(path)
+    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            writer(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    _fsync_dir(path.parent)
+
+
+def save(sim, folder) -> Path:
+    """Write the state of ``sim`` as the newest checkpoint in ``folder``; prune older ones."""
+    folder = Path(folder)
+    state = sim.state_arrays()
+    path = folder / f"checkpoint_{sim.step:012d}.npz"
+    write_atomic(path, lambda fh: np.savez(fh, **state))
+    for old in sorted(folder.glob("checkpoint_*.npz"))[:-KEEP]:
+        try:
+            old.unlink()
+        except OSError:
+            pass
+    return path
+
+
+def newest(folder):
+    """(path, state dict) of the newest checkpoint in ``folder`` that loads completely."""
+    folder = Path(folder)
+    for path in sorted(folder.glob("checkpoint_*.npz"), reverse=True):
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                state = {k: z[k] for k in z.files}
+            if "step" in state and "G" in state:
+                return path, state
+        except Exception:  # a truncated or corrupt file: try the previous one
+            continue
+    raise SceneError("--resume", str(folder), "expected a run folder with at least one valid checkpoint")
+
+
+def write_run_info(folder: Path, scene, output: Path):
+    folder.mkdir(parents=True, exist_ok=True)
+    write_atomic(folder / "scene.toml", lambda fh: fh.write(scene.to_toml().encode()))
+    info = {"output": str(Path(output).resolve())}
+    write_atomic(folder / "run.json", lambda fh: fh.write(json.dumps(info).encode()))
+
+
+def read_run_info(folder: Path):
+    from ..scene import load_scene
+
+    folder = Path(folder)
+    if not (folder / "scene.toml").exists():
+        raise SceneError("--resume", str(folder), "expected a run folder (with scene.toml) written by saltation run")
+    scene = load_scene(folder / "scene.toml")
+    info = json.loads((folder / "run.json").read_text())
+    return scene, Path(info["output"])

@@ -1,0 +1,160 @@
+"""Reliability: kill-and-resume equality, determinism, blow-up diagnosis, hostile grain files."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from saltation import SceneError, SimulationError, load_scene
+from saltation.coupling import loops
+from saltation.dem.bed import prepare_bed
+from saltation.io.bedfile import write_bed
+
+from conftest import grains, simulation
+
+TINY = ('[grains]\ncount = 150\n[bed]\nfixed_count = 20\nplacement_height = "12 mm"\nmin_settle_time = "0.05 s"\n'
+        '[domain]\nlength = "5 mm"\n[flow]\nshields = 0.06\n[run]\nduration = "60 ms"\nprogress = false\n'
+        '[output]\ncheckpoint_interval = "4 ms"\nprofile_interval = "2 ms"\nsnapshot_interval = "5 ms"\n'
+        '[output.windows]\nsteady = ["20 ms", "end"]\n')
+TIMING_ATTRS = ("wall_time_run_s", "wall_time_initial_flow_s", "wall_time_checkpoints_s")
+
+
+@pytest.fixture(scope="module")
+def tiny_scene(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("tiny")
+    scene_file = folder / "tiny.toml"
+    scene_file.write_text(TINY)
+    scene = load_scene(scene_file)
+    g, info = prepare_bed(scene, progress=False)
+    write_bed(folder / "bed.nc", g, scene, info)
+    scene_file.write_text(TINY.replace("[grains]\n", '[grains]\nfile = "bed.nc"\n'))
+    return scene_file
+
+
+def saltation(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "saltation", *map(str, args)], capture_output=True, text=True, **kw)
+
+
+def assert_same_output(a, b):
+    with xr.open_dataset(a) as x, xr.open_dataset(b) as y:
+        xr.testing.assert_equal(x, y)  # every variable and coordinate, exactly
+        for k, v in x.attrs.items():
+            if k not in TIMING_ATTRS:
+                assert y.attrs[k] == v, k
+
+
+def test_determinism_same_scene_same_bits(tiny_scene, tmp_path):
+    r1 = saltation("run", tiny_scene, "-o", tmp_path / "a.nc")
+    r2 = saltation("run", tiny_scene, "-o", tmp_path / "b.nc")
+    assert r1.returncode == 0 and r2.returncode == 0, r1.stderr + r2.stderr
+    assert_same_output(tmp_path / "a.nc", tmp_path / "b.nc")
+    assert not (tmp_path / "a.nc.checkpoints").exists()  # removed after a completed run
+
+
+def test_killed_run_resumes_to_identical_results(tiny_scene, tmp_path):
+    ref = tmp_path / "ref.nc"
+    assert saltation("run", tiny_scene, "-o", ref).returncode == 0
+    out = tmp_path / "killed.nc"
+    folder = tmp_path / "killed.nc.checkpoints"
+    proc = subprocess.Popen([sys.executable, "-m", "saltation", "run", str(tiny_scene), "-o", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while not list(folder.glob("checkpoint_*.npz")) and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    time.sleep(float(np.random.default_rng().uniform(0, 0.3)))  # an arbitrary moment after a checkpoint
+    killed = proc.poll() is None
+    if killed:
+        os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    if killed:
+        # the killed run left a readable output up to its last checkpoint, marked incomplete
+        with xr.open_dataset(out) as part:
+            assert part.attrs["complete"] == 0
+            assert 0 < part.attrs["simulated_time_s"] < 0.06
+        r = saltation("run", "--resume", folder)
+        assert r.returncode == 0, r.stderr
+        assert "resuming from checkpoint_" in r.stderr
+    assert_same_output(ref, out)
+    with xr.open_dataset(out) as done:
+        assert done.attrs["complete"] == 1
+
+
+def test_resume_needs_a_run_folder(tmp_path):
+    r = saltation("run", "--resume", tmp_path)
+    assert r.returncode == 2 and "expected a run folder" in r.stderr
+
+
+def _expect_failure(g, *overrides, match):
+    with pytest.raises(SimulationError, match=match) as info:
+        sim = simulation(g, *overrides, base=["flow.model=none", "drag.law=none", "run.progress=false",
+                                              "domain.gravity=0 m/s^2", "bed.cache=false"])
+        sim.run(duration=2e-3)
+    msg = str(info.value)
+    assert "step" in msg and "t = " in msg and "try" in msg
+    return msg
+
+
+def test_blow_up_non_finite(tmp_path):
+    g = grains([0.01], [0.01], [2e-4])
+    sim = simulation(g, base=["flow.model=none", "run.progress=false"])
+    sim.failure_path = str(tmp_path / "fail.npz")
+    sim.G[loops.VX, 0] = np.nan
+    with pytest.raises(SimulationError, match="non-finite state of grain 0 .* at step 0 ") as info:
+        sim.run(duration=1e-4)
+    assert "state saved to" in str(info.value)
+    saved = np.load(tmp_path / "fail.npz")
+    assert "before_G" in saved.files and "failing_G" in saved.files
+
+
+def test_blow_up_overlap_names_both_grains():
+    d = 500e-6
+    g = grains([0.010, 0.010 + d + 1e-6], [0.05, 0.05], [d, d], vx=[10.0, -10.0])
+    msg = _expect_failure(g, match="overlap beyond run.max_overlap = 0.5 of the smaller diameter between grain 0")
+    assert "and grain 1" in msg and "raise contact.stiffness" in msg
+
+
+def test_blow_up_below_floor():
+    g = grains([0.01], [60e-6], [100e-6], vz=[-30.0])
+    _expect_failure(g, "contact.floor=true", match="grain centre below the floor: grain 0")
+
+
+def test_blow_up_energy_jump():
+    g = grains([0.01], [0.05], [100e-6], vx=[60.0])
+    _expect_failure(g, match="energy jump: speed above run.max_speed = 50 m/s of grain 0")
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 5),
+                                   st.sampled_from(["", "x", "nan", "1e-4"])), min_size=0, max_size=8),
+                max_size=6),
+       st.sampled_from(["x,z,d,vx,vz,omega,fixed", "x,z,d", "x,z,d,vx,vz,omega,fixed,extra", "", "a,b"]))
+def test_hostile_grain_files_load_or_raise_scene_error(tmp_path_factory, rows, header):
+    from saltation.dem.state import check_grains, read_grain_file
+
+    f = tmp_path_factory.mktemp("g") / "g.csv"
+    f.write_text(header + "\n" + "\n".join(",".join(str(v) for v in r) for r in rows) + "\n")
+    try:
+        g = check_grains(read_grain_file(f), 0.025)
+    except SceneError as exc:
+        assert str(exc).startswith("grains.file = ")
+        return
+    assert np.all(np.isfinite(g.x)) and np.all(g.d > 0)
+
+
+@pytest.mark.parametrize("override,fragment", [
+    ("grains.count=-3", "grains.count = -3: expected a number >= 0"),
+    ("run.time_step=0.9", "run.time_step = 0.9: expected a time step below the stability limit"),
+    ("output.path=/proc/no/such/dir/x.nc", "output.path"),
+])
+def test_cli_hostile_input_exits_2_with_one_line(override, fragment):
+    r = saltation("run", "--set", override)
+    assert r.returncode == 2
+    lines = [line for line in r.stderr.splitlines() if not line.startswith("settling")]
+    assert len(lines) == 1 and fragment in lines[0], r.stderr
