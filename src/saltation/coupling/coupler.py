@@ -250,9 +250,12 @@ class Simulation:
         self.observers = list(observers)
         self.timings = {}
         self.failure_path = None
-        self._initial_forces()
-        if resume is None:
+        ok = self.module.grain_forces(self.G, self.n, self.nm, self.start, self.nbl, self.u, self.sp, self.cp,
+                                      self.dp, self.stats)
+        if resume is None:  # a bad start is the user's input: refuse it as such before any blow-up message
             self._check_overlaps(si["grains.overlap_limit"])
+        if not ok:
+            self._fail()
         self.z_bed = math.nan
         self.spinup_time = 0.0
         self.u_initial = None
