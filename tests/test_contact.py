@@ -30,10 +30,10 @@ def energy(sim):
     return sim.kinetic_energy()
 
 
-def test_closed_forms_of_physics_md():
-    """The figures physics.md quotes for 250 um and 88 um pairs.
+def test_closed_forms_of_docs_physics():
+    """The figures docs/physics.md quotes for 250 um and 88 um pairs.
 
-    physics.md gives two significant figures; with Table 1's rounded k and nu_n the
+    docs/physics.md gives two significant figures; with Table 1's rounded k and nu_n the
     88 um restitution is 0.475 (0.48 with the unrounded Duran et al. formulas), so the
     tolerance is one unit in the last quoted figure.
     """
@@ -59,7 +59,7 @@ def _head_on(d=250e-6, v=1.0, fraction=0.005):
 
 
 def test_binary_head_on_collision_matches_closed_forms():
-    """Two 250 um grains: duration and restitution within 1 % of t_c and e_n (physics.md)."""
+    """Two 250 um grains: duration and restitution within 1 % of t_c and e_n (docs/physics.md)."""
     d = 250e-6
     v = 1.0
     sim, t, delta, vrel = _head_on(d, v)
@@ -180,3 +180,10 @@ def test_a_new_integrator_is_a_subclass():
     sim = simulation(g, "run.time_step=0.005", "run.integrator=test-kick-drift")
     sim.advance(600)
     assert (sim.G[loops.VX, 1] - sim.G[loops.VX, 0]) / v == pytest.approx(LAW.restitution(mass(d) / 2), rel=0.01)
+
+
+def test_infinite_friction_is_the_papers_pure_viscous_law():
+    law = LinearSpringDashpot(friction=float("inf"))
+    for fn_args in [(1e-7, 0.0), (1e-9, -10.0)]:  # pressed together, and in the attractive damping tail
+        fn, ft = law.evaluate(*fn_args, 3.0, 1e-8, 1e-4)
+        assert ft == pytest.approx(-4.4e-8 * 3.0)

@@ -29,7 +29,7 @@ def independent_terminal_velocity(d):
     return brentq(balance, 1e-6, 100.0, xtol=1e-14)
 
 
-def test_terminal_velocity_quoted_in_physics_md():
+def test_terminal_velocity_quoted_in_docs_physics():
     assert LAW.terminal_velocity(250e-6, RHO_P, RHO_F, NU, G) == pytest.approx(1.67, abs=0.01)
 
 

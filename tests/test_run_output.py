@@ -128,7 +128,7 @@ def test_cli_scene_prints_the_resolved_scene():
     assert r.returncode == 0
     s = load_scene(text=r.stdout)
     assert s.tree["flow"]["shields"] == 0.05
-    assert s.tree["run"]["integrator"] == "velocity-verlet"
+    assert s.tree["run"]["integrator"] == "position-verlet"
 
 
 def test_eq14_for_grains_in_uniform_motion():

@@ -59,7 +59,7 @@ def test_override_of_one_replaces_the_other(tmp_path):
     assert "shields" not in s.tree["flow"] and s.shear_velocity == pytest.approx(0.3)
 
 
-def test_eq16_shields_numbers_of_physics_md():
+def test_eq16_shields_numbers_of_docs_physics():
     """Theta = 0.01 ... 0.07 means u_* = 0.232 ... 0.615 m/s with Table 1."""
     assert load_scene(None, ["flow.shields=0.01"]).shear_velocity == pytest.approx(0.232, abs=1e-3)
     assert load_scene(None, ["flow.shields=0.07"]).shear_velocity == pytest.approx(0.615, abs=1e-3)
@@ -83,7 +83,7 @@ def test_resolved_scene_round_trips_and_fills_defaults():
     s = load_scene()
     again = load_scene(text=s.to_toml())
     assert again.tree == s.tree
-    assert s.tree["run"]["integrator"] == "velocity-verlet"
+    assert s.tree["run"]["integrator"] == "position-verlet"
     assert s.tree["flow"]["mixing_length"]["kappa"] == 0.41
 
 

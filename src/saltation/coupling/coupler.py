@@ -130,7 +130,7 @@ def threads_of(scene) -> int:
 
 
 def time_step(scene, contact, d_min: float, rho_p: float) -> tuple[float, float, float]:
-    """(dt, t_c, stability limit) [s] for the smallest grain present (Sec. 2.2, physics.md).
+    """(dt, t_c, stability limit) [s] for the smallest grain present (Sec. 2.2, docs/physics.md).
 
     ``t_c`` is the duration of a collision of two of the smallest grains
     (``m_eff = m/2``); ``run.time_step`` is a fraction of it or a time, and

@@ -62,11 +62,12 @@ def linear_spring_dashpot_kernel(p, delta, ddelta, vt, m_eff, d_eff):
     if p[4] != 0.0 and fn < 0.0:
         fn = 0.0
     ft = -p[2] * vt
-    cap = p[3] * fn if fn > 0.0 else 0.0
-    if ft > cap:
-        ft = cap
-    elif ft < -cap:
-        ft = -cap
+    if p[3] < math.inf:  # mu = inf: the paper's purely viscous tangential force, never capped
+        cap = p[3] * fn if fn > 0.0 else 0.0
+        if ft > cap:
+            ft = cap
+        elif ft < -cap:
+            ft = -cap
     return fn, ft
 
 
@@ -76,7 +77,8 @@ class LinearSpringDashpot(ContactLaw):
 
     ``fn = k delta + nu_n d(delta)/dt``; ``ft = -nu_t v_t``, capped at
     ``mu max(fn, 0)`` as in the authors' published code (``mu = 0.5``; the
-    paper states no cap, set ``friction = inf`` to remove it). The attractive
+    paper states no cap: ``friction = inf`` removes it entirely, also while the
+    normal force is attractive). The attractive
     tail of the damping term is kept (paper), or clamped to zero with
     ``clamp_attractive = true``.
     """
@@ -90,12 +92,12 @@ class LinearSpringDashpot(ContactLaw):
                                   minimum=0.0)
     tangential_damping: float = param("4.4e-8 kg/s", "[mass]/[time]", "tangential viscous damping nu_t (Table 1)",
                                       minimum=0.0)
-    friction: float = param(0.5, None, "Coulomb cap |ft| <= mu max(fn, 0) (published code); inf: no cap while "
-                            "pressed together", minimum=0.0)
+    friction: float = param(0.5, None, "Coulomb cap |ft| <= mu max(fn, 0) (published code); inf: no cap (paper)",
+                            minimum=0.0)
     clamp_attractive: bool = param(False, None, "clamp the attractive tail of the normal damping to zero")
 
     def collision_time(self, m_eff, d_eff=0.0):
-        """``t_c = pi / sqrt(k/m_eff - (nu_n/(2 m_eff))^2)`` [s] (physics.md)."""
+        """``t_c = pi / sqrt(k/m_eff - (nu_n/(2 m_eff))^2)`` [s] (docs/physics.md)."""
         w2 = self.stiffness / m_eff - (self.normal_damping / (2.0 * m_eff)) ** 2
         if w2 <= 0.0:
             return math.inf

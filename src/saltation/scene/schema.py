@@ -104,7 +104,8 @@ SCHEMA: dict[str, dict[str, Spec]] = {
     "run": {
         "duration": Q("5 s", "[time]", "simulated time of the coupled run", 0.0),
         "time_step": Spec("timestep", 0.05, "a time (\"2 us\") or a fraction of the smallest contact time t_c"),
-        "integrator": Spec("choice", "velocity-verlet", "time integrator (any registered Integrator subclass)"),
+        "integrator": Spec("choice", "position-verlet", "time integrator (any registered Integrator subclass); "
+                           "position Verlet as in the published code"),
         "skin": Q("100 um", "[length]", "Verlet-list skin", 0.0, True),
         "threads": Spec("int", 1, "numba threads (0 = all cores)", minimum=0),
         "max_overlap": Spec("float", 0.5, "stop when an overlap exceeds this fraction of the smaller diameter",
