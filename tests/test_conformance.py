@@ -28,7 +28,10 @@ def test_parameters_declare_units_and_defaults(group, name, cls):
             q = ureg.Quantity(default)
             assert math.isclose(q.to_base_units().magnitude, getattr(law, pname), rel_tol=1e-12)
     p = law.parameters()
-    assert p.dtype == np.float64 and p.shape == (len(cls.parameter_fields()),)
+    fields = cls.parameter_fields()
+    # the kernel parameters start with the declared ones, in order; a law may append derived values
+    assert p.dtype == np.float64 and p.shape[0] >= len(fields)
+    assert np.array_equal(p[: len(fields)], [float(getattr(law, f.name)) for f in fields])
 
 
 CONTACT = [c for g, n, c in LAWS if g == "contact_laws"]

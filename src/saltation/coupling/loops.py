@@ -33,8 +33,8 @@ NROWS = 16
 
 # sim parameter slots of sp
 (SP_DT, SP_LX, SP_G, SP_SKIN, SP_DZ, SP_ZTOP, SP_NZ, SP_PHIMAX, SP_FLOWEVERY, SP_USTAR, SP_NU, SP_SAMPLE,
- SP_MAXOVERLAP, SP_MAXSPEED) = range(14)
-NSP = 14
+ SP_MAXOVERLAP, SP_MAXSPEED, SP_DMIN) = range(15)
+NSP = 15
 
 # stats slots
 ST_STATUS, ST_GRAIN, ST_REBUILDS, ST_STEPS, ST_PAIRS, ST_OTHER = range(6)
@@ -42,9 +42,12 @@ NSTATS = 6
 # status codes: why a chunk stopped early (the grain in ST_GRAIN, its partner in ST_OTHER)
 OK, NOT_FINITE, OVERLAP, BELOW_FLOOR, TOO_FAST = range(5)
 
-# threading: PARALLEL compiles the per-grain loops with prange and the contact loop as a
-# per-grain gather over a full neighbour list (each pair computed from both sides, no write
-# conflicts, results independent of the thread count); serial runs use the half list.
+# threading: PARALLEL compiles the two heavy per-grain loops (contacts, fluid forces) with prange,
+# the contact loop as a per-grain gather over a full neighbour list (each pair computed from both
+# sides, no write conflicts, results independent of the thread count); serial runs use the half
+# list. The light loops (kicks, drifts, floor, flux sampling) stay serial: a parallel region costs
+# more to start than they take. For the 1600-grain paper scene on two cores this parallel step is
+# no faster than the serial one (docs/performance.md); it is there for larger scenes.
 PARALLEL = False
 FULL_LIST = PARALLEL
 
@@ -89,7 +92,8 @@ def needs_rebuild(G, nm, Lx, half_skin, vmax, stats):
 
 @numba.njit(cache=True, error_model="numpy")
 def _build_into(G, n, nm, Lx, skin, start, nbr, stats):
-    """Verlet list from a cell list: pairs (i, j > i) closer than (d_i + d_j)/2 + skin (j != i with FULL_LIST).
+    """Verlet list from a cell list: pairs closer than (d_i + d_j)/2 + skin, each listed once (under i
+    when j > i and i + j is even or j < i and i + j is odd; both ways with FULL_LIST).
 
     Fixed–fixed pairs are left out. Periodic in x (minimum image), open in z;
     cells are (max d + skin) wide, at most 4096 rows (higher grains share
@@ -168,7 +172,11 @@ def _build_into(G, n, nm, Lx, skin, start, nbr, stats):
                 cc = cz * ncx + cx
                 for q in range(count[cc], count[cc + 1]):
                     j = order[q]
-                    if (j == i if FULL_LIST else j <= i) or (fixed_i and j >= nm):
+                    if j == i or (fixed_i and j >= nm):
+                        continue
+                    # each pair once: under i when j > i and i + j is even, or j < i and i + j is odd,
+                    # so that every grain owns about half of its neighbours (balanced threads)
+                    if not FULL_LIST and (j > i) != ((i + j) % 2 == 0):
                         continue
                     dx = xi - x[j]
                     dx -= Lx * math.floor(dx / Lx + 0.5)
@@ -199,61 +207,80 @@ def build_neighbours(G, n, nm, Lx, skin, start, nbl, stats):
 
 
 @numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
-def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, stats):
+def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats):
     """Sec. 2.2 over the Verlet list: the law gives (fn, ft), the loop applies them (Eq. 1–2).
 
     An overlap above ``max_overlap`` times the smaller diameter (a grain about
-    to tunnel through another) sets ``stats`` to OVERLAP with both grains.
+    to tunnel through another) sets ``stats`` to OVERLAP with both grains;
+    ``d_min`` (the smallest diameter present) makes that a single comparison
+    for nearly every contact.
     """
+    pre = max_overlap * d_min
+    x = G[X]
+    z = G[Z]
+    vx = G[VX]
+    vz = G[VZ]
+    om = G[OM]
+    d = G[D]
+    im = G[INV_M]
+    fx = G[FX]
+    fz = G[FZ]
+    tq = G[TQ]
     if PARALLEL:
         for i in prange(n):
             sx = 0.0
             sz = 0.0
             st = 0.0
             for k in range(start[i], start[i + 1]):
-                px, pz, ft, frac = _pair(G, i, nbr[k], Lx, cp)
+                j = nbr[k]
+                px, pz, ft, delta = _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp)
                 sx += px
                 sz += pz
                 st += ft
-                if frac > max_overlap:
-                    stats[ST_STATUS] = OVERLAP
-                    stats[ST_GRAIN] = i
-                    stats[ST_OTHER] = nbr[k]
-            G[FX, i] += sx
-            G[FZ, i] += sz
-            G[TQ, i] += 0.5 * G[D, i] * st
-    else:
-        for i in range(n):
-            for k in range(start[i], start[i + 1]):
-                j = nbr[k]
-                px, pz, ft, frac = _pair(G, i, j, Lx, cp)
-                if frac <= 0.0:
-                    continue
-                if frac > max_overlap:
+                if delta > pre and delta > max_overlap * min(d[i], d[j]):
                     stats[ST_STATUS] = OVERLAP
                     stats[ST_GRAIN] = i
                     stats[ST_OTHER] = j
-                G[FX, i] += px
-                G[FZ, i] += pz
-                G[FX, j] -= px
-                G[FZ, j] -= pz
-                G[TQ, i] += 0.5 * G[D, i] * ft
-                G[TQ, j] += 0.5 * G[D, j] * ft
+            fx[i] += sx
+            fz[i] += sz
+            tq[i] += 0.5 * d[i] * st
+    else:
+        bad_i = -1
+        bad_j = -1
+        for i in range(n):
+            for k in range(start[i], start[i + 1]):
+                j = nbr[k]
+                px, pz, ft, delta = _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp)
+                if delta <= 0.0:
+                    continue
+                if delta > pre and delta > max_overlap * min(d[i], d[j]):
+                    bad_i = i
+                    bad_j = j
+                fx[i] += px
+                fz[i] += pz
+                fx[j] -= px
+                fz[j] -= pz
+                tq[i] += 0.5 * d[i] * ft
+                tq[j] += 0.5 * d[j] * ft
+        if bad_i >= 0:  # reported after the loop: no store to an int array inside it
+            stats[ST_STATUS] = OVERLAP
+            stats[ST_GRAIN] = bad_i
+            stats[ST_OTHER] = bad_j
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def _pair(G, i, j, Lx, cp):
-    """Force (px, pz) on grain i from grain j, the tangential force ft and the overlap as a fraction
-    of the smaller diameter (zeros when apart).
+def _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp):
+    """Force (px, pz) on grain i from grain j, the tangential force ft and the overlap delta [m]
+    (zeros when apart).
 
     n = (r_i - r_j)/|r_i - r_j| (minimum image in x), delta = (d_i + d_j)/2 - |r_i - r_j|,
     ddelta = -(v_i - v_j).n, vt = (v_i - v_j).t + (d_i w_i + d_j w_j)/2 with t = (-n_z, n_x);
     the force on i is fn n + ft t, on j its opposite; both get the torque d/2 ft (Eq. 2).
     """
-    dx = G[X, i] - G[X, j]
+    dx = x[i] - x[j]
     dx -= Lx * math.floor(dx / Lx + 0.5)
-    dz = G[Z, i] - G[Z, j]
-    R = 0.5 * (G[D, i] + G[D, j])
+    dz = z[i] - z[j]
+    R = 0.5 * (d[i] + d[j])
     r2 = dx * dx + dz * dz
     if r2 >= R * R:
         return 0.0, 0.0, 0.0, 0.0
@@ -261,23 +288,23 @@ def _pair(G, i, j, Lx, cp):
     nx = dx / r
     nz = dz / r
     delta = R - r
-    dvx = G[VX, i] - G[VX, j]
-    dvz = G[VZ, i] - G[VZ, j]
+    dvx = vx[i] - vx[j]
+    dvz = vz[i] - vz[j]
     ddelta = -(dvx * nx + dvz * nz)
     if HAS_ROTATION:
-        vt = -dvx * nz + dvz * nx + 0.5 * (G[D, i] * G[OM, i] + G[D, j] * G[OM, j])
+        vt = -dvx * nz + dvz * nx + 0.5 * (d[i] * om[i] + d[j] * om[j])
     else:
         vt = -dvx * nz + dvz * nx
-    m_eff = 1.0 / (G[INV_M, i] + G[INV_M, j])
-    d_eff = G[D, i] * G[D, j] / (G[D, i] + G[D, j])
+    m_eff = 1.0 / (im[i] + im[j])
+    d_eff = d[i] * d[j] / (d[i] + d[j])
     fn, ft = contact_kernel(cp, delta, ddelta, vt, m_eff, d_eff)
-    return fn * nx - ft * nz, fn * nz + ft * nx, ft, delta / min(G[D, i], G[D, j])
+    return fn * nx - ft * nz, fn * nz + ft * nx, ft, delta
 
 
-@numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
+@numba.njit(cache=True, error_model="numpy")
 def floor_forces(G, nm, cp):
     """A flat floor at z = 0 (published code): the normal part of the contact law, wall of infinite mass."""
-    for i in prange(nm):
+    for i in range(nm):
         r = 0.5 * G[D, i]
         delta = r - G[Z, i]
         if delta > 0.0:
@@ -298,29 +325,23 @@ def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
         G[FZ, i] = -G[M, i] * g_eff if i < nm else 0.0
         G[TQ, i] = 0.0
         G[FDX, i] = 0.0
-    if HAS_DRAG:
-        for i in prange(n):
+        if HAS_DRAG:
             zi = G[Z, i]
-            if FLOW_KIND == 0:
-                ui = 0.0
-            else:
-                if zi > ztop:
-                    continue
-                if zi <= 0.0:
-                    ui = 0.0
+            ui = 0.0
+            if FLOW_KIND != 0 and zi > 0.0 and zi <= ztop:
+                s = zi / dz
+                j = int(s)
+                if j >= nz:
+                    ui = u[nz]
                 else:
-                    s = zi / dz
-                    j = int(s)
-                    if j >= nz:
-                        ui = u[nz]
-                    else:
-                        w = s - j
-                        ui = (1.0 - w) * u[j] + w * u[j + 1]
-            fdx, fdz = drag_kernel(dp, ui - G[VX, i], -G[VZ, i], G[D, i])
-            G[FDX, i] = fdx
-            if i < nm:
-                G[FX, i] += fdx
-                G[FZ, i] += fdz
+                    w = s - j
+                    ui = (1.0 - w) * u[j] + w * u[j + 1]
+            if FLOW_KIND == 0 or zi <= ztop:
+                fdx, fdz = drag_kernel(dp, ui - G[VX, i], -G[VZ, i], G[D, i])
+                G[FDX, i] = fdx
+                if i < nm:
+                    G[FX, i] += fdx
+                    G[FZ, i] += fdz
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -337,20 +358,20 @@ def flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dt_flow):
     mixing_kernel(mp, u, l, dz, sp[SP_NU], sp[SP_USTAR], False)
 
 
-@numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
+@numba.njit(cache=True, error_model="numpy")
 def kick(G, nm, h):
     """``v += h F/m``, ``w += h T/I`` for the mobile grains."""
-    for i in prange(nm):
+    for i in range(nm):
         G[VX, i] += h * G[FX, i] * G[INV_M, i]
         G[VZ, i] += h * G[FZ, i] * G[INV_M, i]
         if HAS_ROTATION:
             G[OM, i] += h * G[TQ, i] * G[INV_I, i]
 
 
-@numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
+@numba.njit(cache=True, error_model="numpy")
 def drift(G, nm, h, Lx):
     """``x += h v`` for the mobile grains, wrapped into ``[0, Lx)``."""
-    for i in prange(nm):
+    for i in range(nm):
         x = G[X, i] + h * G[VX, i]
         if x >= Lx or x < 0.0:
             x -= Lx * math.floor(x / Lx)
@@ -369,7 +390,7 @@ def grain_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats):
             return False
         build_neighbours(G, n, nm, Lx, sp[SP_SKIN], start, nbl, stats)
     body_and_fluid_forces(G, n, nm, sp[SP_G], u, sp[SP_DZ], int(sp[SP_NZ]), sp[SP_ZTOP], dp)
-    contact_forces(G, n, start, nbl[0], Lx, cp, sp[SP_MAXOVERLAP], stats)
+    contact_forces(G, n, start, nbl[0], Lx, cp, sp[SP_MAXOVERLAP], sp[SP_DMIN], stats)
     if HAS_FLOOR:
         floor_forces(G, nm, cp)
     return stats[ST_STATUS] == OK
@@ -404,7 +425,7 @@ def spinup(G, n, nm, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, dt, nsteps, 
             flow_update(G, n, u, l, Fx, Phi, Fd, zero, work, sp, fp, mp, dt)
 
 
-@numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
+@numba.njit(cache=True, error_model="numpy")
 def accumulate(G, nm, t, weight, windows, wtime, Qg, Qz, sp):
     """Eq. 14 per grain and its slab-resolved profile, for every window containing ``t``.
 
@@ -421,7 +442,7 @@ def accumulate(G, nm, t, weight, windows, wtime, Qg, Qz, sp):
         if t < windows[w, 0] or t >= windows[w, 1]:
             continue
         wtime[w] += weight
-        for i in prange(nm):
+        for i in range(nm):
             vx = G[VX, i]
             di = G[D, i]
             Qg[w, i] += G[VOL, i] / di * vx * weight / Lx

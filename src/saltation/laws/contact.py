@@ -29,6 +29,7 @@ import math
 
 import attrs
 import numba
+import numpy as np
 
 from .base import Law, param
 
@@ -56,18 +57,15 @@ class ContactLaw(Law, abc.ABC):
 def linear_spring_dashpot_kernel(p, delta, ddelta, vt, m_eff, d_eff):
     """Sec. 2.2: ``fn = k delta + nu_n ddelta`` [N]; ``ft = -nu_t vt`` [N], ``|ft| <= mu max(fn, 0)``.
 
-    p = (k [kg/s^2], nu_n [kg/s], nu_t [kg/s], mu [-], clamp_attractive [0/1]).
+    p = (k [kg/s^2], nu_n [kg/s], nu_t [kg/s], mu [-], clamp_attractive [0/1], cap without
+    normal force [N]: 0, or inf when mu = inf so that the paper's viscous law is never capped).
+    Written without data-dependent branches (min/max), which the compiler turns into selects.
     """
     fn = p[0] * delta + p[1] * ddelta
-    if p[4] != 0.0 and fn < 0.0:
-        fn = 0.0
-    ft = -p[2] * vt
-    if p[3] < math.inf:  # mu = inf: the paper's purely viscous tangential force, never capped
-        cap = p[3] * fn if fn > 0.0 else 0.0
-        if ft > cap:
-            ft = cap
-        elif ft < -cap:
-            ft = -cap
+    if p[4] != 0.0:
+        fn = max(fn, 0.0)
+    cap = p[3] * fn if fn > 0.0 else p[5]
+    ft = min(max(-p[2] * vt, -cap), cap)
     return fn, ft
 
 
@@ -95,6 +93,11 @@ class LinearSpringDashpot(ContactLaw):
     friction: float = param(0.5, None, "Coulomb cap |ft| <= mu max(fn, 0) (published code); inf: no cap (paper)",
                             minimum=0.0)
     clamp_attractive: bool = param(False, None, "clamp the attractive tail of the normal damping to zero")
+
+    def parameters(self):
+        """``(k, nu_n, nu_t, mu, clamp_attractive, cap at fn <= 0)``: the last is derived from ``mu``."""
+        base = super().parameters()
+        return np.concatenate([base, [math.inf if math.isinf(self.friction) else 0.0]])
 
     def collision_time(self, m_eff, d_eff=0.0):
         """``t_c = pi / sqrt(k/m_eff - (nu_n/(2 m_eff))^2)`` [s] (docs/physics.md)."""
