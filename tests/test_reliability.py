@@ -116,7 +116,7 @@ def test_blow_up_non_finite(tmp_path):
 def test_blow_up_overlap_names_both_grains():
     d = 500e-6
     g = grains([0.010, 0.010 + d + 1e-6], [0.05, 0.05], [d, d], vx=[10.0, -10.0])
-    msg = _expect_failure(g, match="overlap beyond run.max_overlap = 0.5 of the smaller diameter between grain [01] ")
+    msg = _expect_failure(g, match="overlap beyond run.max_overlap = 0.9 of the smaller diameter between grain [01] ")
     assert ("and grain 1" in msg or "and grain 0" in msg) and "raise contact.stiffness" in msg
 
 

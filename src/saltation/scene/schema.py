@@ -108,7 +108,7 @@ SCHEMA: dict[str, dict[str, Spec]] = {
                            "position Verlet as in the published code"),
         "skin": Q("100 um", "[length]", "Verlet-list skin", 0.0, True),
         "threads": Spec("int", 1, "numba threads (0 = all cores)", minimum=0),
-        "max_overlap": Spec("float", 0.5, "stop when an overlap exceeds this fraction of the smaller diameter",
+        "max_overlap": Spec("float", 0.9, "stop when an overlap exceeds this fraction of the smaller diameter",
                             minimum=0.0, exclusive_minimum=True),
         "max_speed": Q("50 m/s", "[length]/[time]", "stop when a grain moves faster (an energy jump)", 0.0, True),
         "progress": Spec("bool", True, "show progress on stderr"),
