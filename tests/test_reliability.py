@@ -115,8 +115,9 @@ def test_blow_up_non_finite(tmp_path):
 
 def test_blow_up_overlap_names_both_grains():
     d = 500e-6
-    g = grains([0.010, 0.010 + d + 1e-6], [0.05, 0.05], [d, d], vx=[10.0, -10.0])
-    msg = _expect_failure(g, match="overlap beyond run.max_overlap = 0.9 of the smaller diameter between grain [01] ")
+    # 5 m/s head-on would overlap by ~0.7 mm > 0.9 d with Table 1's spring: the grains would pass through
+    g = grains([0.010, 0.010 + d + 1e-6], [0.05, 0.05], [d, d], vx=[2.5, -2.5])
+    msg = _expect_failure(g, "run.time_step=0.01", match="overlap beyond run.max_overlap = 0.9 of the smaller diameter between grain [01] ")
     assert ("and grain 1" in msg or "and grain 0" in msg) and "raise contact.stiffness" in msg
 
 
