@@ -159,3 +159,31 @@ def test_cli_hostile_input_exits_2_with_one_line(override, fragment):
     assert r.returncode == 2
     lines = [line for line in r.stderr.splitlines() if not line.startswith("settling")]
     assert len(lines) == 1 and fragment in lines[0], r.stderr
+
+
+def test_full_disk_fails_early_and_clearly(tmp_path, monkeypatch):
+    import shutil
+    from collections import namedtuple
+
+    from saltation.cli import _check_writable
+
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: usage(10**9, 10**9 - 10**6, 10**6))
+    with pytest.raises(SceneError, match="expected at least .* MB free for the output and its checkpoints; 1 MB"):
+        _check_writable(tmp_path / "out.nc", load_scene())
+
+
+def test_failed_write_keeps_the_previous_file(tmp_path, monkeypatch):
+    from saltation.io.checkpoint import write_atomic
+
+    target = tmp_path / "f.bin"
+    target.write_bytes(b"old")
+
+    def failing(fh):
+        fh.write(b"partial")
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(SimulationError, match="No space left on device"):
+        write_atomic(target, failing)
+    assert target.read_bytes() == b"old"
+    assert list(tmp_path.iterdir()) == [target]  # no temporary file left behind

@@ -62,7 +62,7 @@ def cmd_run(args):
     else:
         scene = _load(args)
         out = Path(args.output or scene.tree["output"]["path"])
-        _check_writable(out)
+        _check_writable(out, scene)
         folder = out.with_name(out.name + ".checkpoints")
         sim = Simulation(scene)
         if scene.si["output.checkpoint_interval"] > 0:
@@ -105,8 +105,10 @@ def cmd_bench(args):
     return bench_main(args)
 
 
-def _check_writable(path):
+def _check_writable(path, scene=None):
+    """Fail before any work when the output cannot be written: folder, permission, free space."""
     import os
+    import shutil
     from pathlib import Path
 
     from .errors import SceneError
@@ -117,8 +119,21 @@ def _check_writable(path):
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise SceneError("output.path", str(path), f"cannot create the folder ({exc.strerror})") from None
-    if not os.access(folder, os.W_OK):
-        raise SceneError("output.path", str(path), "expected a writable location")
+    probe = folder / f".saltation-write-test-{os.getpid()}"
+    try:
+        probe.write_bytes(b"0" * 4096)
+        probe.unlink()
+    except OSError as exc:
+        raise SceneError("output.path", str(path), f"expected a writable location ({exc.strerror})") from None
+    if scene is not None:
+        # the flux-profile accumulators dominate: output + two checkpoints + their temporary copy
+        si = scene.si
+        nz = int(round(si["domain.height"] / si["flow.grid_spacing"])) + 1
+        need = 4 * 8 * len(scene.tree["output"]["windows"]) * int(si["grains.count"]) * nz
+        free = shutil.disk_usage(folder).free
+        if free < need:
+            raise SceneError("output.path", str(path), f"expected at least {need / 1e6:.0f} MB free for the output "
+                                                       f"and its checkpoints; {free / 1e6:.0f} MB are free")
 
 
 def build_parser():

@@ -49,6 +49,11 @@ def write_atomic(path: Path, writer):
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
+    except OSError as exc:
+        from ..errors import SimulationError
+
+        raise SimulationError(f"cannot write {path} ({exc.strerror or exc}); the previous checkpoint, if any, "
+                              "is unchanged") from None
     finally:
         if tmp.exists():
             tmp.unlink()

@@ -146,6 +146,11 @@ def write_dataset(ds: xr.Dataset, path) -> Path:
     try:
         ds.to_netcdf(tmp, engine="netcdf4")
         os.replace(tmp, path)
+    except OSError as exc:
+        from ..errors import SimulationError
+
+        raise SimulationError(f"cannot write {path} ({exc.strerror or exc}); the previous file, if any, is "
+                              "unchanged") from None
     finally:
         if tmp.exists():
             tmp.unlink()
