@@ -1,6 +1,5 @@
 """A short coupled run end to end: bed preparation, initial flow, the netCDF output contract, the CLI."""
 
-import math
 import subprocess
 import sys
 
@@ -87,7 +86,6 @@ def test_bed_is_at_rest_cached_and_reused(small_run, monkeypatch):
     scene, sim, ds, _, cache = small_run
     key = bedmod.sample_key(scene)
     assert (cache / f"{key}.nc").exists()
-    g = bedmod.read_bed = bedmod.__dict__["read_bed"] if "read_bed" in bedmod.__dict__ else None
     from saltation.io.bedfile import read_bed
 
     g = read_bed(cache / f"{key}.nc")

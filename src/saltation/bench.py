@@ -69,9 +69,6 @@ def compile_times(scene_args) -> dict:
 
 
 def measure(scene, steps: int, repeats: int, threads: int, grains=None) -> dict:
-    import numba
-    import numpy as np
-
     from .coupling.coupler import Simulation
 
     from .scene import load_scene

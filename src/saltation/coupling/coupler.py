@@ -23,7 +23,6 @@ import attrs
 import numpy as np
 from numba.typed import List
 
-from .. import __version__
 from ..dem.integrators import INTEGRATORS
 from ..dem.state import Grains
 from ..errors import SceneError, SimulationError

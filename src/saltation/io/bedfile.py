@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +10,7 @@ import xarray as xr
 from .. import __version__
 from ..dem.state import COLUMNS, Grains
 from ..errors import SceneError
+from .atomic import replacing
 
 _UNITS = {"x": "m", "z": "m", "d": "m", "vx": "m/s", "vz": "m/s", "omega": "rad/s", "fixed": "1"}
 _NAMES = {"x": "horizontal position", "z": "height of the centre", "d": "diameter", "vx": "horizontal velocity",
@@ -24,9 +24,8 @@ def write_bed(path, grains: Grains, scene, info: dict):
                          {"units": _UNITS[c], "long_name": _NAMES[c]}) for c in COLUMNS})
     ds.attrs.update({"title": "saltation settled bed", "saltation_version": __version__, "scene": scene.to_toml(),
                      **{k: v for k, v in info.items()}})
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    ds.to_netcdf(tmp, engine="netcdf4")
-    os.replace(tmp, path)
+    with replacing(path) as tmp:
+        ds.to_netcdf(tmp, engine="netcdf4")
 
 
 def read_bed(path, key: str = "grains.file") -> Grains:

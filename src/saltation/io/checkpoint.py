@@ -16,48 +16,14 @@ and the two newest are kept.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import SceneError
+from .atomic import write_atomic
 
 KEEP = 2
-
-
-def _fsync_dir(folder: Path):
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def write_atomic(path: Path, writer):
-    """Call ``writer(file object)`` on a temporary file, fsync it, then rename it to ``path``."""
-    path = Path(path)
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as fh:
-            writer(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:
-        from ..errors import SimulationError
-
-        raise SimulationError(f"cannot write {path} ({exc.strerror or exc}); the previous checkpoint, if any, "
-                              "is unchanged") from None
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    _fsync_dir(path.parent)
 
 
 def save(sim, folder) -> Path:

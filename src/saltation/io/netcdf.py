@@ -8,7 +8,6 @@ the final name is always complete.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +16,7 @@ import xarray as xr
 from .. import __version__
 from ..coupling import loops
 from ..laws.sizes import volume_median
+from .atomic import replacing
 
 VARIABLES = {
     # name: (units, long_name)
@@ -69,7 +69,6 @@ def build_dataset(sim, complete: bool = True) -> xr.Dataset:
     nm, n = sim.nm, sim.n
     d = sim.G[loops.D]
     fixed = np.arange(n) >= nm
-    W = len(sim.window_names)
 
     def pad(a):  # per-mobile-grain -> per-grain (fixed grains: zero flux)
         out = np.zeros(a.shape[:-1] + (n,))
@@ -139,19 +138,9 @@ def build_dataset(sim, complete: bool = True) -> xr.Dataset:
 
 
 def write_dataset(ds: xr.Dataset, path) -> Path:
-    """Write atomically: a temporary file next to ``path``, then rename."""
+    """Write atomically (:func:`saltation.io.atomic.replacing`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    try:
+    with replacing(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4")
-        os.replace(tmp, path)
-    except OSError as exc:
-        from ..errors import SimulationError
-
-        raise SimulationError(f"cannot write {path} ({exc.strerror or exc}); the previous file, if any, is "
-                              "unchanged") from None
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path

@@ -28,7 +28,7 @@ import attrs
 import numba
 import numpy as np
 
-from .base import Law, param
+from .base import Law
 from .mixing import MixingLength
 
 

@@ -30,7 +30,6 @@ import tomli_w
 
 from ..errors import SceneError
 from ..laws import registry
-from ..laws.base import convert_value
 from ..units import UnitParseError, describe, si_unit, to_si
 from .schema import LAW_SECTIONS, OPEN_SECTIONS, SCHEMA, Spec
 
