@@ -360,7 +360,7 @@ def flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dt_flow):
 
 @numba.njit(cache=True, error_model="numpy")
 def kick(G, nm, h):
-    """``v += h F/m``, ``w += h T/I`` for the mobile grains."""
+    """Eq. 1–2 as a kick: ``v += h F/m`` [m/s], ``w += h T/I`` [rad/s] for the mobile grains (``h`` in s)."""
     for i in range(nm):
         G[VX, i] += h * G[FX, i] * G[INV_M, i]
         G[VZ, i] += h * G[FZ, i] * G[INV_M, i]
@@ -370,7 +370,7 @@ def kick(G, nm, h):
 
 @numba.njit(cache=True, error_model="numpy")
 def drift(G, nm, h, Lx):
-    """``x += h v`` for the mobile grains, wrapped into ``[0, Lx)``."""
+    """Eq. 1 as a drift: ``x += h v`` [m] for the mobile grains (``h`` in s), x wrapped into ``[0, Lx)`` (periodic)."""
     for i in range(nm):
         x = G[X, i] + h * G[VX, i]
         if x >= Lx or x < 0.0:
