@@ -10,8 +10,8 @@ Example
 ...                               "bed.max_settle_time=0.5 s", "bed.min_settle_time=0.01 s"])
 >>> sim = Simulation(scene)
 >>> ds = sim.run()
->>> float(ds["time"][-1]) >= 0.001 - sim.dt
-True
+>>> round(sim.time, 4), int(ds.sizes["grain"])
+(0.001, 40)
 """
 
 from __future__ import annotations

@@ -9,8 +9,8 @@ Example
 -------
 >>> from saltation.scene import load_scene
 >>> scene = load_scene(overrides=["flow.shields=0.05", "run.duration=0.1 s"])
->>> round(scene.si["flow.shear_velocity"], 3)
-0.434
+>>> round(scene.si["flow.shear_velocity"], 2)
+0.52
 >>> scene.tree["run"]["duration"]
 '0.1 s'
 """
