@@ -109,16 +109,13 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
         kernel = getattr(comp, name)
         if kernel is None:
             continue
+        ref = _kernel_ref(kernel)
         if not isinstance(kernel, numba.core.registry.CPUDispatcher) and not numba.config.DISABLE_JIT:
             warnings.warn(f"{name} {getattr(kernel, '__qualname__', kernel)!r} is not a numba.njit function; "
                           "it is compiled with numba.njit as it is (plain Python that numba cannot compile "
                           "will fail here)", stacklevel=3)
             kernel = numba.njit(kernel)
-            inject[name] = kernel
-            cacheable = False
-            footer.append(f"{name} = _INJECTED_{name}")
-            continue
-        ref = _kernel_ref(kernel)
+            ref = None
         if ref is None:
             inject[name] = kernel
             cacheable = False
@@ -184,12 +181,9 @@ def build(comp: Composition):
     modname = f"saltation_step_{key}"
     spec = importlib.util.spec_from_file_location(modname, path)
     module = importlib.util.module_from_spec(spec)
-    for name, kernel in inject.items():
-        setattr(module, f"_INJECTED_{name}", kernel)
+    # the module body reads _INJECTED_* at import time
+    module.__dict__.update({f"_INJECTED_{k}": v for k, v in inject.items()})
     sys.modules[modname] = module
-    if inject:
-        # the module body reads _INJECTED_* at import time
-        module.__dict__.update({f"_INJECTED_{k}": v for k, v in inject.items()})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", numba.NumbaWarning)
         spec.loader.exec_module(module)

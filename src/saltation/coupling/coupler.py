@@ -250,12 +250,7 @@ class Simulation:
         self.observers = list(observers)
         self.timings = {}
         self.failure_path = None
-        ok = self.module.grain_forces(self.G, self.n, self.nm, self.start, self.nbl, self.u, self.sp, self.cp,
-                                      self.dp, self.stats)
-        if resume is None:  # a bad start is the user's input: refuse it as such before any blow-up message
-            self._check_overlaps(si["grains.overlap_limit"])
-        if not ok:
-            self._fail()
+        self._initial_forces(si["grains.overlap_limit"] if resume is None else None)
         self.z_bed = math.nan
         self.spinup_time = 0.0
         self.u_initial = None
@@ -333,9 +328,13 @@ class Simulation:
                      + 0.5 * np.sum(inertia * G[loops.OM, :nm] ** 2))
 
     # -- set-up -------------------------------------------------------------------
-    def _initial_forces(self):
+    def _initial_forces(self, overlap_limit: float | None = None):
+        """Forces at the current state (the list is rebuilt); with ``overlap_limit``, refuse a bad start
+        as the user's input (SceneError) before any blow-up is diagnosed."""
         ok = self.module.grain_forces(self.G, self.n, self.nm, self.start, self.nbl, self.u, self.sp, self.cp,
                                       self.dp, self.stats)
+        if overlap_limit is not None:
+            self._check_overlaps(overlap_limit)
         if not ok:
             self._fail()
 
