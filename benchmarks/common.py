@@ -10,15 +10,15 @@ from __future__ import annotations
 import numpy as np
 
 from saltation import load_scene
-from saltation.coupling.codegen import cache_dir
-from saltation.coupling.coupler import Simulation
+from saltation.core.paths import cache_dir
+from saltation import build_simulation
 
 
 def simulation_at(state: str, overrides=(), spinup: float = 0.3, scene=None) -> Simulation:
     """A Simulation of the scene (default: the paper scene with ``overrides``) in the named state."""
     scene = scene or load_scene(None, list(overrides))
     if state == "static":
-        return Simulation(scene, observers=[], progress=False)
+        return build_simulation(scene, observers=[], progress=False)
     if state != "transport":
         raise ValueError(state)
     # the transport state depends on the physics, not on the output or speed settings
@@ -27,8 +27,8 @@ def simulation_at(state: str, overrides=(), spinup: float = 0.3, scene=None) -> 
     if path.exists():
         with np.load(path) as f:
             st = {k: f[k] for k in f.files}
-        return Simulation(scene, observers=[], progress=False, resume=st)
-    sim = Simulation(scene, observers=[], progress=False)
+        return build_simulation(scene, observers=[], progress=False, resume=st)
+    sim = build_simulation(scene, observers=[], progress=False)
     nsteps = int(round(spinup / sim.dt))
     print(f"preparing a transport state: {spinup} s of the scene ({nsteps} steps), cached in {path}", flush=True)
     done = 0

@@ -80,7 +80,7 @@ print(json.dumps({"cpu_s": times, "version": lmp.version(), "natoms": lmp.get_na
 
 
 def write_lammps_inputs(G, n, nm, Lx, rho_p, folder: Path):
-    from saltation.coupling import loops
+    from saltation.kernels import loops
 
     x, z, d = G[loops.X], G[loops.Z], G[loops.D]
     ylo, yhi = float(z.min() - d.max()), float(z.max() + 0.05)
@@ -106,11 +106,11 @@ def main(argv=None):
 
     from saltation import load_scene
     from saltation.bench import _machine
-    from saltation.coupling import loops
-    from saltation.coupling.coupler import Simulation
+    from saltation.kernels import loops
+    from saltation import build_simulation
 
     scene = load_scene(None, DEM_ONLY)
-    sim = Simulation(scene, observers=[], progress=False)
+    sim = build_simulation(scene, observers=[], progress=False)
     G0 = sim.G.copy()
     cp = sim.coupler.contact
     res = {"machine": _machine(), "steps": a.steps, "repeats": a.repeats, "grains": sim.n, "dt": sim.dt}

@@ -34,7 +34,7 @@ DEM_ONLY = ["flow.model=none", "drag.law=none"]
 def state_for(sigma, state, overrides):
     """The simulation of the paper scene at ``sigma`` with ``overrides``, in the coupled run's state."""
     from saltation import load_scene
-    from saltation.coupling.coupler import Simulation
+    from saltation import build_simulation
 
     base = [f"grains.size.sigma_phi={sigma}"]
     coupled = simulation_at(state, base)
@@ -42,7 +42,7 @@ def state_for(sigma, state, overrides):
         return coupled
     st = coupled.state_arrays()
     st = {k: v for k, v in st.items() if not k.startswith("obs")}
-    return Simulation(load_scene(None, base + overrides), observers=[], progress=False, resume=st)
+    return build_simulation(load_scene(None, base + overrides), observers=[], progress=False, resume=st)
 
 
 def main(argv=None):

@@ -71,10 +71,11 @@ def _slug(name: str) -> str:
 # ---------------------------------------------------------------- collisions
 def collisions(out: Path):
     from saltation import load_scene
-    from saltation.coupling import loops
-    from saltation.coupling.coupler import Simulation, time_step
-    from saltation.dem.bed import sample_diameters
-    from saltation.dem.state import Grains
+    from saltation.kernels import loops
+    from saltation import build_simulation
+from saltation.application.compose import checked_time_step
+    from saltation.application.bed import sample_diameters
+    from saltation.kernels.state import Grains
 
     d_all = np.sort(sample_diameters(load_scene(None, ["grains.size.sigma_phi=0.5"])))
     pairs = {"two smallest (sigma_phi = 0.5 sample)": (float(d_all[0]), float(d_all[1])),
@@ -86,11 +87,11 @@ def collisions(out: Path):
                 "bed.fixed_count=0", f"run.time_step={frac}", f"run.integrator={integ}", "run.progress=false",
                 "run.max_overlap=10", "contact.friction=inf"]
         scene = load_scene(None, base)
-        dt = time_step(scene, scene.laws["contact"], min(d1, d2), scene.si["grains.density"])[0]
+        dt = checked_time_step(scene, scene.laws["contact"], min(d1, d2))[0]
         gap = (3.0 + phase) * v * dt  # contact starts between steps 3 and 4, at a chosen phase
         g = Grains(np.array([0.010, 0.010 + 0.5 * (d1 + d2) + gap]), np.array([0.05, 0.05]),
                    np.array([d1, d2]), np.array([v / 2, -v / 2]), np.zeros(2), np.zeros(2), np.zeros(2, bool))
-        sim = Simulation(scene, grains=g, observers=[], progress=False)
+        sim = build_simulation(scene, grains=g, observers=[], progress=False)
         assert sim.dt == dt
         law = sim.coupler.contact
         m1, m2 = sim.G[loops.M, 0], sim.G[loops.M, 1]
@@ -133,7 +134,7 @@ def collisions(out: Path):
 # ---------------------------------------------------------------- runs
 def runs(out: Path, only=None):
     from saltation import load_scene
-    from saltation.coupling.coupler import Simulation
+    from saltation import build_simulation
     from saltation.io.netcdf import write_dataset
 
     out.mkdir(parents=True, exist_ok=True)
@@ -147,7 +148,7 @@ def runs(out: Path, only=None):
             continue
         scene = load_scene(None, STUDY + ov)
         t0 = time.perf_counter()
-        sim = Simulation(scene, observers=None, progress=False)
+        sim = build_simulation(scene, observers=None, progress=False)
         t1 = time.perf_counter()
         ds = sim.run()
         wall = time.perf_counter() - t0

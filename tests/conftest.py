@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from saltation import load_scene
-from saltation.coupling.coupler import Simulation
-from saltation.dem.state import Grains
+from saltation import build_simulation
+from saltation.kernels.state import Grains
 
 #: A scene with no wind, no drag, no gravity, no floor: isolated grains in vacuum.
 VACUUM = ["flow.model=none", "drag.law=none", "domain.gravity=0 m/s^2", "contact.floor=false",
@@ -32,7 +32,7 @@ def grains(x, z, d, vx=None, vz=None, omega=None, fixed=None) -> Grains:
 
 def simulation(g: Grains, *overrides, base=VACUUM, prepare_flow=False, observers=()):
     """A Simulation of explicit grains: ``base`` scene overrides (vacuum by default) plus ``overrides``."""
-    return Simulation(scene(*base, *overrides), grains=g, observers=list(observers), prepare_flow=prepare_flow,
+    return build_simulation(scene(*base, *overrides), grains=g, observers=list(observers), prepare_flow=prepare_flow,
                       progress=False)
 
 

@@ -14,8 +14,8 @@ import xarray as xr
 from saltation.campaign import load_campaign, run_campaign
 from saltation.campaign.executors import ProcessExecutor
 from saltation.campaign.runner import Log
-from saltation.coupling.codegen import cache_dir
-from saltation.errors import SceneError
+from saltation.core.paths import cache_dir
+from saltation.core.errors import SceneError
 
 MINI = Path(__file__).parent / "data" / "mini_campaign.toml"
 WALL = ("wall_time_run", "wall_time_initial_flow", "wall_time_checkpoints")
@@ -179,10 +179,10 @@ def test_rerun_does_no_work_and_redoes_a_deleted_member(proc_dir, dask_dir, mini
 
 
 def test_interrupted_member_resumes_from_its_checkpoints(proc_dir, dask_dir, mini):
-    from saltation.coupling.coupler import Simulation
+    from saltation import build_simulation
     from saltation.io import checkpoint
     from saltation.io.bedfile import read_bed
-    from saltation.io.netcdf import build_dataset, write_dataset
+    from saltation.io.netcdf import NetCDFWriter, write_dataset
 
     folder, _ = proc_dir
     m = mini.members[2]
@@ -190,10 +190,12 @@ def test_interrupted_member_resumes_from_its_checkpoints(proc_dir, dask_dir, min
     out.unlink()
     run_folder = out.with_name(out.name + ".checkpoints")
     # a run that stopped at 2.5 ms: checkpoints every 1 ms, its output so far marked incomplete
-    sim = Simulation(m.scene, grains=read_bed(folder / "beds" / f"{m.sample}.nc"), progress=False)
+    sim = build_simulation(m.scene, grains=read_bed(folder / "beds" / f"{m.sample}.nc"), progress=False)
     checkpoint.write_run_info(run_folder, m.scene, out)
-    sim.run(duration=2.5e-3, checkpoint_dir=run_folder, output=out)
-    write_dataset(build_dataset(sim, complete=False), out)
+    sim.observers.append(checkpoint.CheckpointWriter(m.scene.si["output.checkpoint_interval"], run_folder,
+                                                     NetCDFWriter(out)))
+    sim.run(duration=2.5e-3)
+    write_dataset(sim.dataset(complete=False), out)
     newest = max(run_folder.glob("checkpoint_*.npz")).name
     step = int(newest.split("_")[1].split(".")[0])
 

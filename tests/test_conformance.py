@@ -7,9 +7,9 @@ import attrs
 import numpy as np
 import pytest
 
-from saltation.laws import registry
+from saltation.scene import registry
 from saltation.laws.base import Law
-from saltation.units import ureg
+from saltation.core.units import ureg
 
 LAWS = [(group, name, cls) for group in registry.GROUPS for name, cls in registry.registered(group).items()]
 

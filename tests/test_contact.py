@@ -7,7 +7,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from saltation.coupling import loops
+from saltation.kernels import loops
 from saltation.laws.contact import LinearSpringDashpot
 
 from conftest import grains, simulation
@@ -168,7 +168,7 @@ def test_every_integrator_reproduces_the_binary_collision(integrator):
 
 
 def test_a_new_integrator_is_a_subclass():
-    from saltation.dem.integrators import INTEGRATORS, Integrator
+    from saltation.kernels.integrators import INTEGRATORS, Integrator
 
     class LeapfrogForceFirst(Integrator):
         name = "test-kick-drift"

@@ -5,9 +5,12 @@ import importlib
 
 import pytest
 
-MODULES = ["saltation", "saltation.scene.loader", "saltation.laws.base", "saltation.laws.registry",
-           "saltation.dem.integrators", "saltation.observe.triggers", "saltation.coupling.coupler",
-           "saltation.campaign"]
+MODULES = ["saltation", "saltation.scene.loader", "saltation.laws.base", "saltation.scene.registry",
+           "saltation.kernels.integrators", "saltation.observe.triggers", "saltation.engine.simulation",
+           "saltation.campaign", "saltation.core.spec", "saltation.kernels.layout", "saltation.kernels.params",
+           "saltation.kernels.state", "saltation.engine.coupler", "saltation.application.compose",
+           "saltation.application.build", "saltation.application.runs", "saltation.observe.variables",
+           "saltation.observe.observers"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -84,8 +84,8 @@ def test_every_nav_page_is_built(site, config):
 
 def test_api_reference_renders_the_docstrings(site):
     text = (site / "api" / "index.html").read_text(encoding="utf-8")
-    for name in ["saltation.scene.loader.load_scene", "saltation.coupling.coupler.Simulation",
-                 "saltation.coupling.coupler.Coupler"]:
+    for name in ["saltation.scene.loader.load_scene", "saltation.engine.simulation.Simulation",
+                 "saltation.engine.coupler.Coupler"]:
         assert f'id="{name}"' in text, f"{name} is not documented in api/index.md"
     laws = (site / "api" / "laws" / "index.html").read_text(encoding="utf-8")
     for name in ["saltation.laws.contact.ContactLaw", "saltation.laws.contact.LinearSpringDashpot",
@@ -96,7 +96,7 @@ def test_api_reference_renders_the_docstrings(site):
         assert f'id="{name}"' in laws, f"{name} is not documented in api/laws.md"
     # a docstring's own words reach the page
     assert "Linear spring with viscous normal and tangential damping" in laws
-    for page, name in [("integrators", "saltation.dem.integrators.PositionVerlet"),
+    for page, name in [("integrators", "saltation.kernels.integrators.PositionVerlet"),
                        ("observe", "saltation.observe.observers.ProfileRecorder"),
                        ("observe", "saltation.observe.triggers.Periodic"),
                        ("campaign", "saltation.campaign.spec.load_campaign")]:
@@ -136,7 +136,7 @@ def test_doctest_block_rewriting():
         from doctest_blocks import fence_doctests
     finally:
         sys.path.remove(str(ROOT / "docs" / "_ext"))
-    text = ("Load it, see :class:`~saltation.errors.SceneError`.\n\nExample\n-------\n"
+    text = ("Load it, see :class:`~saltation.core.errors.SceneError`.\n\nExample\n-------\n"
             ">>> 1 + 1\n2\n\nRun it::\n\n    run()\n")
     out = fence_doctests(text)
     assert "`SceneError`" in out and ":class:" not in out

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from saltation.coupling import loops
+from saltation.kernels import loops
 from saltation.laws.drag import Duran2012Drag
 
 from conftest import grains, simulation

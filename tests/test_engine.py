@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from saltation import SceneError
-from saltation.coupling.coupler import Coupler, Simulation
-from saltation.coupling import loops
+from saltation.application.compose import coupler_for
+from saltation import build_simulation
+from saltation.kernels import loops
 from saltation.laws.base import param
 from saltation.laws.drag import DragLaw
 
@@ -31,14 +32,14 @@ class StokesDrag(DragLaw):
 
 
 def test_parameter_sweep_does_not_recompile():
-    a = Coupler.from_scene(scene("flow.shields=0.02")).build()
-    b = Coupler.from_scene(scene("flow.shields=0.06", "contact.stiffness=5 N/m")).build()
+    a = coupler_for(scene("flow.shields=0.02")).build()
+    b = coupler_for(scene("flow.shields=0.06", "contact.stiffness=5 N/m")).build()
     assert a is b
 
 
 def test_unused_physics_is_not_compiled_in():
-    full = Coupler.from_scene(scene()).build()
-    bare = Coupler.from_scene(scene(*VACUUM, "grains.rotation=false")).build()
+    full = coupler_for(scene()).build()
+    bare = coupler_for(scene(*VACUUM, "grains.rotation=false")).build()
     assert full is not bare
     assert (full.FLOW_KIND, full.HAS_DRAG, full.HAS_ROTATION, full.HAS_FLOOR) == (2, True, True, True)
     assert (bare.FLOW_KIND, bare.HAS_DRAG, bare.HAS_ROTATION, bare.HAS_FLOOR) == (0, False, False, False)
@@ -48,10 +49,10 @@ def test_user_drag_law_by_import_path_runs_compiled_and_cached():
     s = scene(f"drag.law={__name__}:StokesDrag", "drag.factor=2.0", "flow.model=none", "contact.floor=false",
               "run.progress=false")
     assert isinstance(s.laws["drag"], StokesDrag) and s.laws["drag"].factor == 2.0
-    module = Coupler.from_scene(s).build()
+    module = coupler_for(s).build()
     assert module.CACHEABLE  # importable kernel: numba's disk cache is used
     d = 100e-6
-    sim = Simulation(s, grains=grains([0.01], [1.0], [d]), observers=[], prepare_flow=False, progress=False)
+    sim = build_simulation(s, grains=grains([0.01], [1.0], [d]), observers=[], prepare_flow=False, progress=False)
     # terminal velocity of Stokes drag x2: m g' = 2 * 3 pi rho nu d v
     m = 2700 * np.pi / 6 * d**3
     v_t = m * 9.81 * (1 - 1.225 / 2700) / (2 * 3 * np.pi * 1.225 * 1.4e-5 * d)

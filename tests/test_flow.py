@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from saltation.coupling import loops
+from saltation.kernels import loops
 from saltation.laws.flow import MixingLengthFlow, semi_implicit_kernel, shear_stress, steady_profile
 from saltation.laws.mixing import Duran2012MixingLength
 

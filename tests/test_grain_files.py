@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from saltation import SceneError, Simulation, load_scene
+from saltation import SceneError, build_simulation, load_scene
 
 HEADER = "x,z,d,vx,vz,omega,fixed\n"
 BASE = ["flow.model=none", "run.progress=false", "run.duration=1 ms"]
@@ -19,7 +19,7 @@ def test_csv_grains_are_used_as_given(tmp_path):
     rows = [(0.001 * (k + 1), 0.001, 2e-4, 0.1 * k, 0.0, 0.0, 0) for k in range(5)]
     rows += [(0.00025 * (k + 0.5), 0.0, 2.5e-4, 0, 0, 0, 1) for k in range(100)]
     f = write(tmp_path, rows)
-    sim = Simulation(load_scene(overrides=BASE + [f"grains.file={f}"]), observers=[], prepare_flow=False)
+    sim = build_simulation(load_scene(overrides=BASE + [f"grains.file={f}"]), observers=[], prepare_flow=False)
     assert sim.nm == 5 and sim.n == 105
     g = sim.grains()
     assert np.allclose(g.vx[:5], [0.0, 0.1, 0.2, 0.3, 0.4])
@@ -35,12 +35,12 @@ def test_csv_grains_are_used_as_given(tmp_path):
 def test_bad_grain_files_are_refused(tmp_path, rows, header, match):
     f = write(tmp_path, rows, header)
     with pytest.raises(SceneError, match=match):
-        Simulation(load_scene(overrides=BASE + [f"grains.file={f}"]), observers=[], prepare_flow=False)
+        build_simulation(load_scene(overrides=BASE + [f"grains.file={f}"]), observers=[], prepare_flow=False)
 
 
 def test_missing_file_is_refused(tmp_path):
     with pytest.raises(SceneError, match="grains.file = .*expected an existing grain file"):
-        Simulation(load_scene(overrides=BASE + [f"grains.file={tmp_path / 'none.csv'}"]), observers=[])
+        build_simulation(load_scene(overrides=BASE + [f"grains.file={tmp_path / 'none.csv'}"]), observers=[])
 
 
 def test_bed_command_writes_a_bed_that_runs_take(tmp_path):

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from saltation import load_scene
-from saltation.coupling import loops
-from saltation.coupling.coupler import Simulation
-from saltation.dem.bed import sample_diameters
-from saltation.errors import SceneError
+from saltation.kernels import loops
+from saltation import build_simulation
+from saltation.application.bed import sample_diameters
+from saltation.core.errors import SceneError
 from saltation.laws.contact import LinearSpringDashpot
 from saltation.laws.flow import MixingLengthFlow, semi_implicit_kernel, shear_stress, steady_profile
 from saltation.laws.mixing import Duran2012MixingLength
@@ -170,7 +170,7 @@ def test_zero_wind_leaves_the_bed_at_rest():
     the air only dragged along by their creep)."""
     sc = load_scene(None, ["flow.shields=0", "run.duration=20 ms", "run.progress=false",
                            "output.checkpoint_interval=0 s", "grains.size.sigma_phi=0.5"])
-    sim = Simulation(sc, observers=[], progress=False)
+    sim = build_simulation(sc, observers=[], progress=False)
     assert np.all(sim.u == 0)
     sim.advance(sim.total_steps)
     G = sim.G
@@ -211,7 +211,7 @@ def test_widest_sample_under_the_strongest_wind_stays_bounded():
     gravity are the only sources of grain energy; contacts only dissipate), and the grains are in transport."""
     sc = load_scene(None, ["flow.shields=0.07", "grains.size.sigma_phi=0.5", "run.duration=0.5 s",
                            "output.checkpoint_interval=0 s", "run.progress=false", "output.snapshot_interval=50 ms"])
-    sim = Simulation(sc, progress=False)
+    sim = build_simulation(sc, progress=False)
     u_max = float(sim.u.max())
     ds = sim.run()
     vx, vz = ds["grain_vx"].values, ds["grain_vz"].values
@@ -226,7 +226,7 @@ def test_a_too_deep_overlap_is_counted_instead_of_stopping_with_overlap_action_c
     spring; at 6 m/s their centres would cross and they would pass through each other): with run.overlap_action = "stop" the run ends naming both grains; with "count" it
     goes on, the grains separate (they have not passed through each other: their order is kept), momentum is
     kept, and the contact evaluations beyond the limit and the largest overlap are recorded."""
-    from saltation.errors import SimulationError
+    from saltation.core.errors import SimulationError
 
     d = 250e-6
     g = grains([0.010, 0.010 + d + 2e-7], [0.05, 0.05], [d, d], vx=[2.5, -2.5])

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba.typed import List
 
-from saltation.coupling import loops
+from saltation.kernels import loops
 
 
 def _state(rng, n, nm, Lx, H, dmin, dmax):
@@ -48,11 +48,10 @@ def _brute(G, n, nm, Lx, skin, horizon=0.0):
 def _listed(into, G, n, nm, Lx, skin, horizon=0.0):
     start = np.zeros(n + 1, np.int64)
     nbr = np.empty(8, np.int64)  # deliberately too small: the build reports the size it needs
-    stats = np.zeros(loops.NSTATS, np.int64)
-    k = into(G, n, nm, Lx, skin, start, nbr, stats, horizon)
+    k = into(G, n, nm, Lx, skin, start, nbr, horizon)
     if k > nbr.size:
         nbr = np.empty(k, np.int64)
-        assert into(G, n, nm, Lx, skin, start, nbr, stats, horizon) == k
+        assert into(G, n, nm, Lx, skin, start, nbr, horizon) == k
     assert np.allclose(G[loops.SKN], _skins(G, n, nm, skin, horizon), rtol=1e-14, atol=0)
     pairs = []
     for i in range(n):

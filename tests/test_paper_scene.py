@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from saltation import Simulation, load_scene
+from saltation import build_simulation, load_scene
 
 
 @pytest.mark.slow
 def test_paper_default_scene_transports_fine_grains():
-    ds = Simulation(load_scene(overrides=["run.progress=false"])).run()
+    ds = build_simulation(load_scene(overrides=["run.progress=false"])).run()
     q = float(ds["total_flux"].sel(window="steady"))
     assert q > 0
     # the paper's finding: transport is finer than the bed for sigma_phi = 0.5

@@ -12,9 +12,9 @@ import pytest
 
 from saltation import SceneError, load_scene
 from saltation.cli import main
-from saltation.coupling.coupler import Coupler
-from saltation.dem.integrators import INTEGRATORS, SHADOWED, Integrator
-from saltation.laws import registry
+from saltation.application.compose import coupler_for
+from saltation.kernels.integrators import INTEGRATORS, SHADOWED, Integrator
+from saltation.scene import registry
 
 from conftest import grains, simulation
 
@@ -179,10 +179,10 @@ def test_integrators_go_through_the_registry():
     impl = registry.implementations("integrators")["test-registry-kdk"]
     assert [i.cls for i in impl] == [KickDriftTwice] and impl[0].origin == f"defined in {__name__}"
     s = load_scene(overrides=["run.integrator=test-registry-kdk"])
-    assert Coupler.from_scene(s).integrator is KickDriftTwice
+    assert coupler_for(s).integrator is KickDriftTwice
     # the scene key also takes an import path, checked against the interface
-    s = load_scene(overrides=["run.integrator=saltation.dem.integrators:SymplecticEuler"])
-    assert Coupler.from_scene(s).integrator is INTEGRATORS["symplectic-euler"]
+    s = load_scene(overrides=["run.integrator=saltation.kernels.integrators:SymplecticEuler"])
+    assert coupler_for(s).integrator is INTEGRATORS["symplectic-euler"]
     with pytest.raises(SceneError, match="expected a subclass of Integrator"):
         load_scene(overrides=["run.integrator=saltation.laws.drag:Duran2012Drag"])
     with pytest.raises(SceneError) as info:
@@ -217,7 +217,7 @@ def test_a_real_distribution_registers_a_law_an_integrator_and_an_observer(tmp_p
     (tmp_path / "fakeplug_dist_mod.py").write_text(textwrap.dedent("""
         import attrs, numba
         from saltation import DragLaw
-        from saltation.dem.integrators import Integrator
+        from saltation.kernels.integrators import Integrator
         from saltation.laws.base import param
         from saltation.observe.observers import Observer
         from saltation.observe.triggers import Periodic
@@ -268,7 +268,7 @@ def test_a_real_distribution_registers_a_law_an_integrator_and_an_observer(tmp_p
     assert impl.origin == "fakeplug-dist 0.1 (entry point)" and impl.value == "fakeplug_dist_mod:ScaledNothing"
     s = load_scene(overrides=["drag.law=test-dist-drag", "drag.scale=3 km/h", "run.integrator=test-dist-euler"])
     assert s.laws["drag"].scale == pytest.approx(3 / 3.6)
-    assert Coupler.from_scene(s).integrator.__module__ == "fakeplug_dist_mod"
+    assert coupler_for(s).integrator.__module__ == "fakeplug_dist_mod"
     counter = registry.resolve("observers", "test-dist-counter", "observers")(every=25)
     sim = simulation(grains([0.01], [0.05], [250e-6], vx=[0.1]), "run.duration=3 ms", observers=[counter])
     sim.run()

@@ -13,8 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from saltation import SceneError, SimulationError, load_scene
-from saltation.coupling import loops
-from saltation.dem.bed import prepare_bed
+from saltation.kernels import loops
+from saltation.application.bed import prepare_bed
+from saltation.application.runs import failure_saver
 from saltation.io.bedfile import write_bed
 
 from conftest import grains, simulation
@@ -106,7 +107,7 @@ def _expect_failure(g, *overrides, match):
 def test_blow_up_non_finite(tmp_path):
     g = grains([0.01], [0.01], [2e-4])
     sim = simulation(g, base=["flow.model=none", "run.progress=false"])
-    sim.failure_path = str(tmp_path / "fail.npz")
+    sim.on_failure = failure_saver(tmp_path / "fail.npz")
     sim.G[loops.VX, 0] = np.nan
     with pytest.raises(SimulationError, match="non-finite state of grain 0 .* at step 0 ") as info:
         sim.run(duration=1e-4)
@@ -139,7 +140,7 @@ def test_blow_up_energy_jump():
                 max_size=6),
        st.sampled_from(["x,z,d,vx,vz,omega,fixed", "x,z,d", "x,z,d,vx,vz,omega,fixed,extra", "", "a,b"]))
 def test_hostile_grain_files_load_or_raise_scene_error(tmp_path_factory, rows, header):
-    from saltation.dem.state import check_grains, read_grain_file
+    from saltation.io.grainfile import check_grains, read_grain_file
 
     f = tmp_path_factory.mktemp("g") / "g.csv"
     f.write_text(header + "\n" + "\n".join(",".join(str(v) for v in r) for r in rows) + "\n")
@@ -176,7 +177,7 @@ def test_full_disk_fails_early_and_clearly(tmp_path, monkeypatch):
 
 
 def test_failed_write_keeps_the_previous_file(tmp_path, monkeypatch):
-    from saltation.io.checkpoint import write_atomic
+    from saltation.core.atomic import write_atomic
 
     target = tmp_path / "f.bin"
     target.write_bytes(b"old")

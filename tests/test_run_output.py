@@ -8,9 +8,9 @@ import pytest
 import xarray as xr
 
 from saltation import load_scene
-from saltation.coupling.coupler import Simulation
-from saltation.coupling import loops
-from saltation.dem import bed as bedmod
+from saltation import build_simulation
+from saltation.kernels import loops
+from saltation.application import bed as bedmod
 from saltation.io.netcdf import VARIABLES, write_dataset
 
 #: a small but complete scene: 120 mobile + 20 fixed grains over 5 mm, strong wind, 20 ms
@@ -31,7 +31,7 @@ def small_run(tmp_path_factory):
     bedmod.cache_paths = lambda key: (cache / "pkg" / f"{key}.nc", cache / f"{key}.nc")
     try:
         scene = load_scene(overrides=SMALL)
-        sim = Simulation(scene)
+        sim = build_simulation(scene)
         ds = sim.run()
         path = write_dataset(ds, tmp_path_factory.mktemp("out") / "run.nc")
         yield scene, sim, ds, path, cache
@@ -138,7 +138,7 @@ def test_eq14_for_grains_in_uniform_motion():
     g = grains([0.002, 0.010, 0.020], [0.01, 0.02, 0.03], d, vx=u)
     scene = load_scene(overrides=VACUUM + ["run.duration=2 ms", 'output.windows.steady=["1 ms", "end"]',
                                            'output.windows.middle=["0.5 ms", "1.5 ms"]'])
-    sim = Simulation(scene, grains=g, observers=[], prepare_flow=False)
+    sim = build_simulation(scene, grains=g, observers=[], prepare_flow=False)
     ds = sim.run()
     expect = np.pi / 6 * d**3 * u / (d * 0.025)
     for w in ("transient", "steady", "middle"):
@@ -152,7 +152,7 @@ def test_initial_flow_is_steady_for_the_coupled_scheme_with_grains_held(small_ru
     """Sec. 2.3: the starting wind is the steady state of Eq. 6 over the bed held fixed. Running the
     coupled compiled step with every grain immobilised must leave it (and the stress profile) unchanged."""
     scene, *_ = small_run
-    sim = Simulation(scene, observers=[], progress=False)
+    sim = build_simulation(scene, observers=[], progress=False)
     u0 = sim.u.copy()
     assert np.all(sim.beta == 0)
     sim.G[loops.INV_M] = 0.0

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from saltation import load_scene
-from saltation.dem.bed import sample_diameters, unsettled_sample
+from saltation.application.bed import sample_diameters, unsettled_sample
 from saltation.laws.sizes import LogNormalPhi, phi_of, volume_median
 
 

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from saltation.coupling.slabs import deposit, slab_volume, slab_volumes
+from saltation.kernels.slabs import deposit, slab_volume, slab_volumes
 
 diam = st.floats(1e-5, 2e-3)
 centre = st.floats(-5e-3, 5e-3)

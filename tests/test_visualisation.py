@@ -15,7 +15,7 @@ from PIL import Image
 
 from saltation import load_scene
 from saltation.cli import main
-from saltation.dem import bed as bedmod
+from saltation.application import bed as bedmod
 from saltation.io.vtk import POINT_DATA, read_collection
 from saltation.viz.plots import FIGURES
 

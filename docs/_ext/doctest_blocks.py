@@ -8,7 +8,7 @@ with dashes a page heading. This extension, for the rendered text only (never th
 - turns a paragraph that ends in ``::`` (the reST marker of the indented literal block after it,
   which Markdown already shows as code) into one that ends in ``:``;
 - turns a title underlined with dashes (``Example`` / ``-------``) into a bold line;
-- turns a reST role (``:class:`~saltation.errors.SceneError` ``) into inline code (``SceneError``).
+- turns a reST role (``:class:`~saltation.core.errors.SceneError` ``) into inline code (``SceneError``).
 """
 
 from __future__ import annotations

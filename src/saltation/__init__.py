@@ -7,19 +7,28 @@ turbulent boundary layer. The public API:
 >>> scene = saltation.load_scene(overrides=["run.duration=0.01 s"])
 >>> scene.tree["grains"]["size"]["sigma_phi"]
 0.5
+
+A scene runs in one call, ``saltation.run_scene(scene)`` (the output
+Dataset), or in two, ``sim = saltation.build_simulation(scene)`` then
+``sim.run()``; ``saltation.application.runs.run_to_file`` writes the netCDF
+with checkpoints, as ``saltation run`` does. The engine itself,
+``Simulation(coupler, grains, settings, observers)``, knows no scene.
 """
 
-__version__ = "0.1.0"
+from .core.version import __version__
+from .core.errors import SaltationError, SceneError, SimulationError
+from .scene import Scene, load_scene
+from .engine.coupler import Coupler
+from .engine.simulation import RunSettings, Simulation
+from .kernels.state import Grains
+from .laws.contact import ContactLaw
+from .laws.drag import DragLaw
+from .laws.flow import FlowModel
+from .laws.mixing import MixingLength
+from .laws.sizes import SizeDistribution
+from .observe.observers import Observer
+from .application.build import build_simulation, run_scene
 
-from .errors import SaltationError, SceneError, SimulationError  # noqa: E402
-from .scene import Scene, load_scene  # noqa: E402
-from .coupling.coupler import Coupler, Simulation  # noqa: E402
-from .dem.state import Grains  # noqa: E402
-from .laws.contact import ContactLaw  # noqa: E402
-from .laws.drag import DragLaw  # noqa: E402
-from .laws.flow import FlowModel  # noqa: E402
-from .laws.mixing import MixingLength  # noqa: E402
-from .laws.sizes import SizeDistribution  # noqa: E402
-
-__all__ = ["__version__", "load_scene", "Scene", "Simulation", "Coupler", "Grains", "ContactLaw", "DragLaw",
-           "FlowModel", "MixingLength", "SizeDistribution", "SaltationError", "SceneError", "SimulationError"]
+__all__ = ["__version__", "load_scene", "Scene", "build_simulation", "run_scene", "Simulation", "RunSettings",
+           "Coupler", "Grains", "Observer", "ContactLaw", "DragLaw", "FlowModel", "MixingLength",
+           "SizeDistribution", "SaltationError", "SceneError", "SimulationError"]

@@ -19,6 +19,11 @@ import sys
 import tempfile
 import time
 
+from .application.bed import bed_for_scene
+from .application.build import build_simulation
+from .kernels.layout import Z, ZREF
+from .scene import load_scene
+
 
 def add_arguments(p):
     p.add_argument("scene", nargs="?", default=None, help="scene TOML file (default: the paper scene)")
@@ -52,8 +57,8 @@ def _machine():
 def compile_times(scene_args) -> dict:
     """Cold and warm build+first-call time of the compiled step, each in a fresh process."""
     code = ("import time, sys; t=time.perf_counter(); from saltation import load_scene;"
-            "from saltation.coupling.coupler import Coupler;"
-            f"s=load_scene({scene_args[0]!r}, {scene_args[1]!r}); m=Coupler.from_scene(s).compile();"
+            "from saltation.application.compose import coupler_for;"
+            f"s=load_scene({scene_args[0]!r}, {scene_args[1]!r}); m=coupler_for(s).compile();"
             "import numpy as np; print(time.perf_counter()-t)")
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -71,20 +76,13 @@ def compile_times(scene_args) -> dict:
 def timed_steps(sim, steps: int, repeats: int, force_rebuild: bool = False) -> list[float]:
     """Wall seconds of ``steps`` compiled steps, ``repeats`` times, each from the simulation's current state
     (restored before every repeat; ``force_rebuild`` also rebuilds the list first, as at the start of a run)."""
-    from .coupling import loops
-
-    saved = {k: getattr(sim, k).copy() for k in ("G", "u", "l", "Qg", "Qz", "wtime", "start", "stats")}
-    nbl0 = sim.nbl[0].copy()
-    step0 = sim.step
+    saved = sim.state.checkpoint()
     sim.advance(10)  # make sure everything is compiled
     times = []
     for _ in range(repeats):
-        for k, v in saved.items():
-            getattr(sim, k)[...] = v
-        sim.nbl[0] = nbl0.copy()
-        sim.step = step0
+        sim.state.restore(saved)
         if force_rebuild:
-            sim.G[loops.ZREF] = sim.G[loops.Z] + 1e6
+            sim.G[ZREF] = sim.G[Z] + 1e6
         t0 = time.perf_counter()
         sim.advance(steps)
         times.append(time.perf_counter() - t0)
@@ -92,12 +90,8 @@ def timed_steps(sim, steps: int, repeats: int, force_rebuild: bool = False) -> l
 
 
 def measure(scene, steps: int, repeats: int, threads: int, grains=None) -> dict:
-    from .coupling.coupler import Simulation
-
-    from .scene import load_scene
-
     scene = load_scene(scene.tree, [("run.threads", threads)])
-    sim = Simulation(scene, grains=grains, observers=[], progress=False)
+    sim = build_simulation(scene, grains=grains, observers=[], progress=False)
     times = timed_steps(sim, steps, repeats, force_rebuild=True)
     med = statistics.median(times)
     n = sim.n
@@ -107,8 +101,6 @@ def measure(scene, steps: int, repeats: int, threads: int, grains=None) -> dict:
 
 
 def main(args) -> int:
-    from .scene import load_scene
-
     scene = load_scene(args.scene, args.overrides)
     info = {"machine": _machine(), "scene": args.scene or "<paper default>", "overrides": args.overrides}
     if not args.no_compile:
@@ -121,8 +113,6 @@ def main(args) -> int:
         sys.path.insert(0, os.getcwd())
         sys.path.insert(0, here)
         user = load_scene(args.scene, list(args.overrides) + ["drag.law=user_law:UserDrag"])
-        from .dem.bed import bed_for_scene
-
         bed = bed_for_scene(scene)  # the same bed for both
         pairs = []
         for _ in range(3):  # interleaved, so that machine noise hits both alike

@@ -44,47 +44,30 @@ def cmd_scene(args):
 
 
 def cmd_run(args):
-    import shutil
     from pathlib import Path
 
-    from .coupling.coupler import Simulation
+    from .application.runs import run_to_file
+    from .core.errors import SceneError
     from .io import checkpoint
-    from .io.netcdf import write_dataset
 
     t0 = time.perf_counter()
     if args.resume:
         if args.scene or args.overrides:
-            from .errors import SceneError
-
             raise SceneError("--resume", args.resume, "expected no SCENE and no --set: the run folder holds the scene")
-        folder = Path(args.resume)
-        scene, out = checkpoint.read_run_info(folder)
-        _check_vtk(scene)
+        scene, out = checkpoint.read_run_info(Path(args.resume))
         if args.output:
             out = Path(args.output)
-        path, state = checkpoint.newest(folder)
-        sim = Simulation(scene, resume=state)
-        sys.stderr.write(f"resuming from {path.name} (t = {sim.time:.4g} s)\n")
+        path, state = checkpoint.newest(Path(args.resume))
+        sys.stderr.write(f"resuming from {path.name} (t = {int(state['step'])} steps)\n")
     else:
         scene = _load(args)
         out = Path(args.output or scene.tree["output"]["path"])
         _check_writable(out, scene)
-        _check_vtk(scene)
-        folder = out.with_name(out.name + ".checkpoints")
-        sim = Simulation(scene)
-        if scene.si["output.checkpoint_interval"] > 0:
-            checkpoint.write_run_info(folder, scene, out)
-    sim.failure_path = str(out.with_name(out.name + ".failure.npz"))
-    use_ckpt = scene.si["output.checkpoint_interval"] > 0
-    ds = sim.run(checkpoint_dir=folder if use_ckpt else None, output=out if use_ckpt else None)
-    path = write_dataset(ds, out)
-    if use_ckpt and not scene.tree["output"]["keep_checkpoints"]:
-        shutil.rmtree(folder, ignore_errors=True)
-    if scene.tree["output"]["vtk"]:  # output.vtk: the snapshots for ParaView, OUT.vtk/ (docs/visualisation.md)
-        from .io.vtk import default_folder, export_vtk
-
-        pvd = export_vtk(ds, default_folder(path), stem=path.stem)
-        print(f"{pvd}: {ds.sizes.get('snapshot', 0)} snapshots for ParaView")
+        state = None
+    result = run_to_file(scene, out, resume=state)
+    ds, sim, path = result.dataset, result.simulation, result.path
+    if result.vtk is not None:
+        print(f"{result.vtk}: {ds.sizes.get('snapshot', 0)} snapshots for ParaView")
     wall = time.perf_counter() - t0
     names = list(ds["window"].values)
     lengths = dict(zip(names, ds["window_length"].values))
@@ -102,7 +85,7 @@ def cmd_run(args):
 
 
 def cmd_bed(args):
-    from .dem.bed import prepare_bed
+    from .application.bed import prepare_bed
     from .io.bedfile import write_bed
 
     scene = _load(args)
@@ -121,18 +104,10 @@ def cmd_bench(args):
     return bench_main(args)
 
 
-def _check_vtk(scene):
-    """output.vtk without meshio: fail before any work, not after the run (docs/visualisation.md)."""
-    if scene.tree["output"]["vtk"]:
-        from .io.vtk import require
-
-        require()
-
-
 def cmd_plugins(args):
     """Every registered implementation per group: origin, parameters with defaults and units; exit 1 on
     a plugin that failed to load or a name registered twice (listed under "problems")."""
-    from .laws import registry
+    from .scene import registry
 
     text, ok = registry.listing(args.groups or None)
     sys.stdout.write(text)
@@ -140,7 +115,7 @@ def cmd_plugins(args):
 
 
 def _group(text):
-    from .laws.registry import ALL_GROUPS
+    from .scene.registry import ALL_GROUPS
 
     if text not in ALL_GROUPS:
         raise argparse.ArgumentTypeError(f"unknown group {text!r}; expected one of {', '.join(ALL_GROUPS)}")
@@ -153,7 +128,7 @@ def _check_writable(path, scene=None):
     import shutil
     from pathlib import Path
 
-    from .errors import SceneError
+    from .core.errors import SceneError
 
     p = Path(path).resolve()
     folder = p.parent
@@ -179,7 +154,7 @@ def _check_writable(path, scene=None):
 
 
 def build_parser():
-    from . import __version__
+    from .core.version import __version__
 
     parser = argparse.ArgumentParser(prog="saltation", description=__doc__.split("\n\n")[0])
     parser.add_argument("--version", action="version", version=f"saltation {__version__}")
@@ -206,7 +181,7 @@ def build_parser():
 
     add_commands(sub)
     # ---- plugins (docs/plugins.md) ----
-    from .laws.registry import ALL_GROUPS
+    from .scene.registry import ALL_GROUPS
 
     p = sub.add_parser("plugins", help="list every registered implementation per group, with its origin and "
                                        "parameters (exit 1 when a plugin failed to load or a name is taken twice)")
@@ -221,7 +196,7 @@ def build_parser():
 
 
 def main(argv=None):
-    from .errors import SaltationError
+    from .core.errors import SaltationError
 
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 from saltation import load_scene
-from saltation.coupling.coupler import Simulation
-from saltation.laws import registry
+from saltation import build_simulation
+from saltation.scene import registry
 from saltation.laws.flow import MixingLengthFlow, shear_stress, steady_profile
 from saltation.laws.mixing import Duran2012MixingLength
 from scipy.optimize import brentq
@@ -134,7 +134,7 @@ def test_short_coupled_run_by_registered_name():
                               "output.snapshot_interval=1 ms", "output.profile_interval=0.5 ms",
                               'output.windows.steady=["2 ms", "end"]', "bed.min_settle_time=0.05 s",
                               "bed.max_settle_time=2 s"])
-    sim = Simulation(s)
+    sim = build_simulation(s)
     assert sim.module.flow_kernel is fixed_top_kernel and sim.module.CACHEABLE
     u_free, _ = steady_profile(sim.nz, sim.dz, sim.z_bed, sim.u_star, s.si["fluid.viscosity"], sim.coupler.mixing)
     top = u_free[-1]

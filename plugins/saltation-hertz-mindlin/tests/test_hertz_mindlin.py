@@ -6,10 +6,10 @@ import tomllib
 import numpy as np
 import pytest
 from saltation import SceneError, load_scene
-from saltation.coupling import loops
-from saltation.coupling.coupler import Simulation
-from saltation.dem.state import Grains
-from saltation.laws import registry
+from saltation.kernels import loops
+from saltation import build_simulation
+from saltation.kernels.state import Grains
+from saltation.scene import registry
 from saltation.scene.loader import default_scene_text
 from scipy.special import beta
 
@@ -100,7 +100,7 @@ def head_on(v, *contact_overrides, fraction=0.005, d=250e-6):
                np.zeros(2), np.zeros(2), np.zeros(2, bool))
     s = scene({}, *VACUUM, f"run.time_step={fraction}", "run.skin=50 um",
               *contact_overrides)
-    sim = Simulation(s, grains=g, observers=[], prepare_flow=False, progress=False)
+    sim = build_simulation(s, grains=g, observers=[], prepare_flow=False, progress=False)
     law = sim.coupler.contact
     steps = int(1.5 * law.collision_time(mass(d) / 2, d / 2, speed=v) / sim.dt) + int(2e-6 / v / sim.dt) + 5
     t, delta = [0.0], [-2e-6]
@@ -171,7 +171,7 @@ def test_short_coupled_run_by_registered_name():
               "bed.placement_height=8 mm", "flow.shields=0.06", "run.duration=5 ms", "run.progress=false",
               "bed.cache=false", "output.snapshot_interval=1 ms", "output.profile_interval=1 ms",
               'output.windows.steady=["2 ms", "end"]', "bed.min_settle_time=0.05 s", "bed.max_settle_time=2 s")
-    sim = Simulation(s)
+    sim = build_simulation(s)
     law = sim.coupler.contact
     assert isinstance(law, HertzMindlin) and sim.module.contact_kernel is hertz_mindlin_kernel
     assert sim.module.CACHEABLE  # an importable kernel: compiled once, cached on disk like the built-ins

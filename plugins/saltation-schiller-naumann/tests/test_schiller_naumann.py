@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 from saltation import load_scene
-from saltation.coupling import loops
-from saltation.coupling.coupler import Simulation
-from saltation.dem.state import Grains
-from saltation.laws import registry
+from saltation.kernels import loops
+from saltation import build_simulation
+from saltation.kernels.state import Grains
+from saltation.scene import registry
 from scipy.optimize import brentq
 
 from saltation_schiller_naumann import SchillerNaumannDrag, schiller_naumann_kernel
@@ -74,7 +74,7 @@ def fall(d, *overrides, rho_p=RHO_QUARTZ):
                                   *overrides])
     g = Grains(np.array([0.01]), np.array([100.0]), np.array([d]), np.zeros(1), np.zeros(1), np.zeros(1),
                np.zeros(1, bool))
-    sim = Simulation(scene, grains=g, observers=[], prepare_flow=False, progress=False)
+    sim = build_simulation(scene, grains=g, observers=[], prepare_flow=False, progress=False)
     tau = terminal_velocity_independent(d, rho_p) / G
     sim.advance(int(12 * tau / sim.dt))
     assert abs(sim.G[loops.VX, 0]) < 1e-12
@@ -123,7 +123,7 @@ def test_short_coupled_run_by_registered_name():
                               "output.snapshot_interval=1 ms", "output.profile_interval=1 ms",
                               'output.windows.steady=["2 ms", "end"]', "bed.min_settle_time=0.05 s",
                               "bed.max_settle_time=2 s"])
-    sim = Simulation(s)
+    sim = build_simulation(s)
     assert sim.module.drag_kernel is schiller_naumann_kernel and sim.module.CACHEABLE
     ds = sim.run()
     assert sim.step == sim.total_steps and np.all(np.isfinite(sim.G)) and np.all(np.isfinite(sim.u))

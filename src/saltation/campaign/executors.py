@@ -19,7 +19,7 @@ import concurrent.futures as cf
 import multiprocessing
 import os
 
-from ..errors import SceneError
+from ..core.errors import SceneError
 
 
 def local_cores() -> int:

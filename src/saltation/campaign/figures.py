@@ -78,7 +78,7 @@ class _Study:
     def __init__(self, ds: xr.Dataset):
         for name in ("sigma_phi", "shields"):
             if name not in ds.coords:
-                from ..errors import SceneError
+                from ..core.errors import SceneError
 
                 raise SceneError("summary", ds.attrs.get("campaign", "?"),
                                  f"expected a campaign over {name} (the paper's figures need sigma_phi and Theta)")
@@ -484,7 +484,7 @@ def make_figures(source, outdir, formats=("png", "pdf"), figures=None, theta_ref
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        from ..errors import SceneError
+        from ..core.errors import SceneError
 
         raise SceneError("figures", str(source), "need matplotlib: install saltation[plot]") from None
     source = Path(source)
@@ -497,7 +497,7 @@ def make_figures(source, outdir, formats=("png", "pdf"), figures=None, theta_ref
     else:
         path = source
     if not path.is_file():
-        from ..errors import SceneError
+        from ..core.errors import SceneError
 
         raise SceneError("DIR", str(source), "expected a campaign folder or a summary.nc")
     with xr.open_dataset(path, engine="netcdf4") as ds:

@@ -21,32 +21,12 @@ import math
 import sys
 from pathlib import Path
 
-from .spec import Campaign, write_index
-
-
-def output_complete(path) -> bool:
-    """True when ``path`` is a readable run output with the attribute ``complete = 1``."""
-    path = Path(path)
-    if not path.is_file():
-        return False
-    try:
-        import netCDF4
-
-        with netCDF4.Dataset(path) as nc:
-            return int(getattr(nc, "complete", 0)) == 1
-    except Exception:
-        return False
-
-
-def output_progress(path) -> float | None:
-    """Simulated time an incomplete output goes up to, or None."""
-    try:
-        import netCDF4
-
-        with netCDF4.Dataset(path) as nc:
-            return float(getattr(nc, "simulated_time_s"))
-    except Exception:
-        return None
+from ..io.bedfile import read_bed
+from ..io.runfile import output_complete, output_progress
+from . import tasks
+from .executors import make_executor
+from .spec import Campaign, read_index, write_index
+from .summary import write_summary
 
 
 class Log:
@@ -115,7 +95,6 @@ def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = N
     report holds ``done`` (members run now), ``skipped`` (complete before),
     ``failed`` (``[(member, error)]``) and ``beds`` (samples prepared now).
     """
-    from .executors import make_executor
 
     folder = Path(folder).resolve()
     (folder / "runs").mkdir(parents=True, exist_ok=True)
@@ -150,7 +129,6 @@ def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = N
         if own and executor is not None:
             executor.close()
     if summary:
-        from .summary import write_summary
 
         if any(output_complete(folder / m.file) for m in campaign.members):
             path = write_summary(folder)
@@ -159,7 +137,6 @@ def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = N
 
 
 def _run(campaign, folder, todo, executor, log, report, progress):
-    from . import tasks
 
     # 1. each bed sample once, before the members that share it
     by_sample: dict[str, list] = {}
@@ -226,7 +203,6 @@ def _bed_ready(path: Path) -> bool:
     if not path.is_file():
         return False
     try:
-        from ..io.bedfile import read_bed
 
         read_bed(path)
         return True
@@ -236,7 +212,6 @@ def _bed_ready(path: Path) -> bool:
 
 def status(folder) -> list[dict]:
     """The state of every member in a campaign folder: ``done``, ``partial``, ``failed`` or ``to do``."""
-    from .spec import read_index
 
     folder = Path(folder)
     index = read_index(folder)

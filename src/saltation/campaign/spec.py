@@ -22,7 +22,7 @@ A campaign is a TOML file (docs/campaigns.md)::
 Keys may also be written as nested tables (``[sweep.flow] shields = [...]``).
 Every member scene is loaded and checked when the campaign is loaded, so an
 unknown key or a bad value stops everything before any work, with one
-:class:`~saltation.errors.SceneError` naming the key. Members are
+:class:`~saltation.core.errors.SceneError` naming the key. Members are
 identified by :func:`member_digest`, a hash of the resolved scene, which
 names their output file ``runs/<digest>.nc``.
 """
@@ -38,7 +38,12 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..errors import SceneError
+from ..application.bed import sample_key, smallest_diameter
+from ..application.compose import checked_time_step
+from ..core.atomic import write_atomic
+from ..core.errors import SceneError
+from ..core.units import parse
+from ..core.version import __version__
 from ..scene.loader import Scene, load_scene
 
 #: Keys every member gets (a campaign's members never draw progress bars in parallel).
@@ -134,7 +139,6 @@ class Campaign:
 
     def index(self) -> dict:
         """The campaign index (``campaign.json``): dimensions, members and their files."""
-        from .. import __version__
 
         return {
             "name": self.name, "description": self.description, "source": self.source,
@@ -290,8 +294,6 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
                 _check_time_step(scene)
             except SceneError as exc:
                 raise SceneError(exc.path, exc.value, f"{exc.expected} ({what} of campaign {name})") from None
-        from ..dem.bed import sample_key
-
         sample = None if scene.grain_file() is not None else sample_key(scene)
         members.append(Member(tuple(idx), params, coords, tuple(overrides), member_digest(scene), sample, scene))
     dims = []
@@ -321,8 +323,6 @@ def _dim_meta(key: str, values) -> tuple[str, str]:
         return KNOWN_DIMS[key][1], KNOWN_DIMS[key][2]
     units = "1"
     if values and isinstance(values[0], str):
-        from ..units import parse
-
         try:
             units = f"{parse(values[0]).to_base_units().units:~}".replace(" ", "") or "1"
         except Exception:  # a choice or a name, not a quantity
@@ -345,18 +345,12 @@ def _coordinate(scene: Scene, key: str, value):
 
 
 def _check_time_step(scene: Scene):
-    """Refuse an unstable time step now, not after the beds are settled (as ``Simulation`` does)."""
+    """Refuse an unstable time step now, not after the beds are settled (as ``build_simulation`` does)."""
     if scene.grain_file() is not None:
         return
-    from ..coupling.coupler import time_step
-    from ..dem.bed import sample_diameters
-
-    d = sample_diameters(scene)
-    if d.size:
-        d_min = float(d.min())
-        if scene.si["bed.fixed_count"]:
-            d_min = min(d_min, scene.si["bed.fixed_diameter"])
-        time_step(scene, scene.laws["contact"], d_min, scene.si["grains.density"])
+    d_min = smallest_diameter(scene)
+    if math.isfinite(d_min):
+        checked_time_step(scene, scene.laws["contact"], d_min)
 
 
 def read_index(folder) -> dict:
@@ -372,8 +366,6 @@ def read_index(folder) -> dict:
 
 
 def write_index(folder, campaign: Campaign):
-    from ..io.atomic import write_atomic
-
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     text = json.dumps(campaign.index(), indent=1, default=str)

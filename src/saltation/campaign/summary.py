@@ -21,7 +21,12 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from ..units import to_si
+from ..core.atomic import replacing
+from ..core.errors import SceneError
+from ..core.units import to_si
+from ..core.version import __version__
+from ..io.runfile import output_complete
+from .spec import read_index
 
 #: Width of the diameter bins of the size distributions, in phi units.
 BIN_WIDTH_PHI = 0.1
@@ -221,9 +226,6 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
         ds = build_summary("study")
         ds["total_flux"].sel(window="steady")        # (sigma_phi, shields)
     """
-    from .. import __version__
-    from .runner import output_complete
-    from .spec import read_index
 
     folder = Path(folder)
     index = read_index(folder)
@@ -231,7 +233,6 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
     members = index["members"]
     complete = [m for m in members if output_complete(folder / m["file"])]
     if not complete:
-        from ..errors import SceneError
 
         raise SceneError("DIR", str(folder), "expected at least one complete member output in runs/ to summarise")
     runs = [xr.open_dataset(folder / m["file"], engine="netcdf4") for m in complete]
@@ -301,7 +302,6 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
 
 def write_summary(folder, path=None, **kwargs) -> Path:
     """Build the summary of ``folder`` and write it atomically to ``path`` (default ``folder/summary.nc``)."""
-    from ..io.atomic import replacing
 
     ds = build_summary(folder, **kwargs)
     path = Path(path) if path is not None else Path(folder) / "summary.nc"

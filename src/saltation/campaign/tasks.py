@@ -14,11 +14,15 @@ folder holds a checkpoint of the same scene, resumed from it
 from __future__ import annotations
 
 import os
-import shutil
 import socket
 import time
 import traceback
 from pathlib import Path
+
+from ..application.bed import bed_for_scene, sample_key
+from ..application.runs import resumable_state, run_to_file
+from ..io.bedfile import read_bed, write_bed
+from ..scene import load_scene
 
 
 def one_thread():
@@ -43,10 +47,6 @@ def prepare_sample(task: dict) -> dict:
     t0 = time.perf_counter()
     try:
         one_thread()
-        from ..dem.bed import bed_for_scene, sample_key
-        from ..io.bedfile import write_bed
-        from ..scene import load_scene
-
         scene = load_scene(text=task["scene"])
         grains = bed_for_scene(scene, progress=False)
         path = Path(task["bed"])
@@ -68,44 +68,15 @@ def run_member(task: dict) -> dict:
     resumed = None
     try:
         one_thread()
-        from ..coupling.coupler import Simulation
-        from ..errors import SaltationError
-        from ..io import checkpoint
-        from ..io.bedfile import read_bed
-        from ..io.netcdf import write_dataset
-        from ..scene import load_scene
-
         scene = load_scene(text=task["scene"])
         out = Path(task["output"])
-        out.parent.mkdir(parents=True, exist_ok=True)
-        folder = out.with_name(out.name + ".checkpoints")
-        use_ckpt = scene.si["output.checkpoint_interval"] > 0
-        state = None
-        if use_ckpt and (folder / "scene.toml").is_file():
-            try:
-                saved, _ = checkpoint.read_run_info(folder)
-                if saved.tree == scene.tree:
-                    _, state = checkpoint.newest(folder)
-            except (SaltationError, OSError, ValueError):
-                state = None
-        if state is not None:
-            sim = Simulation(scene, resume=state, progress=False)
-            resumed = float(sim.time)
-        else:
-            if folder.exists():  # a folder without a usable checkpoint: start again
-                shutil.rmtree(folder, ignore_errors=True)
-            bed = task.get("bed")
-            grains = read_bed(bed) if bed else None
-            sim = Simulation(scene, grains=grains, progress=False)
-            if use_ckpt:
-                checkpoint.write_run_info(folder, scene, out)
-        sim.failure_path = str(out.with_name(out.name + ".failure.npz"))
-        ds = sim.run(checkpoint_dir=folder if use_ckpt else None, output=out if use_ckpt else None)
-        write_dataset(ds, out)
-        if use_ckpt and not scene.tree["output"]["keep_checkpoints"]:
-            shutil.rmtree(folder, ignore_errors=True)
-        return {"ok": True, "digest": task["digest"], "wall_s": time.perf_counter() - t0, "steps": int(sim.step),
-                "resumed_from_s": resumed, "where": _where()}
+        state = resumable_state(scene, out)
+        bed = task.get("bed")
+        grains = read_bed(bed) if bed and state is None else None
+        result = run_to_file(scene, out, grains=grains, resume=state, progress=False)
+        resumed = result.resumed_from
+        return {"ok": True, "digest": task["digest"], "wall_s": time.perf_counter() - t0,
+                "steps": int(result.simulation.step), "resumed_from_s": resumed, "where": _where()}
     except Exception as exc:  # reported by the campaign, which goes on with the other members
         return {"ok": False, "digest": task["digest"], "error": f"{type(exc).__name__}: {exc}",
                 "traceback": traceback.format_exc(), "wall_s": time.perf_counter() - t0,

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .. import __version__
-from ..dem.state import COLUMNS, Grains
-from ..errors import SceneError
-from .atomic import replacing
+from ..core.version import __version__
+from ..kernels.state import COLUMNS, Grains
+from ..core.errors import SceneError
+from ..core.atomic import replacing
 
 _UNITS = {"x": "m", "z": "m", "d": "m", "vx": "m/s", "vz": "m/s", "omega": "rad/s", "fixed": "1"}
 _NAMES = {"x": "horizontal position", "z": "height of the centre", "d": "diameter", "vx": "horizontal velocity",

@@ -16,12 +16,16 @@ and the two newest are kept.
 from __future__ import annotations
 
 import json
+import time as _time
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError
-from .atomic import write_atomic
+from ..core.atomic import write_atomic
+from ..core.errors import SceneError
+from ..observe.observers import Observer
+from ..observe.triggers import Periodic
+from ..scene import load_scene
 
 KEEP = 2
 
@@ -62,11 +66,41 @@ def write_run_info(folder: Path, scene, output: Path):
 
 
 def read_run_info(folder: Path):
-    from ..scene import load_scene
-
     folder = Path(folder)
     if not (folder / "scene.toml").exists():
         raise SceneError("--resume", str(folder), "expected a run folder (with scene.toml) written by saltation run")
     scene = load_scene(folder / "scene.toml")
     info = json.loads((folder / "run.json").read_text())
     return scene, Path(info["output"])
+
+
+class CheckpointWriter(Observer):
+    """Every ``interval`` [s] of simulated time: a checkpoint, and the output so far (marked incomplete).
+
+    It fires after the other observers of the same step, so their records
+    up to that step are in the checkpoint. ``output`` (a
+    :class:`~saltation.io.netcdf.NetCDFWriter`) writes the partial file.
+    The wall time spent writing goes into ``sim.timings["checkpoints"]``.
+    """
+
+    name = "checkpoints"
+
+    def __init__(self, interval: float, folder, output=None):
+        self.interval = interval
+        self.folder = folder
+        self.output = output
+        self.seconds = 0.0
+        self.count = 0
+
+    def attach(self, sim):
+        self.trigger = Periodic.every_time(self.interval, sim.dt)
+
+    def fire(self, sim):
+        t0 = _time.perf_counter()
+        save(sim, self.folder)
+        if self.output is not None:
+            self.output.write_partial(sim)
+        self.seconds += _time.perf_counter() - t0
+        self.count += 1
+        sim.timings["checkpoints"] = self.seconds
+        sim.timings["checkpoint_count"] = self.count

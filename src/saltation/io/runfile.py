@@ -11,9 +11,10 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
+import netCDF4
 import xarray as xr
 
-from ..errors import SaltationError, _show
+from ..core.errors import SaltationError, _show
 
 #: the variables every run file has (written by ``build_dataset`` whatever the observers)
 CORE = ("grain_diameter", "grain_fixed", "grain_flux", "total_flux", "flux_profile", "d50_transport",
@@ -63,9 +64,30 @@ def open_run(path, need=()) -> xr.Dataset:
 
 def scene_value(ds: xr.Dataset, dotted: str, dimension: str) -> float:
     """An SI value of the scene stored in the run file, e.g. ``scene_value(ds, "domain.length", "[length]")``."""
-    from ..units import to_si
+    from ..core.units import to_si
 
     node = tomllib.loads(ds.attrs["scene"])
     for part in dotted.split("."):
         node = node[part]
     return to_si(node, dimension)
+
+
+def output_complete(path) -> bool:
+    """True when ``path`` is a readable run output with the attribute ``complete = 1``."""
+    path = Path(path)
+    if not path.is_file():
+        return False
+    try:
+        with netCDF4.Dataset(path) as nc:
+            return int(getattr(nc, "complete", 0)) == 1
+    except Exception:
+        return False
+
+
+def output_progress(path) -> float | None:
+    """Simulated time an incomplete output goes up to, or None."""
+    try:
+        with netCDF4.Dataset(path) as nc:
+            return float(getattr(nc, "simulated_time_s"))
+    except Exception:
+        return None

@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SaltationError
-from .atomic import replacing
+from ..core.errors import SaltationError
+from ..core.atomic import replacing
 
 #: the names of the point-data arrays, in the order they are written
 POINT_DATA = ("diameter", "radius", "velocity", "angular_velocity", "fixed", "grain_index")

@@ -1,6 +1,6 @@
 """Grain–grain and grain–floor contact forces (Sec. 2.2; Luding 1998).
 
-Geometry is computed once by the engine (:func:`saltation.coupling.loops._pair`): for a
+Geometry is computed once by the engine (:func:`saltation.kernels.loops._pair`): for a
 pair (i, j) the unit normal ``n = (r_i - r_j)/|r_i - r_j|`` points from j to
 i, the overlap is ``delta = (d_i + d_j)/2 - |r_i - r_j|`` [m], its rate
 ``ddelta = -(v_i - v_j).n`` [m/s] is positive while the grains approach, and

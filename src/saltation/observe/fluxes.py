@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..kernels.layout import D
+from .observers import Observer
+from .variables import Output
+
 
 def d50_transport(d, q) -> float:
     """Eq. 15: sort grains by diameter; the first diameter at which the cumulative flux reaches half the total.
@@ -51,3 +55,43 @@ def flux_outputs(Qg, Qz, d, wtime):
                 d50z[w, j] = d50_transport(d, col)
     return {"grain_flux": grain_flux, "total_flux": total, "flux_profile": flux_profile,
             "d50_transport": d50, "d50_transport_profile": d50z, "window_length": T}
+
+
+class FluxAverages(Observer):
+    """The window averages of the in-loop accumulators (Eq. 14-15), written at the end of every run.
+
+    It has no trigger: the compiled step accumulates (``kernels.loops.accumulate``), this
+    observer turns the accumulators into the outputs below (per grain, fixed grains zero).
+    """
+
+    name = "fluxes"
+    reads = ("Qg", "Qz", "wtime", "windows", "G")
+    outputs = (
+        Output("grain_flux", ("window", "grain"), "m^2/s", "time-averaged volume flux per unit width of each grain "
+                                                           "(Eq. 14)"),
+        Output("total_flux", ("window",), "m^2/s", "time-averaged total volume flux per unit width Q = sum_i Q_i"),
+        Output("flux_profile", ("window", "z"), "m/s", "time-averaged vertical profile of the volume flux q(z); "
+                                                       "integral over z is Q"),
+        Output("d50_transport", ("window",), "m", "median diameter of the transported grains, weighted by flux "
+                                                  "(Eq. 15)"),
+        Output("d50_transport_profile", ("window", "z"), "m", "median diameter of the flux at each height (Eq. 15 "
+                                                              "on q(z))"),
+        Output("window_start", ("window",), "s", "start of the averaging window"),
+        Output("window_end", ("window",), "s", "end of the averaging window (clipped to the run)"),
+        Output("window_length", ("window",), "s", "sampled length T of the averaging window (Eq. 14)"),
+    )
+
+    def fire(self, sim):  # pragma: no cover - no trigger
+        pass
+
+    def variables(self, sim):
+
+
+        nm, n = sim.nm, sim.n
+        fl = flux_outputs(sim.Qg, sim.Qz, sim.G[D, :nm], sim.wtime)
+        grain_flux = np.zeros(fl["grain_flux"].shape[:-1] + (n,))
+        grain_flux[..., :nm] = fl["grain_flux"]
+        return {"grain_flux": grain_flux, "total_flux": fl["total_flux"], "flux_profile": fl["flux_profile"],
+                "d50_transport": fl["d50_transport"], "d50_transport_profile": fl["d50_transport_profile"],
+                "window_start": sim.windows[:, 0].copy(), "window_end": np.minimum(sim.windows[:, 1], sim.time),
+                "window_length": fl["window_length"]}

@@ -1,14 +1,51 @@
 """Observers: what is recorded during a run, and when.
 
-An observer has a ``trigger`` and a ``fire(sim)`` method called at the
-chunk boundaries the trigger asks for, and contributes its variables to the
-output through ``variables(sim)``. Observers are registered by ``name`` in
-the group ``observers`` (:mod:`saltation.laws.registry`; installed packages
-add theirs through the entry-point group ``saltation.observers``) and are
-passed to ``Simulation(scene, observers=[...])``. Accumulating observables of Eq. 14 are
-not Python observers: they run inside the compiled loop
-(:func:`saltation.coupling.loops.accumulate`) and are turned into outputs by
-:mod:`saltation.observe.fluxes`.
+An observer has a ``trigger`` (set in ``attach(sim)``, when the time step is
+known) and a ``fire(sim)`` method called at the chunk boundaries the trigger
+asks for. It says what it reads of the simulation (``reads``: names of state
+arrays such as ``"G"`` and ``"u"`` or of Simulation attributes, checked when
+it is attached) and declares what it writes (``outputs``, a tuple of
+:class:`~saltation.observe.variables.Output`); ``variables(sim)`` returns
+those values at the end of the run, and every one of them reaches the output
+file with its units. ``record`` names the list attributes that make up its
+record so far (saved in checkpoints).
+
+Parameters declared with :func:`~saltation.core.spec.param` on an ``attrs``
+class are unit-checked when a scene names the observer::
+
+    [[observers]]
+    name = "my_package.module:MaxHeight"   # or a registered name (group observers)
+    every = "1 ms"
+
+Observers are registered by ``name`` in the group ``observers``
+(:mod:`saltation.scene.registry`; installed packages add theirs through the
+entry-point group ``saltation.observers``). Accumulating observables of Eq. 14
+run inside the compiled loop (:func:`saltation.kernels.loops.accumulate`) and
+are turned into outputs by :class:`saltation.observe.fluxes.FluxAverages`.
+
+Example
+-------
+>>> import attrs, numpy as np
+>>> from saltation.core.spec import param
+>>> from saltation.observe.observers import Observer
+>>> from saltation.observe.triggers import Periodic
+>>> from saltation.observe.variables import Output
+>>> @attrs.define(slots=False)
+... class MaxHeight(Observer):
+...     name = "max-height"
+...     reads = ("G",)
+...     outputs = (Output("max_height", ("max_height_time",), "m", "height of the highest grain centre"),)
+...     record = ("heights",)
+...     every: float = param("1 ms", "[time]", "interval between records", minimum=0.0, exclusive_minimum=True)
+...     heights: list = attrs.field(factory=list, init=False)
+...     def attach(self, sim):
+...         self.trigger = Periodic.every_time(self.every, sim.dt)
+...     def fire(self, sim):
+...         self.heights.append(float(sim.grains().z.max()))
+...     def variables(self, sim):
+...         return {"max_height": np.array(self.heights)}
+>>> MaxHeight.from_scene({"every": "2 ms"}, "observers[0]").every
+0.002
 """
 
 from __future__ import annotations
@@ -16,21 +53,31 @@ from __future__ import annotations
 import sys
 import time as _time
 
+import attrs
 import numpy as np
 
-from ..coupling import loops
+from ..core.spec import Declared, param
+from ..kernels import layout
 from .triggers import Periodic
+from .variables import Output
 
 
-class Observer:
+class Observer(Declared):
+    """Base class of observers (see the module docstring)."""
+
     #: the registered name (group ``observers``)
     name = ""
     trigger = None
+    #: what it reads of the simulation: state arrays (kernels.state.ARRAYS) or Simulation attributes
+    reads: tuple = ()
+    #: the variables it writes (Output declarations)
+    outputs: tuple = ()
     #: names of the list attributes that make up the observer's record (saved in checkpoints)
-    record = ()
+    record: tuple = ()
+    restored = False
 
     def attach(self, sim):
-        """Called once when the run starts (the time step is known)."""
+        """Called once when the run starts (the time step is known); sets ``trigger``."""
 
     def get_state(self) -> dict:
         return {name: np.array(getattr(self, name)) for name in self.record}
@@ -47,20 +94,33 @@ class Observer:
         """Called once when the run ends."""
 
     def variables(self, sim) -> dict:
+        """The declared outputs' values by name (arrays), or Variables."""
         return {}
 
 
+def _interval(default, what):
+    return param(default, "[time]", f"simulated time between {what}", minimum=0.0, exclusive_minimum=True)
+
+
+@attrs.define(slots=False, eq=False)
 class ProfileRecorder(Observer):
     """Every ``interval`` [s]: the wind ``u(z)`` [m/s], ``Phi(z)`` and the instantaneous flux [m^2/s]."""
 
     name = "profiles"
-
+    reads = ("u", "G")
+    outputs = (
+        Output("time", ("time",), "s", "simulated time of the profile records"),
+        Output("wind_speed", ("time", "z"), "m/s", "horizontal wind speed u(z, t)"),
+        Output("volume_fraction", ("time", "z"), "1", "grain volume fraction Phi(z, t) (Eq. 11)"),
+        Output("flux", ("time",), "m^2/s", "instantaneous volume flux per unit width sum_i V_i u_x,i / (d_i Lx)"),
+    )
     record = ("t", "u", "phi", "q")
 
-    def __init__(self, interval: float):
-        self.interval = interval
-        self.t, self.u, self.phi, self.q = [], [], [], []
-        self.restored = False
+    interval: float = _interval("10 ms", "wind / Phi / flux records")
+    t: list = attrs.field(factory=list, init=False)
+    u: list = attrs.field(factory=list, init=False)
+    phi: list = attrs.field(factory=list, init=False)
+    q: list = attrs.field(factory=list, init=False)
 
     def attach(self, sim):
         self.trigger = Periodic.every_time(self.interval, sim.dt)
@@ -75,21 +135,30 @@ class ProfileRecorder(Observer):
         self.q.append(sim.instantaneous_flux())
 
     def variables(self, sim):
-        return {"time": np.array(self.t), "wind_speed": np.array(self.u), "volume_fraction": np.array(self.phi),
-                "flux": np.array(self.q)}
+        return {"time": np.array(self.t), "wind_speed": np.array(self.u).reshape(len(self.t), -1),
+                "volume_fraction": np.array(self.phi).reshape(len(self.t), -1), "flux": np.array(self.q)}
 
 
+SNAPSHOT_ROWS = (("grain_x", "X", "m", "horizontal grain position"),
+                 ("grain_z", "Z", "m", "height of the grain centre"),
+                 ("grain_vx", "VX", "m/s", "horizontal grain velocity"),
+                 ("grain_vz", "VZ", "m/s", "vertical grain velocity"),
+                 ("grain_omega", "OM", "rad/s", "grain angular velocity about y"))
+
+
+@attrs.define(slots=False, eq=False)
 class SnapshotRecorder(Observer):
     """Every ``interval`` [s]: positions, velocities and angular velocities of every grain."""
 
     name = "snapshots"
-
+    reads = ("G",)
+    outputs = (Output("snapshot_time", ("snapshot",), "s", "simulated time of the grain snapshot"),
+               *(Output(name, ("snapshot", "grain"), units, doc) for name, _, units, doc in SNAPSHOT_ROWS))
     record = ("t", "rows")
 
-    def __init__(self, interval: float):
-        self.interval = interval
-        self.t, self.rows = [], []
-        self.restored = False
+    interval: float = _interval("0.1 s", "grain snapshots")
+    t: list = attrs.field(factory=list, init=False)
+    rows: list = attrs.field(factory=list, init=False)
 
     def attach(self, sim):
         self.trigger = Periodic.every_time(self.interval, sim.dt)
@@ -100,13 +169,12 @@ class SnapshotRecorder(Observer):
     def fire(self, sim):
         G = sim.G
         self.t.append(sim.time)
-        self.rows.append(G[[loops.X, loops.Z, loops.VX, loops.VZ, loops.OM]].copy())
+        self.rows.append(G[[getattr(layout, row) for _, row, _, _ in SNAPSHOT_ROWS]].copy())
 
     def variables(self, sim):
-        a = np.array(self.rows)  # (snapshot, 5, grain)
-        names = ("grain_x", "grain_z", "grain_vx", "grain_vz", "grain_omega")
+        a = np.array(self.rows).reshape(len(self.t), len(SNAPSHOT_ROWS), -1)  # (snapshot, 5, grain)
         out = {"snapshot_time": np.array(self.t)}
-        for k, name in enumerate(names):
+        for k, (name, _, _, _) in enumerate(SNAPSHOT_ROWS):
             out[name] = a[:, k, :]
         return out
 
@@ -151,38 +219,5 @@ def _hms(seconds: float) -> str:
     return f"{h}h{m:02d}m{s:02d}s" if h else f"{m}m{s:02d}s"
 
 
-class CheckpointWriter(Observer):
-    """Every ``interval`` [s] of simulated time: a checkpoint, and the output so far (marked incomplete).
-
-    It fires after the other observers of the same step, so their records
-    up to that step are in the checkpoint. ``seconds`` accumulates the wall
-    time spent writing (reported in the output attributes).
-    """
-
-    name = "checkpoints"
-
-    def __init__(self, interval: float, folder, output=None):
-        self.interval = interval
-        self.folder = folder
-        self.output = output
-        self.seconds = 0.0
-        self.count = 0
-
-    def attach(self, sim):
-        self.trigger = Periodic.every_time(self.interval, sim.dt)
-
-    def fire(self, sim):
-        from ..io import checkpoint
-
-        t0 = _time.perf_counter()
-        checkpoint.save(sim, self.folder)
-        if self.output is not None:
-            from ..io.netcdf import build_dataset, write_dataset
-
-            write_dataset(build_dataset(sim, complete=False), self.output)
-        self.seconds += _time.perf_counter() - t0
-        self.count += 1
-
-
-#: the built-in observers of the registry group ``observers``
-BUILTIN_OBSERVERS = (ProfileRecorder, SnapshotRecorder, ProgressReporter, CheckpointWriter)
+#: the built-in observers of the registry group ``observers`` (the checkpoint writer is added by io)
+BUILTIN_OBSERVERS = (ProfileRecorder, SnapshotRecorder, ProgressReporter)

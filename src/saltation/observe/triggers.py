@@ -67,14 +67,3 @@ class Or(Trigger):
         cand = [t.next_after(step) for t in self.triggers]
         cand = [c for c in cand if c is not None]
         return min(cand) if cand else None
-
-
-class Window(Trigger):
-    """The inner trigger, but only for steps in ``[first, last]``."""
-
-    def __init__(self, inner: Trigger, first: int, last: int):
-        self.inner, self.first, self.last = inner, int(first), int(last)
-
-    def next_after(self, step):
-        s = self.inner.next_after(max(step, self.first - 1))
-        return s if s is not None and s <= self.last else None

@@ -2,7 +2,7 @@
 
 Every dimensional value is a string with units, parsed by pint and checked
 against the dimension its key expects; dimensionless values are plain
-numbers. Anything wrong raises one :class:`~saltation.errors.SceneError`
+numbers. Anything wrong raises one :class:`~saltation.core.errors.SceneError`
 naming the key path, the value given and what was expected.
 
 Example
@@ -26,15 +26,36 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import attrs
 import tomli_w
 
-from ..errors import SceneError
-from ..laws import registry
-from ..units import UnitParseError, describe, si_unit, to_si
-from .schema import LAW_SECTIONS, OPEN_SECTIONS, SCHEMA, Spec
+from ..core.errors import SceneError
+from ..core.spec import Spec, check
+from . import registry
+from .schema import LAW_SECTIONS, OPEN_SECTIONS, SCHEMA
 
 ALL_SECTIONS = list(dict.fromkeys(list(SCHEMA) + list(LAW_SECTIONS)))
 EXCLUSIVE = ("flow.shields", "flow.shear_velocity")
+#: the top-level array of tables that names observers ([[observers]] name = "...", and their parameters)
+OBSERVERS = "observers"
+#: the scene key of each law section's name: a --set of it starts the section from the new law's defaults
+LAW_NAME_KEYS = {f"{section}.{key}": section for section, (key, _) in LAW_SECTIONS.items()}
+
+
+@attrs.frozen
+class NamedObserver:
+    """An observer a scene names: its class and its checked parameters (SI); ``make()`` builds a new one."""
+
+    cls: type
+    kwargs: dict
+    path: str
+
+    def make(self):
+        try:
+            return self.cls(**self.kwargs)
+        except TypeError as exc:
+            raise SceneError(self.path, self.kwargs, f"cannot build {self.cls.__name__} from these parameters "
+                                                     f"({exc})") from None
 
 
 def default_scene_text() -> str:
@@ -88,6 +109,8 @@ def _split_sections(tree: dict) -> dict[str, dict[str, Any]]:
             if not isinstance(key, str) or not key:
                 raise SceneError(prefix or "<scene>", key, "expected a non-empty key")
             path = f"{prefix}.{key}" if prefix else key
+            if path == OBSERVERS:
+                continue  # resolved by _observers
             if isinstance(val, dict) and path in ALL_SECTIONS:
                 out.setdefault(path, {})
                 walk(val, path)
@@ -104,94 +127,23 @@ def _split_sections(tree: dict) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _check_spec(path: str, raw, spec: Spec):
-    """Validate one fixed key; return its SI value."""
-    kind = spec.kind
-    if kind == "quantity":
-        if not isinstance(raw, str):
-            example = spec.default or f"1 {si_unit(spec.dimension)}"
-            raise SceneError(path, raw, f"expected {describe(spec.dimension)} as a string with units, "
-                                        f"e.g. \"{example}\"")
-        try:
-            v = to_si(raw, spec.dimension)
-        except UnitParseError:
-            raise SceneError(path, raw, f"expected {describe(spec.dimension)}") from None
-    elif kind in ("int", "float"):
-        if isinstance(raw, bool) or not isinstance(raw, (int, float)):
-            raise SceneError(path, raw, f"expected {'an integer' if kind == 'int' else 'a dimensionless number'}")
-        if kind == "int":
-            if isinstance(raw, float) and not raw.is_integer():
-                raise SceneError(path, raw, "expected an integer")
-            v = int(raw)
-        else:
-            v = float(raw)
-            if not math.isfinite(v):
-                raise SceneError(path, raw, "expected a finite number")
-    elif kind == "bool":
-        if not isinstance(raw, bool):
-            raise SceneError(path, raw, "expected true or false")
-        return raw
-    elif kind == "str":
-        if not isinstance(raw, str):
-            raise SceneError(path, raw, "expected a string")
-        return raw
-    elif kind == "choice":
-        choices = spec.choices
-        if path == "run.integrator":  # a registered integrator (subclass, entry point) or module:Class
-            registry.resolve("integrators", raw, path)
-            return raw
-        if raw not in choices:
-            raise SceneError(path, raw, f"expected one of {', '.join(choices)}")
-        return raw
-    elif kind == "timestep":
-        if isinstance(raw, str):
-            try:
-                v = to_si(raw, "[time]")
-            except UnitParseError:
-                raise SceneError(path, raw, "expected a time [time] or a fraction of the contact time") from None
-            if not v > 0:
-                raise SceneError(path, raw, "expected a positive time step")
-            return ("time", v)
-        if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not (0 < raw <= 1):
-            raise SceneError(path, raw, "expected a fraction 0 < f <= 1 of the smallest contact time, or a time")
-        return ("fraction", float(raw))
-    elif kind == "window":
-        if not (isinstance(raw, list) and len(raw) == 2):
-            raise SceneError(path, raw, "expected [start, end], two times (end may be \"end\")")
-        try:
-            t0 = to_si(raw[0], "[time]")
-            t1 = math.inf if raw[1] == "end" else to_si(raw[1], "[time]")
-        except UnitParseError:
-            raise SceneError(path, raw, "expected [start, end], two times [time] (end may be \"end\")") from None
-        if not (0 <= t0 < t1):
-            raise SceneError(path, raw, "expected 0 <= start < end")
-        return (t0, t1)
-    else:  # pragma: no cover
-        raise AssertionError(kind)
-    what = f"{describe(spec.dimension)} " if spec.dimension is not None else "a number "
-    unit = f" {si_unit(spec.dimension)}" if spec.dimension is not None else ""
-    if spec.minimum is not None:
-        if spec.exclusive_minimum and not v > spec.minimum:
-            raise SceneError(path, raw, f"expected {what}> {spec.minimum:g}{unit}")
-        if not spec.exclusive_minimum and not v >= spec.minimum:
-            raise SceneError(path, raw, f"expected {what}>= {spec.minimum:g}{unit}")
-    if spec.maximum is not None and not v <= spec.maximum:
-        raise SceneError(path, raw, f"expected {what}<= {spec.maximum:g}{unit}")
-    return v
-
-
 class Scene:
     """A checked scene: ``tree`` (every default filled, values as written) and ``si`` (SI floats).
 
     ``laws`` holds the law objects the scene names: ``contact``, ``drag``,
-    ``flow``, ``mixing_length``, ``size``.
+    ``flow``, ``mixing_length``, ``size``; ``integrator`` the Integrator
+    class of ``run.integrator``; ``observers`` the ``[[observers]]`` entries
+    (:class:`NamedObserver`).
     """
 
-    def __init__(self, tree: dict, si: dict, laws: dict, base_dir: Path):
+    def __init__(self, tree: dict, si: dict, laws: dict, base_dir: Path, integrator: type | None = None,
+                 observers: tuple = ()):
         self.tree = tree
         self.si = si
         self.laws = laws
         self.base_dir = base_dir
+        self.integrator = integrator
+        self.observers = tuple(observers)
 
     # -- derived quantities -------------------------------------------------
     @property
@@ -228,7 +180,10 @@ def load_scene(source: str | Path | dict | None = None, overrides=(), *, text: s
     the embedded paper scene; ``text`` may give TOML text directly.
     ``overrides`` are ``"KEY=VALUE"`` strings (as ``--set``) or (key, value)
     pairs; an override of ``flow.shields`` replaces ``flow.shear_velocity``
-    and vice versa.
+    and vice versa, and an override that switches a law (``contact.law``,
+    ``drag.law``, ``flow.model``, ``flow.mixing_length.law``,
+    ``grains.size.distribution``) drops the old law's parameters of the scene,
+    so the new law starts from its own defaults plus what the overrides set.
     """
     base_dir = Path.cwd()
     if isinstance(source, dict):
@@ -253,17 +208,43 @@ def load_scene(source: str | Path | dict | None = None, overrides=(), *, text: s
     if all(k in user.get("flow", {}) for k in ("shields", "shear_velocity")):
         raise SceneError("flow.shear_velocity", user["flow"]["shear_velocity"],
                          "give either flow.shields or flow.shear_velocity, not both")
-    for item in overrides:
-        key, value = parse_override(item) if isinstance(item, str) else item
+    parsed = [parse_override(item) if isinstance(item, str) else tuple(item) for item in overrides]
+    switched = {LAW_NAME_KEYS[key] for key, value in parsed
+                if key in LAW_NAME_KEYS and value != user.get(LAW_NAME_KEYS[key], {}).get(key.rpartition(".")[2])}
+    for section in switched:  # a law switch: the old law's parameters go; fixed keys and sub-tables stay
+        name_key = LAW_SECTIONS[section][0]
+        for key in list(user.get(section, {})):
+            if key != name_key and key not in SCHEMA.get(section, {}):
+                _del_path(tree, f"{section}.{key}")
+    for key, value in parsed:
         if key in EXCLUSIVE:
             for other in EXCLUSIVE:
                 _del_path(tree, other)
         _set_path(tree, key, value, "override")
     user = _split_sections(tree)
-    return _resolve(user, base_dir)
+    return _resolve(user, base_dir, tree.get(OBSERVERS, []))
 
 
-def _resolve(user: dict[str, dict], base_dir: Path) -> Scene:
+def _observers(entries) -> tuple[list, list]:
+    """``[[observers]]`` -> (the entries as written, NamedObserver per entry)."""
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise SceneError(OBSERVERS, entries, 'expected an array of tables: [[observers]] name = "module:Class"')
+    named = []
+    for k, entry in enumerate(entries):
+        path = f"{OBSERVERS}[{k}]"
+        params = dict(entry)
+        if "name" not in params:
+            raise SceneError(f"{path}.name", None, "expected the observer's registered name or 'module:Class'")
+        cls = registry.resolve("observers", params.pop("name"), f"{path}.name")
+        if cls.parameter_fields():
+            kwargs = cls.check_parameters(params, path)
+        else:  # an observer without declared parameters gets them as written
+            kwargs = params
+        named.append(NamedObserver(cls, kwargs, path))
+    return [dict(e) for e in entries], named
+
+
+def _resolve(user: dict[str, dict], base_dir: Path, observer_entries=()) -> Scene:
     resolved: dict[str, dict] = {}
     si: dict[str, Any] = {}
     laws: dict[str, Any] = {}
@@ -281,12 +262,12 @@ def _resolve(user: dict[str, dict], base_dir: Path) -> Scene:
                 continue
             else:
                 raw = spec.default
-            si[path] = _check_spec(path, raw, spec)
+            si[path] = check(path, raw, spec)
             out[key] = raw
         if section in OPEN_SECTIONS:
             for key, raw in given.items():
                 path = f"{section}.{key}"
-                si[path] = _check_spec(path, raw, Spec("window", None, ""))
+                si[path] = check(path, raw, Spec("window", None, ""))
                 out[key] = raw
             given = {}
         if section in LAW_SECTIONS:
@@ -318,7 +299,7 @@ def _resolve(user: dict[str, dict], base_dir: Path) -> Scene:
         raise SceneError("grains.density", resolved["grains"]["density"],
                          f"expected a grain density above the fluid density ({resolved['fluid']['density']})")
     if "flow.shields" not in si and "flow.shear_velocity" not in si:
-        si["flow.shields"] = _check_spec("flow.shields", SCHEMA["flow"]["shields"].default, SCHEMA["flow"]["shields"])
+        si["flow.shields"] = check("flow.shields", SCHEMA["flow"]["shields"].default, SCHEMA["flow"]["shields"])
         resolved["flow"]["shields"] = SCHEMA["flow"]["shields"].default
     # Eq. 16: Theta = rho_f u_*^2 / ((rho_p - rho_f) g d50,b)
     d50 = getattr(laws["size"], "d50", si["bed.fixed_diameter"])
@@ -335,4 +316,20 @@ def _resolve(user: dict[str, dict], base_dir: Path) -> Scene:
     else:
         u = si["flow.shear_velocity"]
         si["flow.shields"] = (si["fluid.density"] * u * u / buoyant) if buoyant > 0 else math.nan
-    return Scene(resolved, si, laws, base_dir)
+    _cross_checks(resolved, si)
+    integrator = registry.resolve("integrators", resolved["run"]["integrator"], "run.integrator")
+    written, named = _observers(list(observer_entries))
+    if written:
+        resolved[OBSERVERS] = written
+    return Scene(resolved, si, laws, base_dir, integrator, named)
+
+
+def _cross_checks(tree: dict, si: dict):
+    """Keys that are fine alone but not together."""
+    if si["flow.grid_spacing"] > si["domain.height"]:
+        raise SceneError("flow.grid_spacing", tree["flow"]["grid_spacing"],
+                         f"expected a grid spacing no larger than domain.height = {tree['domain']['height']}")
+    if not tree["grains"]["file"] and si["grains.count"] > 0 and si["domain.height"] < si["bed.placement_height"]:
+        raise SceneError("domain.height", tree["domain"]["height"],
+                         f"expected a domain at least as high as bed.placement_height = "
+                         f"{tree['bed']['placement_height']}, below which the bed's grains are placed")

@@ -1,4 +1,4 @@
-"""The scene schema: every key, its default, its unit and its bounds.
+"""The scene schema: every key, its default, its unit and its bounds (one :class:`~saltation.core.spec.Spec` each).
 
 Sections whose keys belong to a law (``contact``, ``drag``,
 ``flow.mixing_length``, ``grains.size``, and the model parameters in
@@ -9,24 +9,7 @@ else is declared here. ``docs/scene.md`` documents the same table.
 
 from __future__ import annotations
 
-from typing import Any
-
-import attrs
-
-
-@attrs.frozen
-class Spec:
-    """One scene key. ``kind`` is quantity | int | float | bool | str | choice | timestep | window."""
-
-    kind: str
-    default: Any
-    doc: str
-    dimension: str | None = None
-    minimum: float | None = None
-    exclusive_minimum: bool = False
-    maximum: float | None = None
-    choices: tuple = ()
-    optional: bool = False  # may be absent from the resolved scene (shields / shear_velocity)
+from ..core.spec import Spec
 
 
 def Q(default, dimension, doc, minimum=None, exclusive_minimum=False, maximum=None):
@@ -106,7 +89,7 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "duration": Q("5 s", "[time]", "simulated time of the coupled run", 0.0),
         "time_step": Spec("timestep", 0.1, "a time (\"2 us\") or a fraction of the smallest contact time t_c "
                           "(0.05 in the paper; docs/accuracy.md for the choice of 0.1)"),
-        "integrator": Spec("choice", "position-verlet", "time integrator (any registered Integrator subclass); "
+        "integrator": Spec("str", "position-verlet", "time integrator (any registered Integrator subclass); "
                            "position Verlet as in the published code"),
         "skin": Q("100 um", "[length]", "Verlet-list skin", 0.0, True),
         "skin_steps": Spec("int", 128, "a moving grain's own skin grows by the distance it covers in this many "

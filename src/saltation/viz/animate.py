@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError
-from ..io.atomic import replacing
+from ..core.errors import SceneError
+from ..core.atomic import replacing
 from ..io.runfile import scene_value
 from . import style
 

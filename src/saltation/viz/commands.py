@@ -38,9 +38,9 @@ def cmd_plot(args):
 
 
 def cmd_animate(args):
-    from ..errors import SceneError
+    from ..core.errors import SceneError
     from ..io.runfile import SNAPSHOTS, open_run
-    from ..units import UnitParseError, to_si
+    from ..core.units import UnitParseError, to_si
     from .animate import animate_run, check_target
     from .style import require
 

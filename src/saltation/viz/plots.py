@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.atomic import replacing
+from ..core.atomic import replacing
 from ..io.runfile import scene_value
 from . import style
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import contextlib
 
-from ..errors import SaltationError
+from ..core.errors import SaltationError
 
 #: matplotlib rc settings shared by every figure of ``saltation plot`` and ``saltation animate``
 RC = {

@@ -11,8 +11,8 @@ group (entry-point group      interface                                   named 
 ``flow_models``               :class:`~saltation.laws.flow.FlowModel`          ``flow.model``
 ``mixing_lengths``            :class:`~saltation.laws.mixing.MixingLength`     ``flow.mixing_length.law``
 ``size_distributions``        :class:`~saltation.laws.sizes.SizeDistribution`  ``grains.size.distribution``
-``integrators``               :class:`~saltation.dem.integrators.Integrator`   ``run.integrator``
-``observers``                 :class:`~saltation.observe.observers.Observer`   Python (``Simulation(observers=...)``)
+``integrators``               :class:`~saltation.kernels.integrators.Integrator`   ``run.integrator``
+``observers``                 :class:`~saltation.observe.observers.Observer`   ``[[observers]] name``
 ============================  ==========================================  ============================
 
 A group holds the built-in implementations, the classes installed packages
@@ -27,13 +27,13 @@ Failures are kept apart: an entry point that cannot be imported (or is not a
 subclass of the group's interface) gives a :class:`PluginWarning` naming the
 entry point, its value and the error, and is skipped, so unrelated runs go
 on. Two different classes under one name are an error (a
-:class:`~saltation.errors.SceneError` naming both) as soon as that name is
+:class:`~saltation.core.errors.SceneError` naming both) as soon as that name is
 asked for; ``saltation plugins`` lists both, and :func:`registered` refuses
 the whole group.
 
 Example
 -------
->>> from saltation.laws import registry
+>>> from saltation.scene import registry
 >>> registry.resolve("drag_laws", "duran2012", "drag.law").__name__
 'Duran2012Drag'
 >>> registry.resolve("integrators", "velocity-verlet", "run.integrator").stages[0]
@@ -42,16 +42,21 @@ Example
 
 from __future__ import annotations
 
-import importlib
 import inspect
 import warnings
 from importlib import metadata
 
 import attrs
 
-from .. import __version__
-from ..errors import SceneError
-from . import contact, drag, flow, mixing, sizes
+from ..core.errors import SceneError
+from ..core.imports import import_object
+from ..core.units import si_unit
+from ..core.version import __version__
+from ..kernels import integrators
+from ..kernels.integrators import Integrator
+from ..laws import contact, drag, flow, mixing, sizes
+from ..observe import observers
+from ..observe.observers import Observer
 
 #: The five law groups (each interface a subclass of ``laws.base.Law``).
 GROUPS = {
@@ -65,7 +70,7 @@ GROUPS = {
 #: Every group, laws first; integrators and observers are not laws (no ``param`` fields).
 ALL_GROUPS = (*GROUPS, "integrators", "observers")
 
-#: The scene key that names an implementation of each group (observers are chosen in Python).
+#: The scene key that names an implementation of each group.
 SCENE_KEYS = {
     "contact_laws": "contact.law",
     "drag_laws": "drag.law",
@@ -73,7 +78,7 @@ SCENE_KEYS = {
     "mixing_lengths": "flow.mixing_length.law",
     "size_distributions": "grains.size.distribution",
     "integrators": "run.integrator",
-    "observers": None,
+    "observers": "observers[].name",
 }
 
 BUILTIN = {
@@ -123,12 +128,8 @@ def interface(group: str) -> type:
     if group in GROUPS:
         return GROUPS[group]
     if group == "integrators":
-        from ..dem.integrators import Integrator
-
         return Integrator
     if group == "observers":
-        from ..observe.observers import Observer
-
         return Observer
     raise KeyError(f"unknown plugin group {group!r}; expected one of {', '.join(ALL_GROUPS)}")
 
@@ -137,14 +138,10 @@ def _builtins(group: str) -> list[type]:
     if group in BUILTIN:
         return list(BUILTIN[group])
     if group == "integrators":
-        from ..dem import integrators
-
         # every subclass with a name, in definition order; a second class under a taken name is kept
         # apart by Integrator.__init_subclass__ and reported here as a conflict
         return list(integrators.INTEGRATORS.values()) + list(integrators.SHADOWED)
     if group == "observers":
-        from ..observe import observers
-
         return list(observers.BUILTIN_OBSERVERS)
     raise KeyError(group)
 
@@ -264,11 +261,8 @@ def resolve(group: str, name: str, path: str) -> type:
         return impls[0].cls
     base = interface(group)
     if ":" in name:
-        mod, _, qual = name.partition(":")
         try:
-            obj = importlib.import_module(mod)
-            for part in qual.split("."):
-                obj = getattr(obj, part)
+            obj = import_object(name)
         except Exception as exc:
             raise SceneError(path, name, f"cannot import it ({type(exc).__name__}: {exc})") from None
         if not (isinstance(obj, type) and issubclass(obj, base)):
@@ -285,13 +279,11 @@ def _first_line(cls) -> str:
 
 
 def _law_parameters(cls) -> list[str]:
-    from ..units import si_unit
-
     lines = []
     for f in cls.parameter_fields():
-        meta = f.metadata["saltation"]
-        dim = meta["dimension"]
-        default = meta["scene_default"]
+        spec = f.metadata["saltation"]
+        dim = spec.dimension
+        default = spec.default
         shown = f'"{default}"' if isinstance(default, str) else ("true" if default is True else
                                                                    "false" if default is False else repr(default))
         if dim is not None:
@@ -301,14 +293,14 @@ def _law_parameters(cls) -> list[str]:
         else:
             unit = "[-]"
         bounds = []
-        if meta.get("minimum") is not None:
-            bounds.append(f"{'>' if meta.get('exclusive_minimum') else '>='} {meta['minimum']:g}")
-        if meta.get("maximum") is not None:
-            bounds.append(f"<= {meta['maximum']:g}")
-        if meta.get("integer"):
+        if spec.minimum is not None:
+            bounds.append(f"{'>' if spec.exclusive_minimum else '>='} {spec.minimum:g}")
+        if spec.maximum is not None:
+            bounds.append(f"<= {spec.maximum:g}")
+        if spec.kind == "int":
             bounds.append("integer")
         tail = f" ({', '.join(bounds)})" if bounds else ""
-        lines.append(f"{f.name} = {shown}  {unit}  {meta['doc']}{tail}")
+        lines.append(f"{f.name} = {shown}  {unit}  {spec.doc}{tail}")
     return lines
 
 
@@ -320,6 +312,9 @@ def _integrator_lines(cls) -> list[str]:
 
 
 def _observer_lines(cls) -> list[str]:
+    if cls.parameter_fields():  # declared with param: unit-checked scene parameters, listed below
+        names = ", ".join(f.name for f in cls.parameter_fields())
+        return [f"arguments: {names} (keywords; in a scene, keys of its [[observers]] entry)"] + _law_parameters(cls)
     try:
         sig = inspect.signature(cls.__init__)
     except (TypeError, ValueError):  # pragma: no cover
@@ -342,7 +337,7 @@ def listing(groups=None) -> tuple[str, bool]:
         for group in groups:
             base = interface(group)
             key = SCENE_KEYS[group]
-            named = f"scene key {key}" if key else "passed to Simulation(observers=[...])"
+            named = f"scene key {key}"
             out.append(f"saltation.{group}  (interface {base.__module__}.{base.__qualname__}; {named})")
             for name, impls in implementations(group).items():
                 for impl in impls:

@@ -1,18 +1,19 @@
 """The loops of one time step, written once, specialised per scene composition.
 
 This module is valid Python and compiles as it stands (with the paper's
-laws bound to the kernel names below). The
-:class:`~saltation.coupling.coupler.Coupler` copies its source into a
-generated module, rebinds the kernel names (``contact_kernel``,
-``drag_kernel``, ``flow_kernel``, ``mixing_kernel``) and the feature flags
-to what a scene names, and appends the chunk driver built from the
-integrator's stages. numba treats the flags as compile-time constants, so a
-feature a scene does not use (drag, flow, rotation, floor) is not in its
-compiled step at all, and the generated module is cached on disk by numba.
+laws bound to the kernel names below). The code generator
+(:mod:`saltation.kernels.codegen`) copies its source into a generated
+module, sets the feature flags of the block between the ``# <flags>`` and
+``# </flags>`` markers, rebinds the kernel names (``contact_kernel``,
+``drag_kernel``, ``flow_kernel``, ``mixing_kernel``) to what a scene names
+and appends the entry points (``run_chunk`` built from the integrator's
+stages). numba treats the flags as compile-time constants, so a feature a
+scene does not use (drag, flow, rotation, floor) is not in its compiled step
+at all, and the generated module is cached on disk by numba.
 
-Grain state is one float64 array ``G[row, grain]`` (rows below); mobile
-grains come first (``0 .. nm-1``), fixed grains after them (``nm .. n-1``,
-inverse mass and inertia zero). All values SI.
+The grain rows (``X``, ``VX`` ...), the parameter slots (``SP_DT`` ...) and
+the status slots (``ST_STATUS`` ...) are declared in
+:mod:`saltation.kernels.layout` and :mod:`saltation.kernels.params`.
 """
 
 import math
@@ -21,48 +22,41 @@ import numba
 import numpy as np
 from numba import prange
 
-from saltation.coupling.slabs import deposit, slab_range, slab_volume
+from saltation.kernels.layout import (BELOW_FLOOR, D, FDA, FDX, FX, FZ, INV_I, INV_M, M, NOT_FINITE, NROWS,  # noqa: F401
+                                      NSTATS, OK, OM, OVERLAP, SKN, ST_DEEP, ST_DEEPMAX, ST_GRAIN, ST_OTHER,
+                                      ST_PAIRS, ST_REBUILDS, ST_STATUS, ST_STEPS, TOO_FAST, TQ, VOL, VX, VZ, X,
+                                      XREF, Z, ZREF)
+from saltation.kernels.params import (NSP, SP_DMIN, SP_DT, SP_DZ, SP_FLOWEVERY, SP_G, SP_HORIZON,  # noqa: F401
+                                      SP_LX, SP_MAXOVERLAP, SP_MAXSPEED, SP_NU, SP_NZ, SP_OVERLAPSTOP,
+                                      SP_PHIMAX, SP_SAMPLE, SP_SKIN, SP_USTAR, SP_ZTOP)
+from saltation.kernels.slabs import deposit, slab_range, slab_volume
 from saltation.laws.contact import linear_spring_dashpot_kernel as contact_kernel
 from saltation.laws.drag import duran2012_kernel as drag_kernel
 from saltation.laws.flow import semi_implicit_kernel as flow_kernel
 from saltation.laws.mixing import duran2012_mixing_kernel as mixing_kernel
 
-# rows of G
-# FDA: the drag FDX summed over the DEM steps since the last flow update (what Eq. 10 deposits)
-# SKN: the grain's own Verlet skin, set at each list build (skin/2, more for a moving grain)
-X, Z, VX, VZ, OM, FX, FZ, TQ, D, INV_M, INV_I, M, FDX, XREF, ZREF, VOL, FDA, SKN = range(18)
-NROWS = 18
-
-# sim parameter slots of sp
-(SP_DT, SP_LX, SP_G, SP_SKIN, SP_DZ, SP_ZTOP, SP_NZ, SP_PHIMAX, SP_FLOWEVERY, SP_USTAR, SP_NU, SP_SAMPLE,
- SP_MAXOVERLAP, SP_MAXSPEED, SP_DMIN, SP_HORIZON, SP_OVERLAPSTOP) = range(17)
-NSP = 17
-
-# stats slots
-# ST_DEEP: contact evaluations with an overlap beyond max_overlap (counted, and a stop with SP_OVERLAPSTOP);
-# ST_DEEPMAX: the largest such overlap as a fraction of the contact distance, in millionths
-ST_STATUS, ST_GRAIN, ST_REBUILDS, ST_STEPS, ST_PAIRS, ST_OTHER, ST_DEEP, ST_DEEPMAX = range(8)
-NSTATS = 8
-# status codes: why a chunk stopped early (the grain in ST_GRAIN, its partner in ST_OTHER)
-OK, NOT_FINITE, OVERLAP, BELOW_FLOOR, TOO_FAST = range(5)
-
-# threading: PARALLEL compiles the two heavy per-grain loops (contacts, fluid forces) with prange,
-# the contact loop as a per-grain gather over a full neighbour list (each pair computed from both
-# sides, no write conflicts, results independent of the thread count); serial runs use the half
-# list. The light loops (kicks, drifts, floor, flux sampling) stay serial: a parallel region costs
-# more to start than they take. For the 1600-grain paper scene on two cores this parallel step is
-# no faster than the serial one (docs/performance.md); it is there for larger scenes.
+# The feature flags: compile-time constants of the generated module, each set exactly once by the code
+# generator between the two markers (one "NAME = value" line per flag).
+#
+# PARALLEL compiles the two heavy per-grain loops (contacts, fluid forces) with prange, the contact
+# loop as a per-grain gather over a full neighbour list (each pair computed from both sides, no write
+# conflicts, results independent of the thread count); serial runs use the half list. The light loops
+# (kicks, drifts, floor, flux sampling) stay serial: a parallel region costs more to start than they
+# take. For the 1600-grain paper scene on two cores this parallel step is no faster than the serial
+# one (docs/performance.md); it is there for larger scenes. CACHE is numba's on-disk cache (off for a
+# composition with a kernel that cannot be imported by name).
+# <flags>
 PARALLEL = False
-FULL_LIST = PARALLEL
-
-# feature flags (compile-time constants of the generated module)
+CACHE = True
 HAS_DRAG = True
-FLOW_KIND = 2  # 0 none (still air), 1 frozen, 2 dynamic
+FLOW_KIND = 2
 HAS_ROTATION = True
 HAS_FLOOR = True
+# </flags>
+FULL_LIST = PARALLEL  # FLOW_KIND: 0 none (still air), 1 frozen, 2 dynamic
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
 def _minimum_image(dx, Lx):
     """The x separation [m] brought into [-Lx/2, Lx/2] (periodic in x); exact for |dx| < 1.5 Lx, i.e. any
     two positions in [0, Lx) and any displacement shorter than Lx/2."""
@@ -73,7 +67,7 @@ def _minimum_image(dx, Lx):
     return dx
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy")
 def needs_rebuild(G, nm, Lx, half_skin, vmax, stats):
     """True when two grains may have closed the gap the list allowed them.
 
@@ -119,8 +113,8 @@ def needs_rebuild(G, nm, Lx, half_skin, vmax, stats):
     return m1 + m2 > 0.0
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _build_into(G, n, nm, Lx, skin, start, nbr, stats, horizon=0.0):
+@numba.njit(cache=CACHE, error_model="numpy")
+def _build_into(G, n, nm, Lx, skin, start, nbr, horizon=0.0):
     """Verlet list from a cell list: pairs closer than (d_i + d_j)/2 + s_i + s_j, in CSR form by owner.
 
     Each grain's skin is ``s_i = skin/2 + min(|v_i| horizon, max d)`` (row SKN)
@@ -334,11 +328,11 @@ def _build_into(G, n, nm, Lx, skin, start, nbr, stats, horizon=0.0):
     return k
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy")
 def build_neighbours(G, n, nm, Lx, skin, start, nbl, stats, horizon=0.0):
     """Rebuild the Verlet list ``nbl[0]`` (a one-array typed list, grown here when full)."""
     while True:
-        k = _build_into(G, n, nm, Lx, skin, start, nbl[0], stats, horizon)
+        k = _build_into(G, n, nm, Lx, skin, start, nbl[0], horizon)
         if k <= nbl[0].shape[0]:
             break
         nbl[0] = np.empty(k + k // 2 + 64, np.int64)
@@ -350,7 +344,7 @@ def build_neighbours(G, n, nm, Lx, skin, start, nbl, stats, horizon=0.0):
     return k
 
 
-@numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
+@numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=True):
     """Sec. 2.2 over the Verlet list: the law gives (fn, ft), the loop applies them (Eq. 1–2).
 
@@ -433,7 +427,7 @@ def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=Tru
             _record_deep(stats, deep, worst, stop)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy")
 def _record_deep(stats, deep, worst, stop):
     stats[ST_DEEP] += deep
     w = int(worst * 1e6)
@@ -443,7 +437,7 @@ def _record_deep(stats, deep, worst, stop):
         stats[ST_STATUS] = OVERLAP
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
 def _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp):
     """Force (px, pz) on grain i from grain j, the tangential force ft and the overlap delta [m]
     (zeros when apart).
@@ -476,7 +470,7 @@ def _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp):
     return fn * nx - ft * nz, fn * nz + ft * nx, ft, delta
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy")
 def floor_forces(G, nm, cp):
     """A flat floor at z = 0 (published code): the normal part of the contact law, wall of infinite mass."""
     for i in range(nm):
@@ -487,7 +481,7 @@ def floor_forces(G, nm, cp):
             G[FZ, i] += fn
 
 
-@numba.njit(cache=True, error_model="numpy", parallel=PARALLEL)
+@numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
     """Reset forces; reduced gravity ``m g (1 - rho_f/rho_p)`` (Eq. 1 with Eq. 4); drag Eq. 3–5.
 
@@ -520,7 +514,7 @@ def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
                     G[FZ, i] += fdz
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy")
 def flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dt_flow, samples):
     """Two-way coupling (Eq. 9–12) then one flow step (Eq. 6–7, App. A) and the mixing length (Eq. 8, 13).
 
@@ -542,7 +536,7 @@ def flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dt_flow, sample
     mixing_kernel(mp, u, l, dz, sp[SP_NU], sp[SP_USTAR], False)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy")
 def kick(G, nm, h):
     """Eq. 1–2 as a kick: ``v += h F/m`` [m/s], ``w += h T/I`` [rad/s] for the mobile grains (``h`` in s)."""
     for i in range(nm):
@@ -552,7 +546,7 @@ def kick(G, nm, h):
             G[OM, i] += h * G[TQ, i] * G[INV_I, i]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy")
 def drift(G, nm, h, Lx):
     """Eq. 1 as a drift: ``x += h v`` [m] for the mobile grains (``h`` in s), x wrapped into ``[0, Lx)`` (periodic)."""
     for i in range(nm):
@@ -565,7 +559,7 @@ def drift(G, nm, h, Lx):
         G[Z, i] += h * G[VZ, i]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy")
 def grain_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats):
     """All forces on the grains at the current state (list rebuilt when due). False: stop (not finite)."""
     Lx = sp[SP_LX]
@@ -580,7 +574,7 @@ def grain_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats):
     return stats[ST_STATUS] == OK
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy")
 def spinup(G, n, nm, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, dt, nsteps, implicit_drag):
     """Flow with the grains held fixed (Sec. 2.3 initial flow), ``nsteps`` steps of ``dt``.
 
@@ -611,7 +605,7 @@ def spinup(G, n, nm, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, dt, nsteps, 
         G[FDA, i] = 0.0  # the coupled run starts with no drag pending for the wind
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy")
 def accumulate(G, nm, t, weight, windows, wtime, Qg, Qz, sp):
     """Eq. 14 per grain and its slab-resolved profile, for every window containing ``t``.
 

@@ -28,10 +28,6 @@ class SceneError(SaltationError, ValueError):
         super().__init__(f"{path} = {_show(value)}: {expected}")
 
 
-class GrainFileError(SaltationError, ValueError):
-    """A grain file (CSV or bed netCDF) cannot be used as it is."""
-
-
 class SimulationError(SaltationError, RuntimeError):
     """The time integration failed (non-finite state, runaway overlap...)."""
 

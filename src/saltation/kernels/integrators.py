@@ -2,14 +2,15 @@
 
 A stage is ``("kick", h)`` (``v += h dt F/m``, ``w += h dt T/I``),
 ``("drift", h)`` (``x += h dt v``) or ``("force",)`` (all forces at the
-current state: contacts, fluid, gravity, and the flow update when due). The
-:class:`~saltation.coupling.coupler.Coupler` turns the sequence into straight
-code inside the compiled step, so a new scheme is a subclass with a new
+current state: contacts, fluid, gravity, and the flow update when due). The code
+generator (:mod:`saltation.kernels.codegen`) turns the sequence into straight
+code inside the compiled step, each stage from its template in
+:data:`STAGE_KINDS`, so a new scheme is a subclass with a new
 ``stages`` tuple, registered by name: defining the subclass registers it
 (:data:`INTEGRATORS`), an installed package may declare it in the
 entry-point group ``saltation.integrators``, and ``run.integrator`` also
 takes an import path ``"module:Class"``; all three go through
-:func:`saltation.laws.registry.resolve` (group ``integrators``).
+:func:`saltation.scene.registry.resolve` (group ``integrators``).
 
 Forces that depend on velocity (damping, drag) are evaluated with the
 velocity available at the force stage: the half-step velocity in velocity
@@ -18,7 +19,7 @@ second order for conservative forces and first order in the damping.
 
 Example
 -------
->>> from saltation.dem.integrators import INTEGRATORS
+>>> from saltation.kernels.integrators import INTEGRATORS
 >>> INTEGRATORS["velocity-verlet"].stages
 (('kick', 0.5), ('drift', 1.0), ('force',), ('kick', 0.5))
 """
@@ -26,6 +27,28 @@ Example
 from __future__ import annotations
 
 from typing import ClassVar
+
+#: stage kind -> the lines of the compiled step it becomes (``{h}`` is the stage's fraction of dt).
+#: The force stage evaluates every force at the current state and, when due, the flow update.
+STAGE_KINDS = {
+    "kick": ("kick(G, nm, {h!r} * dt)",),
+    "drift": ("drift(G, nm, {h!r} * dt, Lx)",),
+    "force": ("if not grain_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats):",
+              "    stats[ST_STEPS] = s",
+              "    return s",
+              "if FLOW_KIND == 2 and step % every == 0:",
+              "    flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, every * dt, float(every))"),
+}
+
+
+def stage_code(stages) -> list[str]:
+    """The straight-line code of one step from a stage sequence (templates of :data:`STAGE_KINDS`)."""
+    lines = []
+    for st in stages:
+        template = STAGE_KINDS[st[0]]
+        h = float(st[1]) if len(st) > 1 else 1.0
+        lines.extend(line.format(h=h) for line in template)
+    return lines
 
 
 class Integrator:
@@ -37,7 +60,7 @@ class Integrator:
     def __init_subclass__(cls, **kw):
         super().__init_subclass__(**kw)
         for st in cls.stages:
-            if st[0] not in ("kick", "drift", "force"):
+            if st[0] not in STAGE_KINDS:
                 raise TypeError(f"{cls.__name__}: unknown stage {st!r}")
         if cls.name:
             old = INTEGRATORS.get(cls.name)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import sys
 import time as _time
 from importlib import resources
@@ -31,8 +32,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError, SimulationError
-from .state import Grains
+from ..core.errors import SceneError, SimulationError
+from ..core.paths import cache_dir
+from ..engine.simulation import Simulation
+from ..io.bedfile import read_bed, write_bed
+from ..io.grainfile import read_grain_file
+from ..kernels.layout import VX, VZ
+from ..kernels.state import Grains
+from ..scene.loader import load_scene
+from .compose import coupler_for, settings_for
 
 #: Scene keys that define a bed sample (its cache key).
 SAMPLE_KEYS = ("domain.length", "domain.gravity", "fluid.density", "fluid.viscosity", "grains.count",
@@ -116,6 +124,21 @@ def place_random(d, Lx, z_low, z_high, rng, key="grains.count", max_tries=20000)
     return x, z
 
 
+def si_fixed(scene) -> float:
+    """The fixed grains' diameter [m] (the smallest diameter of a bed without mobile grains)."""
+    return scene.si["bed.fixed_diameter"]
+
+
+def smallest_diameter(scene) -> float:
+    """The smallest diameter [m] a generated bed of the scene will hold, fixed grains included (what sets
+    the time step); nan without grains."""
+    d = sample_diameters(scene)
+    sizes = list(d)
+    if scene.si["bed.fixed_count"]:
+        sizes.append(scene.si["bed.fixed_diameter"])
+    return float(min(sizes)) if sizes else math.nan
+
+
 def _streams(scene):
     ss = np.random.SeedSequence(int(scene.si["grains.seed"]))
     return [np.random.default_rng(s) for s in ss.spawn(2)]
@@ -151,9 +174,6 @@ def unsettled_sample(scene) -> Grains:
 
 def settle(scene, grains: Grains, progress: bool = True) -> tuple[Grains, float]:
     """Step 3: settle in still air until at rest; returns the bed and the settling time [s]."""
-    from ..coupling.coupler import Simulation
-    from ..scene.loader import load_scene
-
     tree = scene.to_dict()
     tree["flow"] = {"model": "none", "shields": 0.0}
     tree["run"]["time_step"] = 0.05
@@ -162,16 +182,16 @@ def settle(scene, grains: Grains, progress: bool = True) -> tuple[Grains, float]
     tree["run"]["skin"] = "100 um"  # the list skin orders the force sums: fix it so that the key decides the bed
     tree["grains"]["file"] = ""
     settle_scene = load_scene(tree)
-    sim = Simulation(settle_scene, grains=grains, observers=[], prepare_flow=False)
+    d_min = float(grains.d.min()) if grains.count else si_fixed(scene)
+    sim = Simulation(coupler_for(settle_scene, threads=1), grains, settings_for(settle_scene, d_min), observers=[],
+                     prepare_flow=False)
     si = scene.si
     chunk = max(1, int(round(0.01 / sim.dt)))
     tmin, tmax, vrest = si["bed.min_settle_time"], si["bed.max_settle_time"], si["bed.rest_speed"]
     t0 = _time.perf_counter()
-    from ..coupling import loops
-
     while True:
         sim.advance(chunk)
-        vmax = float(np.max(np.hypot(sim.G[loops.VX, :sim.nm], sim.G[loops.VZ, :sim.nm]), initial=0.0))
+        vmax = float(np.max(np.hypot(sim.G[VX, :sim.nm], sim.G[VZ, :sim.nm]), initial=0.0))
         if progress:
             sys.stderr.write(f"\rsettling bed: t = {sim.time:.2f} s  max speed {vmax:.2e} m/s "
                              f"(rest below {vrest:.1e})  wall {_time.perf_counter() - t0:.0f} s   ")
@@ -191,8 +211,6 @@ def settle(scene, grains: Grains, progress: bool = True) -> tuple[Grains, float]
 
 
 def cache_paths(key: str):
-    from ..coupling.codegen import cache_dir
-
     pkg = resources.files("saltation") / "data" / "beds" / f"{key}.nc"
     user = cache_dir() / "beds" / f"{key}.nc"
     return Path(str(pkg)), user
@@ -210,9 +228,6 @@ def prepare_bed(scene, progress: bool = True) -> tuple[Grains, dict]:
 
 def bed_for_scene(scene, progress: bool | None = None) -> Grains:
     """The grains a run starts from: ``grains.file``, a cached bed, or a freshly settled one."""
-    from ..io.bedfile import read_bed, write_bed
-    from .state import read_grain_file
-
     f = scene.grain_file()
     if f is not None:
         return read_grain_file(f)

@@ -2,7 +2,7 @@
 
 A reader therefore sees either the previous file or the complete new one, never a half-written
 file under the final name; a failed write (full disk, lost permission) leaves the previous file
-untouched and raises one :class:`~saltation.errors.SimulationError` naming the path.
+untouched and raises one :class:`~saltation.core.errors.SimulationError` naming the path.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import contextlib
 import os
 from pathlib import Path
 
-from ..errors import SimulationError
+from .errors import SimulationError
 
 
 def _fsync(path: Path, directory: bool = False):

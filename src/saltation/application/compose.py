@@ -1,0 +1,93 @@
+"""A scene's pieces for the engine: the Coupler, the threads, the time step, the run settings, the observers.
+
+Example
+-------
+>>> from saltation import load_scene
+>>> from saltation.application.compose import coupler_for, threads_of
+>>> scene = load_scene(overrides=["drag.law=none"])
+>>> coupler_for(scene).has_drag, threads_of(scene)
+(False, 1)
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..core.errors import SceneError
+from ..engine.coupler import Coupler, time_step
+from ..engine.simulation import InitialFlow, RunSettings
+from ..observe.observers import ProfileRecorder, ProgressReporter, SnapshotRecorder
+
+
+def threads_of(scene) -> int:
+    """``run.threads`` (0 = every core numba may use), at most numba's thread count."""
+    import numba
+
+    t = int(scene.si["run.threads"])
+    return numba.config.NUMBA_NUM_THREADS if t == 0 else min(t, numba.config.NUMBA_NUM_THREADS)
+
+
+def coupler_for(scene, threads: int | None = None) -> Coupler:
+    """The scene's laws and integrator, composed (the threaded step when more than one thread is used)."""
+    threads = threads_of(scene) if threads is None else threads
+    tree = scene.tree
+    return Coupler(scene.laws["contact"], scene.laws["drag"], scene.laws["flow"], scene.laws["mixing_length"],
+                   scene.integrator, tree["grains"]["rotation"], tree["contact"]["floor"], threads > 1)
+
+
+def checked_time_step(scene, contact, d_min: float) -> tuple[float, float, float]:
+    """(dt, t_c, limit) of ``run.time_step`` for the smallest diameter present; a SceneError if unstable."""
+    kind, value = scene.si["run.time_step"]
+    dt, tc, limit = time_step(contact, d_min, scene.si["grains.density"], kind, value)
+    if not dt <= limit or not math.isfinite(dt):
+        raise SceneError("run.time_step", scene.tree["run"]["time_step"],
+                         f"expected a time step below the stability limit {limit:.3g} s of the smallest grains "
+                         f"(d = {d_min * 1e6:.1f} um, t_c = {tc:.3g} s); gives dt = {dt:.3g} s")
+    return dt, tc, limit
+
+
+def grid_of(scene) -> tuple[int, float]:
+    """(nz, dz): nodes 0 .. nz, dz rounded so that the grid ends at ``domain.height``."""
+    Lz = scene.si["domain.height"]
+    nz = max(1, int(round(Lz / scene.si["flow.grid_spacing"])))
+    return nz, Lz / nz
+
+
+def settings_for(scene, d_min: float, contact=None) -> RunSettings:
+    """The engine's numbers for a scene whose smallest grain (fixed ones included) is ``d_min``."""
+    si = scene.si
+    dt, tc, limit = checked_time_step(scene, contact or scene.laws["contact"], d_min)
+    nz, dz = grid_of(scene)
+    init = scene.tree["flow"]["initial"]
+    windows = tuple((name, *si[f"output.windows.{name}"]) for name in scene.tree["output"]["windows"])
+    return RunSettings(
+        dt=dt, duration=si["run.duration"], length=si["domain.length"], height=si["domain.height"], dz=dz, nz=nz,
+        gravity=si["domain.gravity"], fluid_density=si["fluid.density"], grain_density=si["grains.density"],
+        viscosity=si["fluid.viscosity"], shear_velocity=scene.shear_velocity, skin=si["run.skin"],
+        skin_steps=int(si["run.skin_steps"]), phi_max=si["flow.phi_max"], flow_every=int(si["flow.update_interval"]),
+        sample_every=int(si["output.sample_interval"]), max_overlap=si["run.max_overlap"],
+        max_speed=si["run.max_speed"], overlap_stop=scene.tree["run"]["overlap_action"] == "stop",
+        windows=windows,
+        initial=InitialFlow(init["mode"], si["flow.initial.bed_fraction"], int(si["flow.initial.spinup_steps"]),
+                            si["flow.initial.time_step"], si["flow.initial.tolerance"], si["flow.initial.max_time"]),
+        t_c=tc, dt_limit=limit)
+
+
+def scene_observers(scene, progress: bool | None = None) -> list:
+    """The observers of a run: profiles and snapshots at the scene's intervals, progress when asked, then
+    every ``[[observers]]`` entry of the scene (new instances each call)."""
+    si = scene.si
+    obs = [ProfileRecorder(interval=si["output.profile_interval"]),
+           SnapshotRecorder(interval=si["output.snapshot_interval"])]
+    if scene.tree["run"]["progress"] if progress is None else progress:
+        obs.append(ProgressReporter())
+    obs.extend(named.make() for named in scene.observers)
+    return obs
+
+
+def metadata_of(scene) -> dict:
+    """The attributes every output of a scene carries: the resolved scene, the version, the seed, Theta."""
+    from ..core.version import __version__
+
+    return {"saltation_version": __version__, "scene": scene.to_toml(), "seed": int(scene.si["grains.seed"]),
+            "shields": float(scene.si["flow.shields"])}

@@ -1,0 +1,82 @@
+"""The numbers the compiled step reads, declared once: :class:`SimParams` and its ``pack()``.
+
+The compiled step receives them as one float64 array ``sp``; the slot of field
+``name`` is the module constant ``SP_<NAME>`` (``SP_DT`` for ``dt``), generated
+from the field order here, which the loops index with. Python code reads the
+fields (``params.dt``), never the array.
+
+Example
+-------
+>>> from saltation.kernels.params import SimParams, SP_DT, SP_LX
+>>> p = SimParams(dt=1e-6, lx=0.025)
+>>> sp = p.pack()
+>>> float(sp[SP_DT]), float(sp[SP_LX]), SimParams.unpack(sp) == p
+(1e-06, 0.025, True)
+"""
+
+from __future__ import annotations
+
+import math
+
+import attrs
+import numpy as np
+
+
+def _field(default, units: str, doc: str):
+    return attrs.field(default=default, metadata={"units": units, "doc": doc}, kw_only=True)
+
+
+@attrs.frozen
+class SimParams:
+    """Every scalar of a run the compiled step depends on, SI units."""
+
+    dt: float = _field(1e-9, "s", "DEM time step")
+    lx: float = _field(1e-2, "m", "periodic domain length Lx")
+    g: float = _field(0.0, "m/s^2", "reduced gravity g (1 - rho_f/rho_p) (Eq. 1 with Eq. 4)")
+    skin: float = _field(1e-5, "m", "Verlet-list skin")
+    dz: float = _field(1e-3, "m", "flow grid spacing")
+    ztop: float = _field(2e-3, "m", "height of the top node Lz")
+    nz: int = _field(2, "1", "number of flow cells (nodes 0 .. nz)")
+    phimax: float = _field(0.9, "1", "cap on Phi in Eq. 9")
+    flowevery: int = _field(1, "1", "DEM steps per flow step")
+    ustar: float = _field(0.0, "m/s", "shear velocity u_*")
+    nu: float = _field(1e-5, "m^2/s", "kinematic viscosity")
+    sample: int = _field(1, "1", "DEM steps between samples of the Eq. 14 accumulators")
+    maxoverlap: float = _field(math.inf, "1", "deep-overlap threshold, fraction of the contact distance")
+    maxspeed: float = _field(math.inf, "m/s", "speed above which a chunk stops (an energy jump)")
+    dmin: float = _field(0.0, "m", "smallest diameter present")
+    horizon: float = _field(0.0, "s", "a moving grain's skin covers its travel over this time")
+    overlapstop: bool = _field(True, "1", "a deep overlap stops the run (else it is counted)")
+
+    def pack(self) -> np.ndarray:
+        """The ``sp`` array of the compiled step (booleans as 0/1)."""
+        return np.array([float(getattr(self, f.name)) for f in attrs.fields(SimParams)], dtype=np.float64)
+
+    @classmethod
+    def unpack(cls, sp) -> "SimParams":
+        kw = {}
+        for f, v in zip(attrs.fields(cls), sp):
+            kw[f.name] = bool(v) if f.type in (bool, "bool") else int(v) if f.type in (int, "int") else float(v)
+        return cls(**kw)
+
+
+NSP = len(attrs.fields(SimParams))
+SLOTS = {f"SP_{f.name.upper()}": k for k, f in enumerate(attrs.fields(SimParams))}
+globals().update(SLOTS)
+SP_DT: int
+SP_LX: int
+SP_G: int
+SP_SKIN: int
+SP_DZ: int
+SP_ZTOP: int
+SP_NZ: int
+SP_PHIMAX: int
+SP_FLOWEVERY: int
+SP_USTAR: int
+SP_NU: int
+SP_SAMPLE: int
+SP_MAXOVERLAP: int
+SP_MAXSPEED: int
+SP_DMIN: int
+SP_HORIZON: int
+SP_OVERLAPSTOP: int
