@@ -98,6 +98,7 @@ def warm_up(module, coupler: Coupler):
     module.run_chunk(0, 0, *state.args(), *params)
     module.forces(*state.args(), *params)
     module.spinup_flow(*state.args(), *params, 1e-9, 0, True)
+    module.steady_residual(*state.args(), *params)
 
 
 def time_step(contact, d_min: float, rho_p: float, kind: str, value: float) -> tuple[float, float, float]:

@@ -49,9 +49,9 @@ class InitialFlow:
     mode: str = "steady"
     bed_fraction: float = 0.3
     spinup_steps: int = 300
-    time_step: float = 0.01
+    time_step: float = 1.0
     tolerance: float = 1e-6
-    max_time: float = 120.0
+    max_time: float = 1000.0
 
 
 @attrs.frozen
@@ -91,6 +91,9 @@ class RunSettings:
                          sample=self.sample_every, maxoverlap=self.max_overlap, maxspeed=self.max_speed,
                          dmin=d_min, horizon=self.skin_steps * self.dt, overlapstop=self.overlap_stop)
 
+
+#: the authors' bed-surface threshold of the published start (their code; the paper says 0.3)
+PUBLISHED_BED_FRACTION = 0.4
 
 #: the engine's own outputs (the observers add theirs)
 CORE_OUTPUTS = (
@@ -151,6 +154,8 @@ class Simulation:
         self.z_bed = math.nan
         self.spinup_time = 0.0
         self.u_initial = None
+        self.initial_residual = math.nan  # of the discrete steady equations at the start, rho_f u*^2/dz
+        self.initial_bed_drag = math.nan  # drag of the resting bed on the starting wind, rho_f u*^2
         self._last_good = None
         self._dataset = None  # (step, complete) and the Dataset last built for it
         self._initial_forces(start_check)
@@ -184,7 +189,7 @@ class Simulation:
         """Everything the next step depends on, plus the records so far (see saltation.io.checkpoint)."""
         st = self.state.checkpoint()
         st["nm"] = np.array(self.nm)
-        st["scalars"] = np.array([self.z_bed, self.spinup_time])
+        st["scalars"] = np.array([self.z_bed, self.spinup_time, self.initial_residual, self.initial_bed_drag])
         if self.u_initial is not None:
             st["u_initial"] = self.u_initial
         for k, ob in enumerate(self.observers):
@@ -195,7 +200,7 @@ class Simulation:
     def restore(self, st: dict):
         """Put a checkpoint's state back (the arrays must match this run's shapes)."""
         self.state.restore(st)
-        self.z_bed, self.spinup_time = (float(v) for v in st["scalars"])
+        self.z_bed, self.spinup_time, self.initial_residual, self.initial_bed_drag = (float(v) for v in st["scalars"])
         self.u_initial = st.get("u_initial")
         for k, ob in enumerate(self.observers):
             names = [n[len(f"obs{k}_"):] for n in st if n.startswith(f"obs{k}_")]
@@ -235,53 +240,77 @@ class Simulation:
             self._fail()
 
     def bed_surface(self, fraction: float | None = None) -> float:
-        """z_b: the highest node where Phi exceeds ``fraction`` (default: the settings' bed fraction) [m]."""
+        """z_b of the paper's steady start (Sec. 2.3): the highest node where Phi exceeds ``fraction``
+        (default: the settings' bed fraction) [m]."""
         fraction = self.settings.initial.bed_fraction if fraction is None else fraction
         phi = self.volume_fraction()
         above = np.flatnonzero(phi > fraction)
         return float(self.z[above[-1]]) if above.size else 0.0
 
+    def bed_surface_published(self) -> float:
+        """z_b of the authors' published code: walking up from the floor, the first node with Phi <= 0.4 [m]."""
+        phi = self.volume_fraction()
+        below = np.flatnonzero(phi <= PUBLISHED_BED_FRACTION)
+        return float(self.z[below[0]]) if below.size else float(self.z[-1])
+
+    def steady_residual(self) -> tuple[float, float]:
+        """(largest momentum residual of the discrete steady Eq. 6 over every node, in rho_f u*^2/dz;
+        drag of the grains on the fluid, in rho_f u*^2) for the wind now and the grains at rest."""
+        G = self.G
+        saved = G[[VX, VZ, OM]].copy()
+        G[[VX, VZ, OM]] = 0.0
+        worst, bed = self.module.steady_residual(*self.args())
+        G[[VX, VZ, OM]] = saved
+        stress = self.settings.fluid_density * self.u_star**2
+        if stress <= 0.0:
+            return math.nan, math.nan
+        return float(worst * self.dz / stress), float(bed / stress)
+
     def initial_flow(self):
-        """Sec. 2.3: particle-free profile over a wall at z_b, then the flow with the grains held fixed."""
+        """Sec. 2.3: the particle-free profile over a wall at z_b, then the flow with the grains held fixed.
+
+        ``steady`` (the paper): spin-up with the split implicit drag (``kernels.loops.spinup``) until
+        every node's momentum residual of the discrete steady equations is below
+        ``initial.tolerance`` rho_f u*^2/dz. ``published`` (the authors' code): z_b where Phi first
+        drops to 0.4 from the floor, then ``initial.spinup_steps`` steps of the DEM time step with
+        the explicit drag of the coupled scheme.
+        """
         init = self.settings.initial
         t0 = _time.perf_counter()
-        self.z_bed = self.bed_surface()
+        self.z_bed = self.bed_surface_published() if init.mode == "published" else self.bed_surface()
         u, l = steady_profile(self.nz, self.dz, self.z_bed, self.u_star, self.settings.viscosity, self.coupler.mixing)
         self.state.u[:] = u
         self.state.l[:] = l
-        if self.coupler.flow_kind == 2:
+        if self.coupler.flow_kind == 2 and self.u_star > 0.0:
             G = self.G
             saved = G[[VX, VZ, OM]].copy()
             G[[VX, VZ, OM]] = 0.0
-            dt_flow = self.dt * self.settings.flow_every
             if init.mode == "published":
                 steps = int(init.spinup_steps)
-                self.module.spinup_flow(*self.args(), dt_flow, steps, False)
-                self.spinup_time = steps * dt_flow
+                self.module.spinup_flow(*self.args(), self.dt, steps, False)
+                self.spinup_time = steps * self.dt
             else:
                 dt_s = init.time_step
-                check = max(1, int(round(0.05 / dt_s)))
+                check = max(1, int(round(0.05 / dt_s)))  # the residual is tested every 0.05 s or every step
                 elapsed = 0.0
                 while True:
-                    before = self.state.u.copy()
                     self.module.spinup_flow(*self.args(), dt_s, check, True)
                     elapsed += check * dt_s
-                    u = self.state.u
-                    change = np.max(np.abs(u - before)) / max(np.max(np.abs(u)), 1e-300)
-                    if change < init.tolerance:
+                    G[[VX, VZ, OM]] = 0.0
+                    residual, _ = self.steady_residual()
+                    if residual < init.tolerance:
                         break
                     if elapsed > init.max_time:
                         raise SimulationError(
-                            f"initial flow not steady after {elapsed:.2f} s of spin-up (relative change "
-                            f"{change:.2e} per 0.05 s > flow.initial.tolerance = {init.tolerance:g}); raise "
+                            f"initial flow not steady after {elapsed:.2f} s of spin-up (momentum residual "
+                            f"{residual:.2e} rho_f u*^2/dz > flow.initial.tolerance = {init.tolerance:g}); raise "
                             "flow.initial.max_time or the tolerance")
-                # polish the split-drag steady state with the coupled explicit scheme (bed time scale << 20 ms)
-                polish = max(1, int(round(0.02 / dt_flow)))
-                self.module.spinup_flow(*self.args(), dt_flow, polish, False)
-                self.spinup_time = elapsed + polish * dt_flow
+                self.spinup_time = elapsed
             G[[VX, VZ, OM]] = saved
             self.state.beta[:] = 0.0  # the implicit drag is a spin-up device only: the coupled run is explicit
         self.u_initial = self.state.u.copy()
+        if self.coupler.flow_kind == 2:
+            self.initial_residual, self.initial_bed_drag = self.steady_residual()
         self.timings["initial_flow"] = _time.perf_counter() - t0
         self._initial_forces()
 
@@ -416,6 +445,8 @@ class Simulation:
             "shear_velocity": self.u_star,
             "bed_surface_z": float(self.z_bed),
             "initial_flow_spinup_time_s": float(self.spinup_time),
+            "initial_flow_residual": float(self.initial_residual),
+            "initial_bed_drag": float(self.initial_bed_drag),
             "steps": int(self.step),
             "neighbour_rebuilds": int(stats[layout.ST_REBUILDS]),
             "deep_overlaps": int(stats[layout.ST_DEEP]),

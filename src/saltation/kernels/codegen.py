@@ -8,8 +8,10 @@ the rows of the grain state the laws declare and defines the entry points:
   integrator's stages (:data:`saltation.kernels.integrators.STAGE_KINDS`),
   with the flux accumulators sampled;
 - ``forces(<state>, <params>)``: every force at the current state;
-- ``spinup(<state>, <params>, dt_s, nsteps, implicit)``: the flow with the
-  grains held (Sec. 2.3).
+- ``spinup_flow(<state>, <params>, dt_s, nsteps, implicit)``: the flow with
+  the grains held (Sec. 2.3);
+- ``steady_residual(<state>, <params>)``: the momentum residual of the
+  discrete steady flow and the bed drag (the steady start's test).
 
 ``<state>, <params>`` is the argument list of
 :data:`saltation.kernels.state.ARRAYS` and :data:`~saltation.kernels.state.PARAMS`,
@@ -196,6 +198,12 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
         '    """Sec. 2.3: ``nsteps`` flow steps of ``dt_s`` with the grains held (drag implicit with ``implicit``)."""',
         "    spinup(G, n, nm, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, dt_s, nsteps, implicit)",
         "",
+        "",
+        "@numba.njit(cache=CACHE, error_model=\"numpy\")",
+        f"def steady_residual({args}):",
+        '    """(largest momentum residual [N/m^3], bed drag [Pa]) of the discrete steady flow (loops.flow_residual)."""',
+        "    return flow_residual(G, n, nm, u, l, Fx, Phi, Fd, sp, fp, mp, dp)",
+        "",
     ]
     flags = dict(comp.flags)
     flags["CACHE"] = cacheable
@@ -204,7 +212,7 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
 
 
 #: the entry points every generated module defines (all take ``*state.args(), *params`` first)
-ENTRY_POINTS = ("run_chunk", "forces", "spinup_flow")
+ENTRY_POINTS = ("run_chunk", "forces", "spinup_flow", "steady_residual")
 
 _modules: dict[str, object] = {}
 

@@ -481,6 +481,20 @@ def floor_forces(G, nm, cp):
             G[FZ, i] += fn
 
 
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _wind_at(u, zi, dz, nz, ztop):
+    """The wind [m/s] at height ``zi``: linear between the nodes, zero at and below z = 0 and without a
+    flow grid, the top node's value up to ``ztop`` (above it a grain feels no drag at all)."""
+    if FLOW_KIND != 0 and zi > 0.0 and zi <= ztop:
+        s = zi / dz
+        j = int(s)
+        if j >= nz:
+            return u[nz]
+        w = s - j
+        return (1.0 - w) * u[j] + w * u[j + 1]
+    return 0.0
+
+
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
     """Reset forces; reduced gravity ``m g (1 - rho_f/rho_p)`` (Eq. 1 with Eq. 4); drag Eq. 3–5.
@@ -496,15 +510,7 @@ def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
         G[FDX, i] = 0.0
         if HAS_DRAG:
             zi = G[Z, i]
-            ui = 0.0
-            if FLOW_KIND != 0 and zi > 0.0 and zi <= ztop:
-                s = zi / dz
-                j = int(s)
-                if j >= nz:
-                    ui = u[nz]
-                else:
-                    w = s - j
-                    ui = (1.0 - w) * u[j] + w * u[j + 1]
+            ui = _wind_at(u, zi, dz, nz, ztop)
             if FLOW_KIND == 0 or zi <= ztop:
                 fdx, fdz = drag_kernel(dp, ui - G[VX, i], -G[VZ, i], G[D, i])
                 G[FDX, i] = fdx
@@ -575,34 +581,115 @@ def grain_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats):
 
 
 @numba.njit(cache=CACHE, error_model="numpy")
+def _slab_drag(G, n, nm, u, Fx, Phi, Fd, sp, dp):
+    """Eq. 3-5 and 9-12 for the grains as they are (held at rest in the spin-up): ``Fd`` [N/m^3] on the nodes."""
+    nz = int(sp[SP_NZ])
+    body_and_fluid_forces(G, n, nm, 0.0, u, sp[SP_DZ], nz, sp[SP_ZTOP], dp)
+    deposit(G[Z], G[D], G[FDX], G[VOL], n, sp[SP_LX], sp[SP_DZ], nz, Fx, Phi)
+    phimax = sp[SP_PHIMAX]
+    for j in range(nz + 1):
+        ph = Phi[j] if Phi[j] < phimax else phimax
+        Fd[j] = Fx[j] / (1.0 - ph)
+
+
+@numba.njit(cache=CACHE, error_model="numpy")
 def spinup(G, n, nm, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, dt, nsteps, implicit_drag):
     """Flow with the grains held fixed (Sec. 2.3 initial flow), ``nsteps`` steps of ``dt``.
 
-    With ``implicit_drag`` the drag of the resting grains enters the flow
-    solve implicitly through its secant coefficient ``beta_j = Fd_j / u_j``
-    (``Fd = beta u^{n+1}``): the fixed point is exactly the steady state of
-    Eq. 6 with the grains at rest wherever ``u_j > 1e-3 u_*`` (deeper in the
-    bed the secant is taken at that floor, so that a node cannot switch its
-    drag on and off), reached with flow steps far longer than the explicit
-    drag allows. Without it, this is the coupled scheme itself.
+    With ``implicit_drag`` the drag of the resting grains is split into an
+    implicit part and an explicit remainder, ``Fd(u^n) + beta (u^{n+1} - u^n)``,
+    so that flow steps far longer than the explicit drag allows stay stable
+    while the fixed point, where ``u^{n+1} = u^n``, is exactly the steady
+    state of the discrete Eq. 6 (App. A) with the drag of the grains at rest,
+    whatever ``beta`` is. ``beta_j`` [kg/m^3/s] is the drag coefficient of the
+    grains that deposit at node j: each grain's secant ``s_i = f_x,i / w_i``
+    of its own slip ``w_i`` (at least 1e-3 u_*), deposited by Eq. 10 as its
+    force is. (The secant of a node, ``Fd_j / u_j``, is no coefficient at all
+    below the bed surface, where a grain's drag follows the wind of the node
+    above it.) Without ``implicit_drag``, this is the coupled scheme itself.
     """
     nz = int(sp[SP_NZ])
+    dz = sp[SP_DZ]
+    ztop = sp[SP_ZTOP]
     zero = np.zeros(nz + 1)
-    ufloor = 1e-3 * sp[SP_USTAR] + 1e-12
+    ltan = np.zeros(nz)
+    wmin = 1e-3 * sp[SP_USTAR] + 1e-12
     for s in range(nsteps):
-        body_and_fluid_forces(G, n, nm, 0.0, u, sp[SP_DZ], nz, sp[SP_ZTOP], dp)
         if implicit_drag:
-            deposit(G[Z], G[D], G[FDX], G[VOL], n, sp[SP_LX], sp[SP_DZ], nz, Fx, Phi)
+            _slab_drag(G, n, nm, u, Fx, Phi, Fd, sp, dp)
+            for i in range(n):  # each grain's drag coefficient, in row FDA (reset below)
+                zi = G[Z, i]
+                G[FDA, i] = 0.0
+                if zi <= ztop:
+                    w = _wind_at(u, zi, dz, nz, ztop) - G[VX, i]
+                    if abs(w) < wmin:
+                        w = wmin
+                    fx, fz = drag_kernel(dp, w, 0.0, G[D, i])
+                    c = fx / w
+                    G[FDA, i] = c if c > 0.0 else 0.0
+            deposit(G[Z], G[D], G[FDA], G[VOL], n, sp[SP_LX], dz, nz, beta, Phi)
+            phimax = sp[SP_PHIMAX]
             for j in range(nz + 1):
-                ph = Phi[j] if Phi[j] < sp[SP_PHIMAX] else sp[SP_PHIMAX]
-                Fd[j] = Fx[j] / (1.0 - ph)
-                beta[j] = Fd[j] / max(u[j], ufloor) if Fd[j] > 0.0 else 0.0
-            flow_kernel(fp, u, l, zero, beta, dt, work)
+                ph = Phi[j] if Phi[j] < phimax else phimax
+                beta[j] /= 1.0 - ph
+                Fd[j] -= beta[j] * u[j]  # the explicit remainder of the split
+            # Newton for the eddy stress: the solve sees the tangent viscosity nu + 2 l^2 |g| (a mixing
+            # length sqrt(2) l), and the explicit remainder -rho l^2 |g| g goes into the body force, so that
+            # the stress is rho (nu + l^2 |g|) g again at the fixed point (the lagged viscosity alone
+            # oscillates: its secant is half the tangent).
+            rho = fp[0]
+            prev = 0.0
+            for j in range(nz):
+                g = (u[j + 1] - u[j]) / dz
+                extra = rho * l[j] * l[j] * abs(g) * g  # at z_{j+1/2}
+                if j > 0:
+                    Fd[j] += (extra - prev) / dz
+                prev = extra
+                ltan[j] = math.sqrt(2.0) * l[j]
+            Fd[nz] -= prev / dz
+            flow_kernel(fp, u, ltan, Fd, beta, dt, work)
             mixing_kernel(mp, u, l, sp[SP_DZ], sp[SP_NU], sp[SP_USTAR], False)
         else:
+            body_and_fluid_forces(G, n, nm, 0.0, u, sp[SP_DZ], nz, sp[SP_ZTOP], dp)
             flow_update(G, n, u, l, Fx, Phi, Fd, zero, work, sp, fp, mp, dt, 1.0)
     for i in range(n):
         G[FDA, i] = 0.0  # the coupled run starts with no drag pending for the wind
+
+
+@numba.njit(cache=CACHE, error_model="numpy")
+def flow_residual(G, n, nm, u, l, Fx, Phi, Fd, sp, fp, mp, dp):
+    """The momentum residual of the discrete steady Eq. 6-7 (App. A) for the wind ``u`` over the grains as
+    they are: ``R_j = (tau_{j+1/2} - tau_{j-1/2})/dz - Fd_j`` [N/m^3] at the nodes 1 .. nz, with
+    ``tau_{nz+1/2} = rho_f u_*^2`` and the mixing length of the time-dependent march (``l`` is updated).
+
+    Returns ``(max_j |R_j|, sum_j Fd_j dz)``: the largest residual and the drag of the grains on the
+    fluid per unit area [Pa] (``rho_f u_*^2`` in a steady state whose wall stress is negligible).
+    """
+    nz = int(sp[SP_NZ])
+    dz = sp[SP_DZ]
+    nu = sp[SP_NU]
+    rho = fp[0]
+    ustar = sp[SP_USTAR]
+    _slab_drag(G, n, nm, u, Fx, Phi, Fd, sp, dp)
+    mixing_kernel(mp, u, l, dz, nu, ustar, False)
+    worst = 0.0
+    total = 0.0
+    g = (u[1] - u[0]) / dz
+    tau_m = rho * (nu + l[0] * l[0] * abs(g)) * g
+    for j in range(1, nz + 1):
+        if j < nz:
+            g = (u[j + 1] - u[j]) / dz
+            tau_p = rho * (nu + l[j] * l[j] * abs(g)) * g
+        else:
+            tau_p = rho * ustar * ustar
+        r = abs((tau_p - tau_m) / dz - Fd[j])
+        if r > worst:
+            worst = r
+        total += Fd[j] * dz
+        tau_m = tau_p
+    for i in range(n):
+        G[FDA, i] = 0.0
+    return worst, total
 
 
 @numba.njit(cache=CACHE, error_model="numpy")

@@ -74,16 +74,19 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "law": Spec("str", "duran2012", "mixing-length law (registered name or module:Class)"),
     },
     "flow.initial": {
-        "mode": Spec("choice", "steady", "steady: integrate with grains fixed until u stops changing (paper); "
-                     "published: only spinup_steps DEM steps (the authors' code)", choices=("steady", "published")),
-        "bed_fraction": Spec("float", 0.3, "z_b is the highest level where Phi exceeds this (0.4 in the code)",
+        "mode": Spec("choice", "steady", "steady: integrate with the grains held until the wind is the steady state of "
+                     "the discrete flow equations (paper); published: spinup_steps DEM steps of the explicit coupled "
+                     "scheme over the authors' bed surface (their code)", choices=("steady", "published")),
+        "bed_fraction": Spec("float", 0.3, "steady mode: z_b is the highest node where Phi exceeds this (Sec. 2.3); "
+                             "the published mode takes the first node from the floor with Phi <= 0.4, as the code",
                              minimum=0.0, exclusive_minimum=True, maximum=1.0),
-        "spinup_steps": Spec("int", 300, "flow steps (of flow.update_interval x dt) of the published-mode spin-up",
-                             minimum=0),
-        "time_step": Q("10 ms", "[time]", "flow time step of the steady spin-up (drag implicit)", 0.0, True),
-        "tolerance": Spec("float", 1e-6, "steady when max|du| over 0.05 s is below this fraction of max u",
-                          minimum=0.0, exclusive_minimum=True),
-        "max_time": Q("120 s", "[time]", "longest steady spin-up (error after)", 0.0, True),
+        "spinup_steps": Spec("int", 300, "published mode: DEM steps (of run.time_step, whatever "
+                             "flow.update_interval) of the spin-up with the grains held", minimum=0),
+        "time_step": Q("1 s", "[time]", "pseudo-time step of the steady spin-up (drag and eddy stress linearised "
+                       "implicitly, the fixed point exact: docs/physics.md)", 0.0, True),
+        "tolerance": Spec("float", 1e-6, "steady mode: every node's momentum residual of the discrete steady "
+                          "equations below this fraction of rho_f u*^2/dz", minimum=0.0, exclusive_minimum=True),
+        "max_time": Q("1000 s", "[time]", "longest steady spin-up, in pseudo-time (error after)", 0.0, True),
     },
     "run": {
         "duration": Q("5 s", "[time]", "simulated time of the coupled run", 0.0),

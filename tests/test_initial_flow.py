@@ -1,0 +1,144 @@
+"""The initial flow of Sec. 2.3.
+
+The steady start (the paper's) is the steady state of the discrete flow equations with the grains
+at rest: every node's momentum residual below 1e-6 rho_f u*^2/dz and the drag of the bed equal to
+rho_f u*^2 within 1e-4, checked by a residual written here from the equations of docs/physics.md and
+against an independent steady solve (scipy's MINPACK root finder on those equations, not the
+package's pseudo-time march). The published start (the authors' code) is 300 steps of the DEM time
+step over the bed surface where Phi first drops to 0.4, whatever the flow update interval.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq, root
+
+from saltation import build_simulation, load_scene
+from saltation.kernels.layout import D, Z
+
+RHO, NU, RHO_P, G = 1.225, 1.4e-5, 2700.0, 9.81
+KAPPA, KAPPA_T, RC, RVD = 0.41, 0.40, 7.0, 26.0  # Table 1 / the published code (docs/physics.md)
+SMALL = ["grains.count=300", "bed.fixed_count=20", "domain.length=5 mm", "domain.height=2 cm",
+         "bed.placement_height=2 cm", "bed.min_settle_time=0.05 s", "run.progress=false", "run.duration=1 ms"]
+
+
+@pytest.fixture(scope="module")
+def bed():
+    """A settled bed of 300 mobile grains (sigma_phi = 0.5) under 2 cm of flow grid (100 nodes)."""
+    sim = build_simulation(load_scene(overrides=SMALL), observers=[], prepare_flow=False)
+    return sim.grains()
+
+
+def _slab(r, a, b):
+    """Eq. 12: the volume of a sphere of radius r between heights a < b from its centre."""
+    a, b = np.clip(a, -r, r), np.clip(b, -r, r)
+    f = lambda s: math.pi * (r * r * s - s**3 / 3.0)  # noqa: E731  (pi (d^2/4 s - s^3/3))
+    return f(b) - f(a)
+
+
+class Equations:
+    """The discrete steady Eq. 6-13 over resting grains, written from docs/physics.md (no package code)."""
+
+    def __init__(self, z, d, lx, dz, n, u_star, phi_max=0.95):
+        self.z, self.d, self.lx, self.dz, self.n, self.u_star = z, d, lx, dz, n, u_star
+        # slab weights W[j, i] = V_ij / (Lx d_i dz); everything below the grid in slab 0, above it in slab n
+        self.W = np.zeros((n + 1, z.size))
+        for i, (zi, di) in enumerate(zip(z, d)):
+            r = di / 2
+            for j in range(n + 1):
+                lo = (j - 0.5) * dz - zi if j > 0 else -r
+                hi = (j + 0.5) * dz - zi if j < n else r
+                if hi > -r and lo < r:
+                    self.W[j, i] = _slab(r, lo, hi) / (lx * di * dz)
+        self.phi = np.minimum(self.W.sum(axis=1), phi_max)
+        self.vol = math.pi / 6 * d**3
+
+    def drag(self, u):
+        """Eq. 3-5 on each resting grain (the wind linear between nodes, none at or below z = 0), then
+        Eq. 9-11 on the nodes [N/m^3]."""
+        s = self.z / self.dz
+        j = np.minimum(s.astype(int), self.n - 1)
+        w = s - j
+        ug = np.where(self.z > 0, (1 - w) * u[j] + w * u[np.minimum(j + 1, self.n)], 0.0)
+        ru = np.abs(ug) * self.d / NU
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cd_w = np.where(ru > 0, (math.sqrt(0.5) * np.sqrt(np.abs(ug)) + np.sqrt(24 * NU / self.d)) ** 2, 0.0)
+        f = math.pi / 8 * RHO * self.d**2 * np.where(ru > 0, cd_w, 24 * NU / self.d) * ug  # Cd |w| w
+        return (self.W @ (f / self.vol)) / (1 - self.phi)
+
+    def mixing_length(self, u):
+        """Eq. 13 at dz/2, then Eq. 8 marched up, each cell solved by brentq (l stays where u <= 0)."""
+        dz, l = self.dz, np.zeros(self.n)
+        z0 = dz / 2
+        l[0] = KAPPA * z0 * (1 - math.exp(-z0 * self.u_star / (RVD * NU)))
+        for j in range(1, self.n):
+            lp, uj = l[j - 1], u[j]
+            if uj <= 0:
+                l[j] = lp
+                continue
+            fun = lambda x: x - lp - KAPPA_T * dz * (1 - math.exp(-math.sqrt(uj * (lp + x) / (2 * NU * RC))))  # noqa
+            l[j] = brentq(fun, lp, lp + KAPPA_T * dz + 1e-30, xtol=1e-16, rtol=1e-15) if fun(lp + KAPPA_T * dz) > 0 \
+                else lp + KAPPA_T * dz
+        return l
+
+    def residual(self, u_inner):
+        """R_j = (tau_{j+1/2} - tau_{j-1/2})/dz - Fd_j at nodes 1..n, u_0 = 0, tau at the top rho u*^2."""
+        u = np.concatenate([[0.0], u_inner])
+        l = self.mixing_length(u)
+        g = np.diff(u) / self.dz
+        tau = np.append(RHO * (NU + l**2 * np.abs(g)) * g, RHO * self.u_star**2)
+        return (tau[1:] - tau[:-1]) / self.dz - self.drag(u)[1:]
+
+
+@pytest.fixture(scope="module")
+def steady(bed):
+    sim = build_simulation(load_scene(overrides=SMALL), grains=bed, observers=[])
+    return sim
+
+
+def test_the_steady_start_satisfies_the_discrete_steady_equations(steady):
+    sim = steady
+    eq = Equations(sim.G[Z], sim.G[D], sim.params.lx, sim.dz, sim.nz, sim.u_star)
+    scale = RHO * sim.u_star**2 / sim.dz
+    r = eq.residual(sim.u_initial[1:])
+    assert np.max(np.abs(r)) / scale < 1e-6
+    bed_drag = np.sum(eq.drag(sim.u_initial)[1:]) * sim.dz / (RHO * sim.u_star**2)
+    assert bed_drag == pytest.approx(1.0, abs=1e-4)
+    # the package's own accounting agrees with this one
+    assert sim.initial_residual < 1e-6 and sim.initial_bed_drag == pytest.approx(bed_drag, abs=1e-6)
+    # and the check has teeth: the particle-free start over the same bed is far from steady
+    from saltation.laws.flow import steady_profile
+
+    u0, _ = steady_profile(sim.nz, sim.dz, sim.z_bed, sim.u_star, NU, sim.coupler.mixing)
+    assert np.max(np.abs(eq.residual(u0[1:]))) / scale > 1e-2
+
+
+def test_the_steady_start_matches_an_independent_steady_solve(steady):
+    sim = steady
+    eq = Equations(sim.G[Z], sim.G[D], sim.params.lx, sim.dz, sim.nz, sim.u_star)
+    # a start of our own: a log law over the bed surface, u*/kappa ln(1 + (z - z_b)/1e-4 m)
+    z = np.arange(sim.nz + 1) * sim.dz
+    guess = np.where(z > sim.z_bed, sim.u_star / KAPPA * np.log1p(np.maximum(z - sim.z_bed, 0.0) / 1e-4), 0.0)
+    scale = RHO * sim.u_star**2 / sim.dz
+    sol = root(lambda v: eq.residual(v) / scale, guess[1:], method="hybr", options={"xtol": 1e-12})
+    assert np.max(np.abs(eq.residual(sol.x))) / scale < 1e-8, sol.message
+    above = z[1:] > sim.z_bed
+    assert above.sum() > 80
+    np.testing.assert_allclose(sim.u_initial[1:][above], sol.x[above], rtol=1e-3)
+
+
+def test_the_published_start_is_300_dem_steps_over_the_authors_bed_surface(bed):
+    runs = {}
+    for every in (1, 10):
+        sc = load_scene(overrides=SMALL + ["flow.initial.mode=published", f"flow.update_interval={every}"])
+        runs[every] = build_simulation(sc, grains=bed, observers=[])
+    a, b = runs[1], runs[10]
+    assert a.spinup_time == pytest.approx(300 * a.dt, rel=1e-12) and a.dt == b.dt
+    np.testing.assert_array_equal(a.u_initial, b.u_initial)  # whatever the update interval
+    # the authors' bed surface: walking up from the floor, the first node whose Phi is <= 0.4
+    eq = Equations(a.G[Z], a.G[D], a.params.lx, a.dz, a.nz, a.u_star, phi_max=1.0)
+    first = int(np.flatnonzero(eq.phi <= 0.4)[0])
+    assert a.z_bed == pytest.approx(first * a.dz, rel=1e-12)
+    # 0.5 ms of flow over still grains is far from the steady state (the paper's start)
+    assert a.initial_residual > 1e-2
