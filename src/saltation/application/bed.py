@@ -22,9 +22,14 @@ the package data (``saltation/data/beds``) and then in the user cache
 
 from __future__ import annotations
 
+import ast
+import functools
 import hashlib
+import importlib
+import inspect
 import json
 import math
+import pkgutil
 import sys
 import time as _time
 from importlib import resources
@@ -34,6 +39,7 @@ import numpy as np
 
 from ..core.errors import SceneError, SimulationError
 from ..core.paths import cache_dir
+from ..core.version import __version__
 from ..engine.simulation import Simulation
 from ..io.bedfile import read_bed, write_bed
 from ..io.grainfile import read_grain_file
@@ -49,8 +55,39 @@ SAMPLE_KEYS = ("domain.length", "domain.gravity", "fluid.density", "fluid.viscos
 SAMPLE_SECTIONS = ("grains.size", "contact", "drag")
 
 
+#: The modules whose code settles a bed (with every module of the kernel and law layers): a change in
+#: any of them gives every bed a new key, so a cached or shipped bed made by other code is not used.
+SETTLING_MODULES = ("saltation.application.bed", "saltation.application.compose", "saltation.engine.coupler",
+                    "saltation.engine.simulation")
+SETTLING_PACKAGES = ("saltation.kernels", "saltation.laws")
+
+
+def _code_of(module) -> str:
+    """The module's code without comments, formatting or docstrings (what changes what it computes)."""
+    tree = ast.parse(inspect.getsource(module))
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if isinstance(body, list) and body and isinstance(body[0], ast.Expr) \
+                and isinstance(getattr(body[0], "value", None), ast.Constant) and isinstance(body[0].value.value, str):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree)
+
+
+@functools.cache
+def settling_code() -> str:
+    """Digest of the code that settles a bed: the package version, :data:`SETTLING_MODULES` and every module
+    of :data:`SETTLING_PACKAGES` (docstrings and comments left out)."""
+    names = set(SETTLING_MODULES)
+    for pkg in SETTLING_PACKAGES:
+        mod = importlib.import_module(pkg)
+        names.update(f"{pkg}.{m.name}" for m in pkgutil.iter_modules(mod.__path__))
+    text = __version__ + "".join(f"\0{name}\0{_code_of(importlib.import_module(name))}" for name in sorted(names))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def sample_key(scene) -> str:
-    """Hash of everything that defines the settled bed (SI values, 12 significant digits)."""
+    """Hash of everything that defines the settled bed: the scene values that make the sample (SI values,
+    12 significant digits) and the code that settles it (:func:`settling_code`)."""
     def norm(v):
         if isinstance(v, float):
             return float(f"{v:.12g}")
@@ -67,6 +104,7 @@ def sample_key(scene) -> str:
         items[f"{sec}.{name_key}"] = _lookup(scene.tree, sec)[name_key]
     items["grains.rotation"] = scene.tree["grains"]["rotation"]
     items["contact.floor"] = scene.tree["contact"]["floor"]
+    items["settling_code"] = settling_code()
     text = json.dumps(items, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
@@ -221,7 +259,7 @@ def prepare_bed(scene, progress: bool = True) -> tuple[Grains, dict]:
     t0 = _time.perf_counter()
     g = unsettled_sample(scene)
     g, t_settle = settle(scene, g, progress=progress)
-    info = {"sample_key": sample_key(scene), "settle_time_s": t_settle, "rest_speed_m_per_s":
+    info = {"sample_key": sample_key(scene), "settling_code": settling_code(), "settle_time_s": t_settle, "rest_speed_m_per_s":
             scene.si["bed.rest_speed"], "wall_time_s": _time.perf_counter() - t0}
     return g, info
 

@@ -26,7 +26,7 @@ from ..engine.simulation import Simulation
 from ..io.grainfile import check_grains
 from ..kernels.layout import D, X, Z
 from ..kernels.state import Grains
-from .bed import bed_for_scene, smallest_diameter
+from .bed import bed_for_scene, sample_key, settling_code, smallest_diameter
 from .compose import coupler_for, metadata_of, scene_observers, settings_for, threads_of
 
 
@@ -68,6 +68,7 @@ def build_simulation(scene, grains: Grains | None = None, coupler: Coupler | Non
     coupler = coupler or coupler_for(scene, threads)
     if coupler.parallel:
         numba.set_num_threads(threads)
+    given = grains is not None
     if resume is not None:
         grains = Grains.from_G(resume["G"], int(resume["nm"]))
         prepare_flow = False
@@ -83,7 +84,10 @@ def build_simulation(scene, grains: Grains | None = None, coupler: Coupler | Non
     if observers is None:
         observers = scene_observers(scene, progress)
     limit = scene.si["grains.overlap_limit"]
-    return Simulation(coupler, grains, settings, observers, metadata=metadata_of(scene), prepare_flow=prepare_flow,
+    metadata = metadata_of(scene)
+    if scene.grain_file() is None and not given:  # a generated bed: the sample and the code that settled it
+        metadata.update(bed_sample_key=sample_key(scene), bed_settling_code=settling_code())
+    return Simulation(coupler, grains, settings, observers, metadata=metadata, prepare_flow=prepare_flow,
                       on_failure=on_failure, resume=resume,
                       start_check=None if resume is not None else (lambda sim: check_start_overlaps(sim, limit)))
 
