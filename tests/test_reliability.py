@@ -4,7 +4,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -59,31 +58,78 @@ def test_determinism_same_scene_same_bits(tiny_scene, tmp_path):
     assert not (tmp_path / "a.nc.checkpoints").exists()  # removed after a completed run
 
 
+#: An observer that SIGKILLs its own process one step after checkpoint number ``after`` (checkpoints every
+#: ``checkpoint_interval``, rounded to whole steps as the checkpoint writer rounds them), unless the file named
+#: by $SALTATION_TEST_KILL_MARKER exists; it creates that file first, so only the first run of the scene dies.
+#: Observers named in the scene fire before the checkpoint writer of the same step, hence the one step after.
+KILLMOD = """
+import os
+import signal
+
+import attrs
+
+from saltation.core.spec import param
+from saltation.observe.observers import Observer
+from saltation.observe.triggers import At
+
+
+@attrs.define(slots=False, eq=False)
+class KillOnce(Observer):
+    checkpoint_interval: float = param("4 ms", "[time]", "the scene's output.checkpoint_interval", minimum=0.0,
+                                       exclusive_minimum=True)
+    after: int = param(1, None, "kill one step after this checkpoint", minimum=1, integer=True)
+
+    def attach(self, sim):
+        period = max(1, int(round(self.checkpoint_interval / sim.dt)))
+        self.trigger = At([int(self.after) * period + 1])
+
+    def fire(self, sim):
+        marker = os.environ["SALTATION_TEST_KILL_MARKER"]
+        if os.path.exists(marker):
+            return
+        with open(marker, "w") as fh:
+            fh.write(str(sim.step))
+        os.kill(os.getpid(), signal.SIGKILL)
+"""
+KILL_AFTER = 3  # checkpoints at 4, 8, 12 ms: killed at the first step after 12 ms, of a 60 ms run
+
+
 def test_killed_run_resumes_to_identical_results(tiny_scene, tmp_path):
-    ref = tmp_path / "ref.nc"
-    assert saltation("run", tiny_scene, "-o", ref).returncode == 0
+    """A run killed (SIGKILL, by its own observer, at a fixed step just after checkpoint 3) leaves an
+    incomplete output up to that checkpoint; --resume finishes it, and the result equals the uninterrupted run
+    of the same scene bit for bit."""
+    (tmp_path / "killmod.py").write_text(KILLMOD)
+    bed = tiny_scene.parent / "bed.nc"
+    scene_file = tmp_path / "tiny_kill.toml"
+    scene_file.write_text(TINY.replace("[grains]\n", f'[grains]\nfile = "{bed}"\n')
+                          + f'\n[[observers]]\nname = "killmod:KillOnce"\ncheckpoint_interval = "4 ms"\n'
+                            f"after = {KILL_AFTER}\n")
+    marker = tmp_path / "killed.marker"
+    env = dict(os.environ, SALTATION_TEST_KILL_MARKER=str(marker),
+               PYTHONPATH=os.pathsep.join(p for p in (str(tmp_path), os.environ.get("PYTHONPATH", "")) if p))
     out = tmp_path / "killed.nc"
     folder = tmp_path / "killed.nc.checkpoints"
-    proc = subprocess.Popen([sys.executable, "-m", "saltation", "run", str(tiny_scene), "-o", str(out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    # the first checkpoint writes the state, then the partial output: wait for both
-    while (not (list(folder.glob("checkpoint_*.npz")) and out.exists()) and time.time() < deadline
-           and proc.poll() is None):
-        time.sleep(0.02)
-    time.sleep(float(np.random.default_rng().uniform(0, 0.3)))  # an arbitrary moment after a checkpoint
-    killed = proc.poll() is None
-    if killed:
-        os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    if killed:
-        # the killed run left a readable output up to its last checkpoint, marked incomplete
-        with xr.open_dataset(out) as part:
-            assert part.attrs["complete"] == 0
-            assert 0 < part.attrs["simulated_time_s"] < 0.06
-        r = saltation("run", "--resume", folder)
-        assert r.returncode == 0, r.stderr
-        assert "resuming from checkpoint_" in r.stderr
+    # each run of this 60 ms scene takes seconds; 300 s is the deadline of a hung one (TimeoutExpired fails)
+    killed = saltation("run", scene_file, "-o", out, env=env, timeout=300)
+    assert killed.returncode == -signal.SIGKILL, killed.stderr
+    assert marker.exists()
+    # the reference: the same scene, the marker present, so not killed
+    ref = tmp_path / "ref.nc"
+    r = saltation("run", scene_file, "-o", ref, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    with xr.open_dataset(ref) as done:
+        dt = done.attrs["time_step"]
+    last = KILL_AFTER * max(1, int(round(0.004 / dt)))  # the step of checkpoint 3
+    assert int(marker.read_text()) == last + 1  # killed where the observer was told to kill
+    # the killed run left a readable output up to its last checkpoint, marked incomplete
+    with xr.open_dataset(out) as part:
+        assert part.attrs["complete"] == 0
+        assert part.attrs["steps"] == last
+        assert part.attrs["simulated_time_s"] == pytest.approx(last * dt, rel=1e-12)
+    assert sorted(p.name for p in folder.glob("checkpoint_*.npz"))[-1] == f"checkpoint_{last:012d}.npz"
+    r = saltation("run", "--resume", folder, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert f"resuming from checkpoint_{last:012d}.npz (t = {last} steps)" in r.stderr
     assert_same_output(ref, out)
     with xr.open_dataset(out) as done:
         assert done.attrs["complete"] == 1

@@ -24,7 +24,7 @@ from saltation.laws.contact import LinearSpringDashpot
 from saltation.laws.flow import steady_profile
 from saltation.laws.mixing import Duran2012MixingLength
 
-from conftest import VACUUM, grains, simulation
+from conftest import grains, simulation
 
 RHO_F, NU, RHO_P = 1.225, 1.4e-5, 2700.0
 D = 250e-6
