@@ -155,9 +155,9 @@ def _start(*overrides):
 
 @pytest.mark.parametrize("steps, interval", [(300, 10), (50, 3)])
 def test_published_spinup_time_is_steps_times_the_flow_step(steps, interval):
-    """flow.initial.mode = "published" spins the flow up for flow.initial.spinup_steps flow steps of
-    run.time_step x flow.update_interval (schema and docs/physics.md Sec. 23); the output's
-    initial_flow_spinup_time_s is that length, with dt computed here from the closed form of t_c."""
+    """flow.initial.mode = "published" spins the flow up for flow.initial.spinup_steps DEM steps of
+    run.time_step, whatever flow.update_interval is (as the authors' code; schema and docs/physics.md); the
+    output's initial_flow_spinup_time_s is that length, with dt computed here from the closed form of t_c."""
     sim, ds = _start("flow.initial.mode=published", f"flow.initial.spinup_steps={steps}",
                      f"flow.update_interval={interval}")
     law = LinearSpringDashpot()
@@ -165,24 +165,28 @@ def test_published_spinup_time_is_steps_times_the_flow_step(steps, interval):
     t_c = math.pi / math.sqrt(law.stiffness / m_eff - (law.normal_damping / (2 * m_eff)) ** 2)
     dt = 0.1 * t_c  # run.time_step = 0.1 (fraction of t_c) in the paper scene
     assert sim.dt == pytest.approx(dt, rel=1e-12)
-    assert ds.attrs["initial_flow_spinup_time_s"] == pytest.approx(steps * interval * dt, rel=1e-12)
+    assert ds.attrs["initial_flow_spinup_time_s"] == pytest.approx(steps * dt, rel=1e-12)
 
 
 def test_published_start_differs_from_the_steady_start():
-    """Over the same bed: both starts share z_b and the particle-free profile, but the short published spin-up
-    stays near that profile while the steady spin-up (tens of seconds with the grains' drag) slows the wind
-    near the bed and at the top (docs/physics.md Sec. 23: 8 % slower at the top for the paper scene)."""
+    """Over the same bed: the short published spin-up stays near its particle-free profile while the steady
+    spin-up (the steady state with the grains' drag) slows the wind near the bed and at the top."""
     pub, ds_pub = _start("flow.initial.mode=published")
     std, ds_std = _start("flow.initial.mode=steady")
-    assert pub.z_bed == std.z_bed > 0  # z_b from the lattice's Phi > 0.3 (its top layer)
-    u_free, _ = steady_profile(pub.nz, pub.dz, pub.z_bed, pub.u_star, NU, pub.coupler.mixing)
+    # each start has its own bed surface: the paper's highest node with Phi > 0.3, the authors' first node
+    # from the floor with Phi <= 0.4 (the lattice's Phi, computed by the package's Eq. 11)
+    phi = pub.volume_fraction()
+    assert std.z_bed == pub.z[np.flatnonzero(phi > 0.3)[-1]] > 0
+    assert pub.z_bed == pub.z[np.flatnonzero(phi <= 0.4)[0]] > 0
+    u_free_pub, _ = steady_profile(pub.nz, pub.dz, pub.z_bed, pub.u_star, NU, pub.coupler.mixing)
+    u_free_std, _ = steady_profile(std.nz, std.dz, std.z_bed, std.u_star, NU, std.coupler.mixing)
     u_pub, u_std = ds_pub["initial_wind_speed"].values, ds_std["initial_wind_speed"].values
     assert np.array_equal(u_pub, pub.u_initial) and np.array_equal(u_std, std.u_initial)
     assert not np.allclose(u_pub, u_std, rtol=0.01)
     assert u_std[-1] < 0.99 * u_pub[-1]
     k = int(round(3e-3 / pub.dz))  # z = 3 mm, just above the bed: where the grains' drag acts first
     assert u_std[k] < u_pub[k]
-    assert np.max(np.abs(u_pub - u_free)) < np.max(np.abs(u_std - u_free))
+    assert np.max(np.abs(u_pub - u_free_pub)) < np.max(np.abs(u_std - u_free_std))
     assert ds_std.attrs["initial_flow_spinup_time_s"] > 1.0 > 0.1 > ds_pub.attrs["initial_flow_spinup_time_s"]
 
 

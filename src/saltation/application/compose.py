@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 from ..core.errors import SceneError
+from ..core.version import __version__
 from ..engine.coupler import Coupler, time_step
 from ..engine.simulation import InitialFlow, RunSettings
 from ..observe.observers import ProfileRecorder, ProgressReporter, SnapshotRecorder
@@ -87,7 +88,5 @@ def scene_observers(scene, progress: bool | None = None) -> list:
 
 def metadata_of(scene) -> dict:
     """The attributes every output of a scene carries: the resolved scene, the version, the seed, Theta."""
-    from ..core.version import __version__
-
     return {"saltation_version": __version__, "scene": scene.to_toml(), "seed": int(scene.si["grains.seed"]),
             "shields": float(scene.si["flow.shields"])}
