@@ -186,7 +186,11 @@ def test_published_start_differs_from_the_steady_start():
     assert u_std[-1] < 0.99 * u_pub[-1]
     k = int(round(3e-3 / pub.dz))  # z = 3 mm, just above the bed: where the grains' drag acts first
     assert u_std[k] < u_pub[k]
-    assert np.max(np.abs(u_pub - u_free_pub)) < np.max(np.abs(u_std - u_free_std))
+    # 0.5 ms of flow changes the wind only near the bed (eddy diffusion reaches ~ sqrt(kappa u* z t) ~ 1 mm at
+    # z = 2 cm): far above it the published start is still its particle-free profile, the steady one is not
+    far = pub.z >= 0.02
+    assert np.max(np.abs(u_pub - u_free_pub)[far] / u_free_pub[far]) < 1e-3
+    assert np.max(np.abs(u_std - u_free_std)[far] / u_free_std[far]) > 1e-2
     assert ds_std.attrs["initial_flow_spinup_time_s"] > 1.0 > 0.1 > ds_pub.attrs["initial_flow_spinup_time_s"]
 
 
