@@ -41,8 +41,8 @@ plugins:
           options:
             # the docstrings are plain text: rendered as Markdown, no docstring style parsed
             docstring_style: null
-            extensions:  # griffe extension, a path from the folder of this file
-              - !relative $config_dir/docs/_ext/doctest_blocks.py
+            extensions:  # griffe extension; mkdocstrings-python resolves the path from the folder of this file
+              - docs/_ext/doctest_blocks.py
             show_source: false
             show_root_heading: true
             show_root_full_path: true
