@@ -86,5 +86,6 @@ nav:
       - The saltation package: api/index.md
       - Laws: api/laws.md
       - Integrators: api/integrators.md
+      - Kernels and state: api/kernels.md
       - Observers and triggers: api/observe.md
       - Campaigns: api/campaign.md
