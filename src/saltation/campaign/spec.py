@@ -105,7 +105,7 @@ class Member:
     coords: dict  # dimension name -> coordinate value
     overrides: tuple  # (key, value) pairs applied to the base scene
     digest: str
-    sample: str | None  # bed sample key (dem.bed.sample_key); None for a scene with grains.file
+    sample: str | None  # bed sample key (application.bed.sample_key); None for a scene with grains.file
     scene: Scene = field(compare=False, repr=False)
 
     @property

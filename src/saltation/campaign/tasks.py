@@ -40,7 +40,7 @@ def prepare_sample(task: dict) -> dict:
     """Make the settled bed of one sample (``task``: ``scene`` TOML text, ``bed`` path, ``sample`` key).
 
     The bed comes from the package data or the user cache when it is there
-    (``dem.bed.bed_for_scene``), else it is settled (and cached); it is then
+    (``application.bed.bed_for_scene``), else it is settled (and cached); it is then
     written to ``task["bed"]`` in the campaign folder, where every member of
     the sample reads it.
     """

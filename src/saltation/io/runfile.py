@@ -16,7 +16,7 @@ import xarray as xr
 
 from ..core.errors import SaltationError, _show
 
-#: the variables every run file has (written by ``build_dataset`` whatever the observers)
+#: the variables every run file has, whatever the observers (the engine's and FluxAverages' outputs)
 CORE = ("grain_diameter", "grain_fixed", "grain_flux", "total_flux", "flux_profile", "d50_transport",
         "d50_transport_profile", "d50_bed", "window_start", "window_end", "window_length")
 #: the records of the snapshot recorder

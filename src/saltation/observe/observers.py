@@ -219,5 +219,6 @@ def _hms(seconds: float) -> str:
     return f"{h}h{m:02d}m{s:02d}s" if h else f"{m}m{s:02d}s"
 
 
-#: the built-in observers of the registry group ``observers`` (the checkpoint writer is added by io)
+#: the built-in observers of the registry group ``observers`` (the writers of io, CheckpointWriter and
+#: NetCDFWriter, are not registered: application.runs.run_to_file adds them to a run)
 BUILTIN_OBSERVERS = (ProfileRecorder, SnapshotRecorder, ProgressReporter)
