@@ -181,3 +181,18 @@ def test_every_built_in_variable_has_units_in_the_file(tmp_path):
         assert ds[name].attrs.get("units") is not None and ds[name].attrs.get("long_name"), name
     assert ds["grain_x"].shape == (ds.sizes["snapshot"], ds.sizes["grain"])
     assert int(layout.X) == 0
+
+
+def test_two_observers_writing_one_name_are_refused_before_any_step():
+    from saltation.observe.observers import ProfileRecorder
+
+    sim = simulation(grains([0.01], [0.05], [250e-6]), *FALL,
+                     observers=[ProfileRecorder(interval=1e-3), ProfileRecorder(interval=2e-3)])
+    with pytest.raises(SimulationError, match="declares the output 'time', which observer ProfileRecorder writes"):
+        sim.run()
+    assert sim.step == 0
+
+
+def test_observers_written_as_one_table_get_a_message_that_says_so():
+    with pytest.raises(SceneError, match=r"expected an array of tables, written \[\[observers\]\]"):
+        load_scene({"observers": {"name": "profiles"}})

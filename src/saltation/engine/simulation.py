@@ -370,8 +370,14 @@ class Simulation:
             self.duration = duration
             self.total_steps = int(round(duration / self.dt))
         t0 = _time.perf_counter()
+        declared = {o.name: "the engine" for o in CORE_OUTPUTS}
         for ob in self.observers:
             self._check_reads(ob)
+            for out in getattr(ob, "outputs", ()):
+                if out.name in declared:
+                    raise SimulationError(f"observer {type(ob).__name__} declares the output {out.name!r}, which "
+                                          f"{declared[out.name]} writes already; give it another name")
+                declared[out.name] = f"observer {type(ob).__name__}"
             ob.attach(self)
         while self.step < self.total_steps:
             nxt = [ob.trigger.next_after(self.step) for ob in self.observers if ob.trigger is not None]

@@ -227,6 +227,9 @@ def load_scene(source: str | Path | dict | None = None, overrides=(), *, text: s
 
 def _observers(entries) -> tuple[list, list]:
     """``[[observers]]`` -> (the entries as written, NamedObserver per entry)."""
+    if isinstance(entries, dict):
+        raise SceneError(OBSERVERS, entries, "expected an array of tables, written [[observers]] (two brackets), "
+                                             "one per observer")
     if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
         raise SceneError(OBSERVERS, entries, 'expected an array of tables: [[observers]] name = "module:Class"')
     named = []
@@ -244,7 +247,7 @@ def _observers(entries) -> tuple[list, list]:
     return [dict(e) for e in entries], named
 
 
-def _resolve(user: dict[str, dict], base_dir: Path, observer_entries=()) -> Scene:
+def _resolve(user: dict[str, dict], base_dir: Path, observer_entries=None) -> Scene:
     resolved: dict[str, dict] = {}
     si: dict[str, Any] = {}
     laws: dict[str, Any] = {}
@@ -318,7 +321,7 @@ def _resolve(user: dict[str, dict], base_dir: Path, observer_entries=()) -> Scen
         si["flow.shields"] = (si["fluid.density"] * u * u / buoyant) if buoyant > 0 else math.nan
     _cross_checks(resolved, si)
     integrator = registry.resolve("integrators", resolved["run"]["integrator"], "run.integrator")
-    written, named = _observers(list(observer_entries))
+    written, named = _observers([] if observer_entries is None else observer_entries)
     if written:
         resolved[OBSERVERS] = written
     return Scene(resolved, si, laws, base_dir, integrator, named)
