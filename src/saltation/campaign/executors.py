@@ -35,6 +35,21 @@ def _init_worker():
     one_thread()
 
 
+def _running(procs, timeout: float) -> list:
+    """Those of ``procs`` that have not exited within ``timeout`` seconds (their sentinels not ready)."""
+    import time
+    from multiprocessing.connection import wait
+
+    left = list(procs)
+    deadline = time.monotonic() + timeout
+    while left:
+        ready = wait([p.sentinel for p in left], max(0.0, deadline - time.monotonic()))
+        left = [p for p in left if p.sentinel not in ready]
+        if not ready or time.monotonic() >= deadline:
+            break
+    return left
+
+
 class ProcessExecutor:
     """Local processes (spawn context), one member at a time each."""
 
@@ -58,18 +73,30 @@ class ProcessExecutor:
         """Shut the pool down; with ``cancel`` (an interrupt) also stop the members that are running.
 
         A stopped member keeps its checkpoints and resumes from the newest one when the campaign is run
-        again, so an interrupt leaves no worker computing on behind the user's back.
+        again, so an interrupt leaves no worker computing on behind the user's back. On return the workers
+        have exited (SIGTERM, then SIGKILL after 5 s) and the pool's own thread has collected them.
         """
-        procs = list((getattr(self._pool, "_processes", None) or {}).values()) if cancel else []
-        self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
-        for p in procs:
-            if p.is_alive():
-                p.terminate()
-        for p in procs:
-            p.join(5)
-            if p.is_alive():  # still starting up, or ignoring SIGTERM
-                p.kill()
-                p.join(5)
+        if not cancel:
+            self._pool.shutdown(wait=True)
+            return
+        procs = list((getattr(self._pool, "_processes", None) or {}).values())
+        manager = getattr(self._pool, "_executor_manager_thread", None)
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        # Wait on each worker's sentinel (ready once it has exited), not with Process.join: the pool's
+        # manager thread reaps the workers it sees die, and a second reaper can find the pid already gone
+        # (is_alive() still True) and signal a pid that may since belong to another process.
+        left = _running(procs, 0)
+        for p in left:
+            p.terminate()
+        left = _running(left, 5)
+        for p in left:  # still starting up, or ignoring SIGTERM
+            p.kill()
+        _running(left, 5)
+        if manager is not None:
+            manager.join(5)  # it collects the dead workers (Process.join) and fails their futures
+        if manager is None or not manager.is_alive():
+            for p in procs:
+                p.join(0)
 
     def __enter__(self):
         return self
