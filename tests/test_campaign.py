@@ -3,8 +3,10 @@ finished members and resume interrupted ones, the summary, the figures and the e
 
 import json
 import os
+import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +21,8 @@ from saltation.core.errors import SceneError
 
 MINI = Path(__file__).parent / "data" / "mini_campaign.toml"
 WALL = ("wall_time_run", "wall_time_initial_flow", "wall_time_checkpoints")
+#: Deadlines [s] for the commands run in a subprocess: one refused at once, one that computes (a bed, runs).
+QUICK, LONG = 120, 900
 
 
 @pytest.fixture(scope="module")
@@ -39,10 +43,26 @@ def mini():
 
 
 @pytest.fixture(scope="module")
-def proc_dir(cache, mini, tmp_path_factory):
+def proc_run(cache, mini, tmp_path_factory):
+    """The mini campaign on local processes, and a copy of its member outputs taken before any test changes
+    the folder (the re-run and resume tests delete members): the reference those tests compare with."""
     folder = tmp_path_factory.mktemp("proc")
     report = run_campaign(mini, folder, workers=2)
-    return folder, report
+    reference = tmp_path_factory.mktemp("proc-reference")
+    for m in mini.members:
+        (reference / m.file).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(folder / m.file, reference / m.file)
+    return folder, report, reference
+
+
+@pytest.fixture(scope="module")
+def proc_dir(proc_run):
+    return proc_run[:2]
+
+
+@pytest.fixture(scope="module")
+def proc_reference(proc_run):
+    return proc_run[2]
 
 
 @pytest.fixture(scope="module")
@@ -138,7 +158,7 @@ def test_dask_local_cluster_gives_identical_summary(proc_dir, dask_dir):
         assert float(np.nanmax(np.abs(a["total_flux"].values))) > 0  # something was transported
 
 
-def test_rerun_does_no_work_and_redoes_a_deleted_member(proc_dir, dask_dir, mini, capsys):
+def test_rerun_does_no_work_and_redoes_a_deleted_member(proc_dir, proc_reference, mini, capsys):
     folder, _ = proc_dir
     runs_before = len(_events(folder, "run"))
     mtimes = {m.digest: (folder / m.file).stat().st_mtime_ns for m in mini.members}
@@ -167,10 +187,11 @@ def test_rerun_does_no_work_and_redoes_a_deleted_member(proc_dir, dask_dir, mini
     for m in mini.members:
         if m is not gone:
             assert (folder / m.file).stat().st_mtime_ns == mtimes[m.digest]
-    # the member re-run gives the same results as the same member run on the Dask cluster
-    with xr.open_dataset(folder / gone.file) as a, xr.open_dataset(dask_dir[0] / gone.file) as b:
-        for name in ("grain_flux", "flux_profile", "wind_speed", "grain_x"):
-            assert np.array_equal(a[name].values, b[name].values), name
+    # the member re-run gives the same results as its first run (the copy taken before it was deleted)
+    with xr.open_dataset(folder / gone.file) as a, xr.open_dataset(proc_reference / gone.file) as b:
+        assert a.attrs["complete"] == 1 and a.attrs["steps"] == b.attrs["steps"] > 0
+        for name in b.data_vars:
+            assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
 
     from saltation.cli import main
 
@@ -178,7 +199,7 @@ def test_rerun_does_no_work_and_redoes_a_deleted_member(proc_dir, dask_dir, mini
     assert "4/4 done, 0 left" in capsys.readouterr().out
 
 
-def test_interrupted_member_resumes_from_its_checkpoints(proc_dir, dask_dir, mini):
+def test_interrupted_member_resumes_from_its_checkpoints(proc_dir, proc_reference, mini):
     from saltation import build_simulation
     from saltation.io import checkpoint
     from saltation.io.bedfile import read_bed
@@ -205,8 +226,9 @@ def test_interrupted_member_resumes_from_its_checkpoints(proc_dir, dask_dir, min
     rec = _events(folder, "run")[-1]
     assert rec["digest"] == m.digest and rec["resumed_from_s"] == pytest.approx(step * sim.dt)
     assert not run_folder.exists()
-    with xr.open_dataset(out) as a, xr.open_dataset(dask_dir[0] / m.file) as b:
-        assert a.attrs["complete"] == 1 and a.attrs["steps"] == b.attrs["steps"]
+    # the resumed member gives the same results as its uninterrupted first run
+    with xr.open_dataset(out) as a, xr.open_dataset(proc_reference / m.file) as b:
+        assert a.attrs["complete"] == 1 and a.attrs["steps"] == b.attrs["steps"] > 0
         for name in b.data_vars:
             assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
 
@@ -215,7 +237,7 @@ def test_figures_command_writes_all_eight(proc_dir, tmp_path):
     folder, _ = proc_dir
     figdir = tmp_path / "figs"
     r = subprocess.run([sys.executable, "-m", "saltation", "campaign", "figures", str(folder), "-o", str(figdir)],
-                       capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"})
+                       capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"}, timeout=LONG)
     assert r.returncode == 0, r.stderr
     for n in range(1, 9):
         png = list(figdir.glob(f"fig{n}_*.png"))
@@ -248,7 +270,7 @@ def test_bad_sweep_is_one_scene_error_naming_the_key(tmp_path, sweep, key, value
     assert err.value.path == key and err.value.value == value
     out = tmp_path / "never"
     r = subprocess.run([sys.executable, "-m", "saltation", "campaign", "run", str(path), "-o", str(out)],
-                       capture_output=True, text=True)
+                       capture_output=True, text=True, timeout=QUICK)
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"saltation: error: {key} = "), r.stderr
@@ -265,7 +287,7 @@ def test_failed_member_is_reported_and_does_not_stop_the_others(cache, tmp_path)
     path = _campaign_file(tmp_path, '"grains.size.sigma_phi" = [0.5]\n"run.max_speed" = ["50 m/s", "1 um/s"]')
     folder = tmp_path / "fail"
     r = subprocess.run([sys.executable, "-m", "saltation", "campaign", "run", str(path), "-o", str(folder),
-                        "--workers", "2"], capture_output=True, text=True)
+                        "--workers", "2"], capture_output=True, text=True, timeout=LONG)
     assert r.returncode == 1, r.stderr
     failed = [line for line in r.stderr.splitlines() if line.startswith("saltation: member")]
     assert len(failed) == 1 and "max_speed=1 um/s" in failed[0] and "SimulationError" in failed[0], r.stderr
@@ -315,41 +337,184 @@ def test_seeds_are_a_dimension(cache, tmp_path):
     assert [p.name for p in written] == ["fig4_flux_vs_shields.png", "fig6_d50_vs_sigma.png"]
 
 
-def test_findings_of_the_paper_are_measured_on_the_summary(proc_dir):
-    """Each of the paper's five findings becomes a number and an agree/disagree verdict from summary.nc alone;
-    the first one's spread over sigma_phi is recomputed here from the summary independently."""
-    import xarray as xr
+# A synthetic summary.nc for the findings, with the summary's variables and dimensions (checked against a
+# real one below) and values chosen so that every measured number is known in advance.
+SIGMAS = [0.0, 0.1, 0.3, 0.5]
+THETAS = [0.01, 0.02, 0.04, 0.08]
+Q_OF_THETA = [1e-5, 3e-5, 8e-5]  # steady Q at Theta = 0.02, 0.04, 0.08 (times a factor per sigma_phi)
+ZB = 0.00525  # bed surface, a quarter node below a 1 mm node: no node at 0, 2 or 6 cm above it
+Z = np.arange(101) * 1e-3
+D50B = 250e-6
+FINDINGS_USE = {"total_flux": ("sigma_phi", "shields", "window"), "d50_transport": ("sigma_phi", "shields", "window"),
+                "d50_bed": ("sigma_phi", "shields"), "bed_surface_z": ("sigma_phi", "shields"),
+                "flux_profile": ("sigma_phi", "shields", "window", "z"),
+                "d50_transport_profile": ("sigma_phi", "shields", "window", "z")}
 
+
+def _synthetic_summary(folder, factor=(0.9, 1.0, 1.1, 1.0), at_001=(0.0, 0.0, 0.0, 2e-6), off=(),
+                       ratio=(1.0, 0.96, 0.88, 0.80), over_theta=(0.95, 1.0, 1.05), d50_at=(300, 250, 230),
+                       low_share=(0.60, 0.62, 0.64, 0.66), efold_mm=(8.0, 7.0, 6.0, 5.0)):
+    """Write ``folder/summary.nc``. Steady window:
+
+    - Q(sigma_i, Theta_j) = Q_OF_THETA[j] * factor[i] for Theta >= 0.02, at_001[i] at Theta = 0.01, 0 at the
+      (sigma_phi, Theta) in ``off``;
+    - d50,t = D50B * ratio[i] * over_theta[j] for Theta >= 0.02 (NaN without transport), d50,b = D50B;
+    - d50,t(z) = d50_at (um) at the nodes 0, 1 and 3 cm above the bed surface (flat around each of them);
+    - q(z): a tent between the first and the last node below 2 cm above the bed holding low_share[i] of Q
+      (the trapezoidal rule is exact on it), then Q (1 - low_share) / L exp(-(h - 2 cm) / L), L = efold_mm.
+
+    The transient window holds other values (no sorting by size, the same Q everywhere), so that a finding
+    measured on it would come out differently.
+    """
+    ns, nt, nz = len(SIGMAS), len(THETAS), len(Z)
+    h = Z - ZB
+    q = np.zeros((ns, nt))
+    q[:, 0] = at_001
+    q[:, 1:] = np.outer(factor, Q_OF_THETA)
+    for s, t in off:
+        q[SIGMAS.index(s), THETAS.index(t)] = 0.0
+    d50t = D50B * np.outer(ratio, [np.nan, *over_theta])
+    d50t[:, 0] = D50B * np.asarray(ratio)
+    d50t[q == 0] = np.nan
+    d50z = 1e-6 * np.interp(h, [-0.001, 0.0005, 0.009, 0.0105, 0.029, 0.0305],
+                            np.repeat(np.asarray(d50_at, float), 2))
+    low = (h > 0) & (h < 0.02)
+    k = np.flatnonzero(low)  # 19 nodes, h = 0.75 ... 19.75 mm
+    tent = np.interp(h, [h[k[0]], h[k[9]], h[k[-1]]], [0.0, 1.0, 0.0]) * low
+    tent /= 0.5 * (h[k[-1]] - h[k[0]])  # unit area
+    profile = np.zeros((ns, nt, nz))
+    for i in range(ns):
+        L = efold_mm[i] * 1e-3
+        shape = low_share[i] * tent + np.where(h >= 0.02, (1 - low_share[i]) / L * np.exp(-(h - 0.02) / L), 0.0)
+        profile[i] = q[i][:, None] * shape[None, :]
+    Q = np.stack([np.full((ns, nt), 1e-5), q], axis=-1)
+    D = np.stack([np.full((ns, nt), D50B), d50t], axis=-1)
+    P = np.stack([np.full((ns, nt, nz), 1e-3), profile], axis=2)
+    DZ = np.stack([np.full((ns, nt, nz), D50B), np.broadcast_to(d50z, (ns, nt, nz))], axis=2)
+    dims = FINDINGS_USE
+    ds = xr.Dataset({"total_flux": (dims["total_flux"], Q), "d50_transport": (dims["d50_transport"], D),
+                     "d50_bed": (dims["d50_bed"], np.full((ns, nt), D50B)),
+                     "bed_surface_z": (dims["bed_surface_z"], np.full((ns, nt), ZB)),
+                     "flux_profile": (dims["flux_profile"], P), "d50_transport_profile": (dims["d50_transport_profile"], DZ)},
+                    coords={"sigma_phi": SIGMAS, "shields": THETAS, "z": Z,
+                            "window": np.array(["transient", "steady"], dtype=object)})
+    folder.mkdir(parents=True, exist_ok=True)
+    ds.to_netcdf(folder / "summary.nc", engine="netcdf4", encoding={"window": {"dtype": str}})
+    return folder
+
+
+NAMES = ["total Q depends on Theta", "d50,t falls as sigma_phi grows", "d50,t falls with height",
+         "q(z) is alike for all sigma_phi", "at Theta = 0.01 only sigma_phi = 0.5"]
+
+
+def test_findings_all_hold_on_a_summary_made_to_agree(tmp_path):
     from saltation.campaign.findings import findings_table, measure
 
+    rows = measure(_synthetic_summary(tmp_path / "agree"))
+    assert [r["finding"][: len(n)] for r, n in zip(rows, NAMES)] == NAMES and len(rows) == 5
+    assert [r["agree"] for r in rows] == [True] * 5
+    assert all(isinstance(r["agree"], bool) and r["why"] for r in rows)
+    # 1. Q = A(Theta) (0.9, 1, 1.1, 1): coefficient of variation sqrt(0.005) = 7.1 % at every Theta; 8e-5 / 1e-5
+    one = rows[0]["measured"]
+    assert "Q varies over sigma_phi by 7% " in one and "Theta = 0.02...0.08" in one and "grows 8.0x" in one
+    assert "no transport" not in one
+    # 2. d50,t / d50,b = ratio by sigma_phi; over Theta (0.95, 1, 1.05): spread sqrt(0.05 / 30) = 4.1 %
+    assert rows[1]["measured"] == ("d50,t/d50,b = 0.96 at sigma_phi = 0.1 and 0.80 at 0.5 (mean over Theta >= 0.02; "
+                                   "by sigma_phi: 1.00, 0.96, 0.88, 0.80); at sigma_phi = 0.5 d50,t varies by 4% "
+                                   "over Theta")
+    # 3. 300, 250, 230 um at 0, 1, 3 cm: 50 um over the first cm, 20 um over the next two
+    assert rows[2]["measured"] == ("sigma_phi = 0.5, Theta = 0.04: d50,t = 300 um at the bed surface, 250 um 1 cm "
+                                   "above, 230 um 3 cm above (50 um over the first cm, 10 um/cm above)")
+    # 4. the shares and decay heights built in
+    four = rows[3]["measured"]
+    assert four == ("Theta = 0.04: share of Q in the lowest 2 cm 0.60, 0.62, 0.64, 0.66; e-folding height over "
+                    "2-6 cm 8.0, 7.0, 6.0, 5.0 mm (sigma_phi = 0, 0.1, 0.3, 0.5)")
+    # 5. only sigma_phi = 0.5 moves at Theta = 0.01 (2e-6 against 1 % of 1e-5)
+    assert rows[4]["measured"] == ("steady Q at Theta = 0.01: 0.00e+00, 0.00e+00, 0.00e+00, 2.00e-06 m^2/s "
+                                   "(sigma_phi = 0, 0.1, 0.3, 0.5); above 1 % of the mean Q at Theta = 0.02: "
+                                   "sigma_phi = 0.5")
+    table = findings_table(tmp_path / "agree" / "summary.nc")
+    lines = table.splitlines()
+    assert len(lines) == 7 and lines[0].startswith("| finding of the paper |")
+    assert all("| agree (" in line for line in lines[2:])
+
+
+@pytest.mark.parametrize("change, fails, measured", [
+    # Q spreads over sigma_phi by sqrt(0.125) = 35 %
+    ({"factor": (0.5, 1.0, 1.5, 1.0)}, 0, ["Q varies over sigma_phi by 35% ", "grows 8.0x"]),
+    # sigma_phi = 0 does not move at Theta = 0.02
+    ({"off": [(0.0, 0.02)]}, 0, ["; no transport for sigma_phi = 0 up to Theta = 0.02"]),
+    # d50,t / d50,b rises from sigma_phi = 0.1 to 0.3
+    ({"ratio": (1.0, 0.85, 0.90, 0.80)}, 1, ["by sigma_phi: 1.00, 0.85, 0.90, 0.80)", "varies by 4% over"]),
+    # d50,t varies over Theta by sqrt(0.06) = 24 %
+    ({"over_theta": (0.7, 1.0, 1.3)}, 1, ["0.80 at 0.5", "d50,t varies by 24% over Theta"]),
+    # d50,t(z) falls slowly over the first cm, fast above it
+    ({"d50_at": (300, 290, 230)}, 2, ["300 um at the bed surface, 290 um 1 cm above, 230 um 3 cm above "
+                                      "(10 um over the first cm, 30 um/cm above)"]),
+    # q(z) differs between sigma_phi in the lowest 2 cm
+    ({"low_share": (0.50, 0.55, 0.60, 0.80)}, 3, ["lowest 2 cm 0.50, 0.55, 0.60, 0.80;", "8.0, 7.0, 6.0, 5.0 mm"]),
+    # q(z) decays more slowly above for larger sigma_phi
+    ({"efold_mm": (5.0, 6.0, 7.0, 8.0)}, 3, ["0.60, 0.62, 0.64, 0.66;", "2-6 cm 5.0, 6.0, 7.0, 8.0 mm"]),
+    # nothing moves at Theta = 0.01
+    ({"at_001": (0.0, 0.0, 0.0, 0.0)}, 4, ["above 1 % of the mean Q at Theta = 0.02: sigma_phi = none"]),
+    # sigma_phi = 0.3 moves at Theta = 0.01 too
+    ({"at_001": (0.0, 0.0, 1e-6, 2e-6)}, 4, ["0.00e+00, 0.00e+00, 1.00e-06, 2.00e-06 m^2/s",
+                                              "Theta = 0.02: sigma_phi = 0.3, 0.5"]),
+])
+def test_a_finding_that_fails_is_measured_and_disagrees(tmp_path, change, fails, measured):
+    from saltation.campaign.findings import findings_table, measure
+
+    rows = measure(_synthetic_summary(tmp_path / "one-fails", **change))
+    assert [r["agree"] for r in rows] == [i != fails for i in range(5)]
+    for fragment in measured:
+        assert fragment in rows[fails]["measured"], rows[fails]["measured"]
+    lines = findings_table(tmp_path / "one-fails").splitlines()[2:]
+    assert [("| disagree (" in line) for line in lines] == [i == fails for i in range(5)]
+
+
+def test_findings_on_the_campaign_summary(proc_dir):
+    """The synthetic summaries above have the real one's layout; on the real one every finding is measured,
+    and the Theta = 0.01 one (the nearest Theta of the mini campaign: 0.03) quotes its steady Q as written."""
+    from saltation.campaign.findings import measure
+
     folder, _ = proc_dir
-    rows = measure(folder)
-    assert len(rows) == 5
-    assert all(isinstance(r["agree"], bool) and r["measured"] and r["why"] for r in rows)
     with xr.open_dataset(folder / "summary.nc") as ds:
-        q = ds["total_flux"].sel(window="steady").transpose("sigma_phi", "shields").values
-    on = q > 1e-3 * np.nanmax(q)
-    cols = [j for j in range(q.shape[1]) if on[:, j].sum() >= 2]
-    if cols:
-        cv = np.mean([q[on[:, j], j].std() / q[on[:, j], j].mean() for j in cols])
-        assert f"Q varies over sigma_phi by {cv:.0%}" in rows[0]["measured"]
-    table = findings_table(folder)
-    assert table.count("\n") == 6 and "at Theta = 0.01 only sigma_phi = 0.5 transports" in table
+        for name, dims in FINDINGS_USE.items():
+            assert ds[name].dims == dims, name
+        assert list(ds["window"].values) == ["transient", "steady"]
+        q = ds["total_flux"].sel(window="steady", shields=0.03).values
+    rows = measure(folder)
+    assert len(rows) == 5 and all(isinstance(r["agree"], bool) and r["measured"] and r["why"] for r in rows)
+    assert rows[4]["measured"].startswith("steady Q at Theta = 0.03: " + ", ".join(f"{v:.2e}" for v in q)
+                                          + " m^2/s (sigma_phi = 0.2, 0.5)")
 
 
-def test_interrupt_stops_the_running_members():
+def test_interrupt_stops_the_running_members(tmp_path):
     """On an interrupt (close with cancel) the pool's workers are stopped, not left computing: the members
     they ran resume from their checkpoints on the next run."""
-    import time
+    from concurrent.futures.process import BrokenProcessPool
 
-    ex = ProcessExecutor(workers=2)
-    futures = [ex.submit(time.sleep, 60) for _ in range(2)]
-    deadline = time.time() + 60
-    while not all(f.running() for f in futures) and time.time() < deadline:
-        time.sleep(0.05)
-    procs = list(ex._pool._processes.values())
-    assert len(procs) == 2 and all(p.is_alive() for p in procs)
-    t0 = time.time()
-    ex.close(cancel=True)
+    from campaign_helpers import join_within, mark_and_sleep, wait_until
+
+    sleep = 60.0
+    tasks = [{"started": str(tmp_path / f"started-{i}"), "finished": str(tmp_path / f"finished-{i}"),
+              "seconds": sleep} for i in range(2)]
+    with ProcessExecutor(workers=2) as ex:
+        futures = [ex.submit(mark_and_sleep, task) for task in tasks]
+        started = [Path(t["started"]) for t in tasks]
+        # running() only says a call was queued to a worker: wait until both workers execute the members
+        assert wait_until(lambda: all(p.exists() for p in started), timeout=120), "the members never started"
+        procs = list(ex._pool._processes.values())
+        pids = sorted(int(p.read_text()) for p in started)
+        assert len(procs) == 2 and pids == sorted(p.pid for p in procs)  # one member in each worker
+        t0 = time.monotonic()
+        ex.close(cancel=True)
+        closed_after = time.monotonic() - t0
+    exitcodes = [join_within(p, timeout=30) for p in procs]
+    stopped_after = time.monotonic() - t0
+    assert all(code is not None and code < 0 for code in exitcodes), exitcodes  # killed by a signal
     assert not any(p.is_alive() for p in procs)
-    assert time.time() - t0 < 10  # far sooner than the 60 s the members would have taken
+    assert stopped_after < sleep / 4, (closed_after, stopped_after)  # far sooner than the members would end
+    for f in futures:
+        assert isinstance(f.exception(timeout=30), BrokenProcessPool)  # the members did not finish
+    assert not any(Path(t["finished"]).exists() for t in tasks)
