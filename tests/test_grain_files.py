@@ -52,13 +52,13 @@ def test_bed_command_writes_a_bed_that_runs_take(tmp_path):
                      'min_settle_time = "0.05 s"\n[domain]\nlength = "5 mm"\n')
     bed = tmp_path / "bed.nc"
     r = subprocess.run([sys.executable, "-m", "saltation", "bed", str(scene), "-o", str(bed)], capture_output=True,
-                       text=True)
+                       text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     assert "40 mobile + 20 fixed grains, settled after" in r.stdout
     out = tmp_path / "run.nc"
     r = subprocess.run([sys.executable, "-m", "saltation", "run", str(scene), "--set", f"grains.file={bed}",
                         "--set", "run.duration=2 ms", "--set", "run.progress=false", "-o", str(out)],
-                       capture_output=True, text=True)
+                       capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     assert "Q_transient" in r.stdout and "d50,t" in r.stdout  # the steady window is empty in 2 ms
     import xarray as xr

@@ -52,8 +52,8 @@ def assert_same_output(a, b):
 
 
 def test_determinism_same_scene_same_bits(tiny_scene, tmp_path):
-    r1 = saltation("run", tiny_scene, "-o", tmp_path / "a.nc")
-    r2 = saltation("run", tiny_scene, "-o", tmp_path / "b.nc")
+    r1 = saltation("run", tiny_scene, "-o", tmp_path / "a.nc", timeout=600)
+    r2 = saltation("run", tiny_scene, "-o", tmp_path / "b.nc", timeout=600)
     assert r1.returncode == 0 and r2.returncode == 0, r1.stderr + r2.stderr
     assert_same_output(tmp_path / "a.nc", tmp_path / "b.nc")
     assert not (tmp_path / "a.nc.checkpoints").exists()  # removed after a completed run
@@ -90,7 +90,7 @@ def test_killed_run_resumes_to_identical_results(tiny_scene, tmp_path):
 
 
 def test_resume_needs_a_run_folder(tmp_path):
-    r = saltation("run", "--resume", tmp_path)
+    r = saltation("run", "--resume", tmp_path, timeout=120)
     assert r.returncode == 2 and "expected a run folder" in r.stderr
 
 
@@ -158,7 +158,7 @@ def test_hostile_grain_files_load_or_raise_scene_error(tmp_path_factory, rows, h
     ("output.path=/proc/no/such/dir/x.nc", "output.path"),
 ])
 def test_cli_hostile_input_exits_2_with_one_line(override, fragment):
-    r = saltation("run", "--set", override)
+    r = saltation("run", "--set", override, timeout=600)  # may settle a bed before it fails
     assert r.returncode == 2
     lines = [line for line in r.stderr.splitlines() if not line.startswith("settling")]
     assert len(lines) == 1 and fragment in lines[0], r.stderr

@@ -114,7 +114,7 @@ def test_bed_is_at_rest_cached_and_reused(small_run, monkeypatch):
 
 def test_cli_errors_exit_2_with_one_line():
     r = subprocess.run([sys.executable, "-m", "saltation", "run", "--set", "flow.shear_velocity=0.4 m"],
-                       capture_output=True, text=True)
+                       capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == [
         'saltation: error: flow.shear_velocity = "0.4 m": expected a velocity [length]/[time]']
@@ -122,7 +122,7 @@ def test_cli_errors_exit_2_with_one_line():
 
 def test_cli_scene_prints_the_resolved_scene():
     r = subprocess.run([sys.executable, "-m", "saltation", "scene", "--set", "flow.shields=0.05"],
-                       capture_output=True, text=True)
+                       capture_output=True, text=True, timeout=120)
     assert r.returncode == 0
     s = load_scene(text=r.stdout)
     assert s.tree["flow"]["shields"] == 0.05

@@ -215,7 +215,7 @@ def test_a_run_without_snapshots_cannot_be_animated_or_exported(run_file, tmp_pa
 
 def test_exit_status_of_the_command(tmp_path):
     r = subprocess.run([sys.executable, "-m", "saltation", "plot", str(tmp_path / "none.nc")],
-                       capture_output=True, text=True)
+                       capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == [
         f'saltation: error: "{tmp_path / "none.nc"}": expected an existing run file (no such file)']
