@@ -342,7 +342,7 @@ def test_seeds_are_a_dimension(cache, tmp_path):
 SIGMAS = [0.0, 0.1, 0.3, 0.5]
 THETAS = [0.01, 0.02, 0.04, 0.08]
 Q_OF_THETA = [1e-5, 3e-5, 8e-5]  # steady Q at Theta = 0.02, 0.04, 0.08 (times a factor per sigma_phi)
-ZB = 0.00525  # bed surface, a quarter node below a 1 mm node: no node at 0, 2 or 6 cm above it
+ZB = 0.00525  # bed surface, 0.25 mm above the 5 mm node: nodes at -0.25, 0.75 ... mm above it (none at 0, 2, 6 cm)
 Z = np.arange(101) * 1e-3
 D50B = 250e-6
 FINDINGS_USE = {"total_flux": ("sigma_phi", "shields", "window"), "d50_transport": ("sigma_phi", "shields", "window"),
@@ -395,7 +395,8 @@ def _synthetic_summary(folder, factor=(0.9, 1.0, 1.1, 1.0), at_001=(0.0, 0.0, 0.
     ds = xr.Dataset({"total_flux": (dims["total_flux"], Q), "d50_transport": (dims["d50_transport"], D),
                      "d50_bed": (dims["d50_bed"], np.full((ns, nt), D50B)),
                      "bed_surface_z": (dims["bed_surface_z"], np.full((ns, nt), ZB)),
-                     "flux_profile": (dims["flux_profile"], P), "d50_transport_profile": (dims["d50_transport_profile"], DZ)},
+                     "flux_profile": (dims["flux_profile"], P),
+                     "d50_transport_profile": (dims["d50_transport_profile"], DZ)},
                     coords={"sigma_phi": SIGMAS, "shields": THETAS, "z": Z,
                             "window": np.array(["transient", "steady"], dtype=object)})
     folder.mkdir(parents=True, exist_ok=True)
