@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 
 from saltation.kernels import loops
@@ -87,7 +87,15 @@ pair = st.tuples(st.floats(50e-6, 700e-6), st.floats(50e-6, 700e-6), st.floats(-
 def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
     """For any collision the soft spring can represent (peak overlap below a quarter of the smaller
     diameter; with Table 1's k a 5 m/s head-on impact of two 0.5 mm grains would overlap by more than
-    their radii, and such tunnelling is a hard case of its own)."""
+    their radii, and such tunnelling is a hard case of its own).
+
+    In vacuum the centres move on straight lines until they touch, so whether they touch is known
+    beforehand: they do when the closest approach of the relative trajectory, b = |r x w| / |w|
+    (r, w: relative position and velocity), is below the contact distance R = (d1 + d2)/2. A pair
+    that touches must have reversed its normal relative velocity (approaching when the overlap
+    appears, separating after it) and exchanged a repulsive normal impulse; a pair that misses
+    must feel no force at all. Grazing cases, 0.9 R <= b <= R, where the touch may last only a
+    step or two, are left out."""
     d1, d2, angle, speed, w1, w2, tang = p
     m_eff = mass(d1) * mass(d2) / (mass(d1) + mass(d2))
     assume(speed * math.sqrt(m_eff / LAW.stiffness) < 0.25 * min(d1, d2))
@@ -99,18 +107,48 @@ def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
     vn = speed
     vx = [0.5 * vn * c - tang * s, -0.5 * vn * c + tang * s]
     vz = [0.5 * vn * s + tang * c, -0.5 * vn * s - tang * c]
+    R = 0.5 * (d1 + d2)
+    wx, wz = vx[1] - vx[0], vz[1] - vz[0]
+    b = abs(gap * c * wz - gap * s * wx) / math.hypot(wx, wz)
+    assume(not 0.9 * R <= b <= R)
+    touches = b < R
+    event("touch" if touches else "miss")
     g = grains([x1, x2 % 0.025], [z1, z2], [d1, d2], vx=vx, vz=vz, omega=[w1, w2])
     sim = simulation(g, "run.time_step=0.05")
     p0 = momentum(sim)
     e0 = energy(sim)
+    v2_0 = np.array([vx[1], vz[1]])
     m1, m2 = mass(d1), mass(d2)
     tc = LAW.collision_time(m1 * m2 / (m1 + m2))
     steps = int(4 * (tc + 2e-6 / max(speed, 1e-3)) / sim.dt) + 10
-    sim.advance(steps)
+    overlap, v_normal, normal = [], [], []
+    for _ in range(steps):
+        sim.advance(1)
+        G = sim.G
+        rx = (G[loops.X, 1] - G[loops.X, 0] + 0.0125) % 0.025 - 0.0125  # minimum image, periodic x
+        rz = G[loops.Z, 1] - G[loops.Z, 0]
+        dist = math.hypot(rx, rz)
+        n = np.array([rx, rz]) / dist  # from grain 0 to grain 1
+        overlap.append(R - dist)
+        v_normal.append((G[loops.VX, 1] - G[loops.VX, 0]) * n[0] + (G[loops.VZ, 1] - G[loops.VZ, 0]) * n[1])
+        normal.append(n)
+    overlap = np.array(overlap)
     p1 = momentum(sim)
     scale = np.abs(m1 * np.array(vx[0:1] + vz[0:1])).max() + 1e-30
     assert np.all(np.abs(p1 - p0) <= 1e-12 * (scale + np.abs(p0).max()))
     assert energy(sim) <= e0 * (1 + 1e-12)
+    impulse = m2 * (sim.G[[loops.VX, loops.VZ], 1] - v2_0)  # on grain 1, from grain 0
+    if touches:
+        inside = np.flatnonzero(overlap > 0)
+        assert inside.size > 0, "the grains should have touched"
+        first, last = inside[0], inside[-1]
+        assert last + 1 < steps, "the collision should be over"
+        assert v_normal[first] < 0 < v_normal[last + 1]  # approaching on contact, separating after it
+        deepest = first + int(np.argmax(overlap[inside]))
+        assert impulse @ normal[deepest] > 0  # pushed apart along the line of centres
+    else:
+        assert np.all(overlap <= 0)
+        assert np.all(impulse == 0)  # no contact, no force: the velocities are untouched to the bit
 
 
 def test_contact_forces_are_equal_and_opposite(rng):
@@ -133,17 +171,41 @@ def test_contact_forces_are_equal_and_opposite(rng):
 
 
 def test_sliding_grain_is_spun_up_towards_rolling():
-    """Sign convention of Eq. 2: a grain sliding in +x over a fixed grain gains positive w (rolling)."""
+    """Sign convention of Eq. 2: a grain sliding in +x over a fixed grain gains positive w (rolling),
+    and by exactly the angular impulse of the friction force that slows it.
+
+    The torque (d/2) ft and the linear impulse of the tangential force come from the same ft, so
+    with no other force along x, I dw = -(d/2) m dv_x with I = m d^2/10. Set-up that leaves only the
+    tangential force: vacuum (no gravity, no drag); a normal spring 1e-12 of Table 1's and no normal
+    damping, so the normal force (<= k delta0 ~ 4e-21 N, against ft = nu_t v ~ 9e-9 N) is nothing; no
+    Coulomb cap (friction = inf, the paper's pure viscous law), which that tiny normal force would
+    otherwise set to zero. The grain then grazes the fixed one on a straight line at height
+    d - delta0, from dx = -c to +c (c = sqrt(2 d delta0)); the contact normal tilts by theta = dx/d,
+    so the x-part of the tangential impulse is ft cos(theta): averaged over the uniform sweep in dx,
+    I dw = -(d/2) m dv_x (1 + <theta^2>/2) = -(d/2) m dv_x (1 + delta0/(3 d)), here 1.3e-6. What is
+    left: (delta0/d)^2 ~ 2e-11, the steps cut by the edges of the contact, (dt/T)(delta0/d) ~ 6e-10
+    (T = 2c/v = 7000 steps), and the slip's own change, 3.5 |dv_x|/v ~ 5e-5, in the weights of
+    theta^2, ~ 1e-10: 1e-8 covers them ten times and is a hundred times below the tilt term."""
     d = 250e-6
     v = 0.2
-    g = grains([0.0100, 0.0100], [d - 1e-7, 0.0], [d, d], vx=[v, 0.0], fixed=[False, True])
-    sim = simulation(g, "run.time_step=0.02")
+    delta0 = 1e-9
+    c = math.sqrt(d**2 - (d - delta0) ** 2)
+    g = grains([0.0100 - 2 * c, 0.0100], [d - delta0, 0.0], [d, d], vx=[v, 0.0], fixed=[False, True])
+    sim = simulation(g, "contact.stiffness=4.3e-12 kg/s^2", "contact.normal_damping=0 kg/s", "contact.friction=inf",
+                     "run.time_step=1e-9 s")
     slip0 = v - 0.5 * d * 0.0
-    sim.advance(50)
-    w = sim.G[loops.OM, 0]
-    vx = sim.G[loops.VX, 0]
+    sim.advance(int(round(4 * c / v / sim.dt)))  # from dx = -2c to +2c: the whole contact
+    G = sim.G
+    assert G[loops.X, 0] - 0.0100 > 1.5 * c  # past the contact
+    w = G[loops.OM, 0]
+    vx = G[loops.VX, 0]
     assert w > 0
     assert abs(vx - 0.5 * d * w) < slip0
+    m = mass(d)
+    inertia = m * d**2 / 10
+    angular = inertia * w  # omega was 0
+    linear = -(d / 2) * m * (vx - v) * (1 + delta0 / (3 * d))
+    assert angular == pytest.approx(linear, rel=1e-8, abs=0)  # abs=0: pytest.approx would otherwise accept 1e-12 N m s
 
 
 def test_coulomb_cap_limits_tangential_force():
