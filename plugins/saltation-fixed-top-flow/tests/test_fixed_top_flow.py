@@ -1,18 +1,53 @@
 """saltation-fixed-top-flow: the Dirichlet top in the semi-implicit scheme, its steady states, a coupled run."""
 
+import math
+
 import numpy as np
 import pytest
 from saltation import load_scene
 from saltation import build_simulation
 from saltation.scene import registry
-from saltation.laws.flow import MixingLengthFlow, shear_stress, steady_profile
+from saltation.laws.flow import MixingLengthFlow, shear_stress
 from saltation.laws.mixing import Duran2012MixingLength
 from scipy.optimize import brentq
 
 from saltation_fixed_top_flow import FixedTopFlow, fixed_top_kernel
 
 RHO_F, NU = 1.225, 1.4e-5
+EPS = np.finfo(float).eps
 MIX = Duran2012MixingLength()
+
+
+def particle_free_profile(n, dz, u_star, j_wall=0):
+    """The particle-free steady wind of the discrete scheme, computed here from the equations of
+    docs/physics.md (App. A), not with saltation's ``steady_profile``; returns (u, l) on the full and
+    half nodes.
+
+    Without grains Eq. 6 is steady when tau is the same on every half node, and the top condition
+    makes it rho_f u_*^2: nu s + l^2 s^2 = u_*^2 for s = (u_{j+1} - u_j)/dz, whose positive root is
+    s = 2 u_*^2 / (nu + sqrt(nu^2 + 4 l^2 u_*^2)). The mixing length on half node j+1/2 depends only on
+    l_{j-1/2} and u_j below it (Eq. 13 at z = dz/2, then the implicit march (A3) with the steady kappa,
+    solved per cell with scipy's brentq), so a single upward sweep gives l and u together. u = 0 at
+    and below the wall node ``j_wall``; where u_j = 0 the march's root is l_{j-1/2} itself (no growth).
+    """
+    kappa, rc, r_vd = MIX.kappa, MIX.rc, MIX.r_vd
+    u = np.zeros(n + 1)
+    l = np.zeros(n)
+    z = 0.5 * dz
+    l[0] = kappa * z * -math.expm1(-z * u_star / (r_vd * NU))
+    kdz = kappa * dz
+    for j in range(n):
+        if j > 0:
+            lp, c = l[j - 1], max(u[j], 0.0) / (2.0 * NU * rc)
+
+            def g(L):
+                return L - lp + kdz * math.expm1(-math.sqrt(c * (lp + L)))
+
+            hi = lp + kdz  # g(lp) <= 0 <= g(hi): the root lies between
+            l[j] = lp if c == 0.0 else (hi if g(hi) <= 0.0 else brentq(g, lp, hi, xtol=1e-300, rtol=4 * EPS))
+        if j >= j_wall:
+            u[j + 1] = u[j] + dz * 2.0 * u_star**2 / (NU + math.sqrt(NU**2 + 4.0 * (l[j] * u_star) ** 2))
+    return u, l
 
 
 def integrate(model, u, l, u_star, dz, dt, steps, steady, Fd=None):
@@ -74,9 +109,9 @@ def test_steady_state_without_grains_has_the_top_speed_and_constant_stress(u_sta
     and, with U_top from the particle-free profile for u_* (the default of top_speed), the wind
     converges to that profile (to 1e-9 relative; the last steps change it by < 1e-10 m/s). The stress,
     a difference of u over one cell divided by dz, is then constant with height to 1e-6 and equals
-    rho_f u_*^2."""
+    rho_f u_*^2. The profile is the one computed in this file (particle_free_profile)."""
     n, dz = 1000, 2e-4
-    u_ref, l = steady_profile(n, dz, 0.0, u_star, NU, MIX)
+    u_ref, l = particle_free_profile(n, dz, u_star)
     model = FixedTopFlow(top_speed=float(u_ref[-1]))
     u, l, tops = integrate(model, 0.6 * u_ref, l.copy(), u_star, dz, 5e-3, 20000, steady=True)
     assert np.all(tops == u_ref[-1])
@@ -88,12 +123,13 @@ def test_steady_state_without_grains_has_the_top_speed_and_constant_stress(u_sta
 
 def test_a_given_top_speed_fixes_the_stress_of_the_matching_log_profile():
     """top_speed = 10 m/s: the steady stress is rho_f u'^2, u' the shear velocity whose particle-free
-    profile reaches 10 m/s at Lz (brentq on saltation's steady_profile, an independent computation;
-    tolerances as above). The scene's u_* still sets the wall value of the mixing length (Eq. 13):
-    with u_* = 0.3 m/s instead of u' = 0.40 m/s there, the stress differs by about 1 %."""
+    profile reaches 10 m/s at Lz (brentq on particle_free_profile, written in this file independently
+    of saltation's steady_profile; tolerances as above). The scene's u_* still sets the wall value of
+    the mixing length (Eq. 13): with u_* = 0.3 m/s instead of u' = 0.40 m/s there, the stress differs
+    by about 1 %."""
     n, dz, U = 1000, 2e-4, 10.0
-    u_prime = brentq(lambda us: steady_profile(n, dz, 0.0, us, NU, MIX)[0][-1] - U, 0.1, 1.0, xtol=1e-14)
-    u_start, l_start = steady_profile(n, dz, 0.0, 0.3, NU, MIX)  # a different wind to start from
+    u_prime = brentq(lambda us: particle_free_profile(n, dz, us)[0][-1] - U, 0.1, 1.0, xtol=1e-14)
+    u_start, l_start = particle_free_profile(n, dz, 0.3)  # a different wind to start from
     for u_star, tol in ((u_prime, 1e-6), (0.3, 0.02)):
         u, l, tops = integrate(FixedTopFlow(top_speed=U), u_start.copy(), l_start.copy(), u_star, dz, 5e-3,
                                20000, steady=True)
@@ -110,15 +146,15 @@ def test_transient_mixing_length_keeps_the_top_and_lowers_the_stress():
     estimate (0.40/0.41)^2 = 0.952 (a log layer of fixed speed difference carries a stress ~ kappa^2)
     and 0.99, since the wall value (Eq. 13) keeps kappa = 0.41 (measured 0.967)."""
     u_star, n, dz = 0.4, 1000, 2e-4
-    u_ref, l = steady_profile(n, dz, 0.0, u_star, NU, MIX)
+    u_ref, l_ref = particle_free_profile(n, dz, u_star)
+    l = l_ref.copy()
     u, l, tops = integrate(FixedTopFlow(), u_ref.copy(), l.copy(), u_star, dz, 5e-3, 20000, steady=False)
     assert np.all(tops == u_ref[-1])  # top_speed = 0: the initial top speed is held
     tau = shear_stress(u, l, dz, RHO_F, NU)
     assert np.ptp(tau) < 1e-6 * tau.mean()
     assert (0.40 / 0.41) ** 2 < tau.mean() / (RHO_F * u_star**2) < 0.99
     # the paper's model, integrated the same way, keeps the stress and lets the top speed change instead
-    u2, l2, tops2 = integrate(MixingLengthFlow(), u_ref.copy(), steady_profile(n, dz, 0.0, u_star, NU, MIX)[1],
-                              u_star, dz, 5e-3, 20000, steady=False)
+    u2, l2, tops2 = integrate(MixingLengthFlow(), u_ref.copy(), l_ref.copy(), u_star, dz, 5e-3, 20000, steady=False)
     assert shear_stress(u2, l2, dz, RHO_F, NU).mean() == pytest.approx(RHO_F * u_star**2, rel=1e-6)
     assert tops2[-1] > u_ref[-1] * 1.01  # measured 1.9 %
 
@@ -136,9 +172,14 @@ def test_short_coupled_run_by_registered_name():
                               "bed.max_settle_time=2 s"])
     sim = build_simulation(s)
     assert sim.module.flow_kernel is fixed_top_kernel and sim.module.CACHEABLE
-    u_free, _ = steady_profile(sim.nz, sim.dz, sim.z_bed, sim.u_star, s.si["fluid.viscosity"], sim.coupler.mixing)
-    top = u_free[-1]
-    assert sim.u_initial[-1] == top
+    j_wall = int(round(sim.z_bed / sim.dz))
+    assert abs(j_wall * sim.dz - sim.z_bed) < 1e-9 * sim.dz  # z_b is a node (bed_surface)
+    assert s.si["fluid.viscosity"] == NU and sim.coupler.mixing == MIX  # the constants particle_free_profile uses
+    u_free, _ = particle_free_profile(sim.nz, sim.dz, sim.u_star, j_wall)
+    top = sim.u_initial[-1]
+    # the two computations of the same discrete profile differ by round-off, summed over 1000 cells (measured
+    # 2e-15) and by saltation's fixed-point stop (change < 1e-13): 1e-12
+    assert top == pytest.approx(u_free[-1], rel=1e-12, abs=0)
     tau_top = shear_stress(sim.u, sim.l, sim.dz, RHO_F, NU)[-1]
     assert tau_top > 1.05 * RHO_F * sim.u_star**2  # measured 1.18
     ds = sim.run()
