@@ -1,11 +1,13 @@
 """A short coupled run end to end: bed preparation, initial flow, the netCDF output contract, the CLI."""
 
+import math
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 import xarray as xr
+from scipy.optimize import brentq
 
 from saltation import load_scene
 from saltation import build_simulation
@@ -57,9 +59,17 @@ def test_output_contract(small_run):
 
 
 def test_flux_observables_are_consistent(small_run):
+    """Eq. 14 against quantities computed here from what the run records, in a run with saltation.
+
+    ``total_flux`` and ``grain_flux`` average ``output.sample_interval`` -step samples of the compiled
+    accumulators over the window. The run below (the small scene's bed, 0.2 s: grains hop above 1 cm)
+    takes a grain snapshot at every sample, so Q_i = mean over the window's samples of
+    V_i u_x,i / (d_i Lx) is recomputed from the snapshots exactly (same instants, same numbers, only
+    the order of the sums differs: round-off). The profile records of ``flux``, every 0.25 ms (82
+    steps, not a multiple of the sample interval), are mostly other instants: their mean over the
+    window estimates Q with the sampling error of N such instants, which the record itself sizes."""
     scene, sim, ds, _, _ = small_run
-    # Eq. 14 summed is the total; the profile integrates to it (grains stay inside the grid)
-    assert np.allclose(ds["grain_flux"].sum("grain"), ds["total_flux"], rtol=1e-12)
+    # the profile integrates to the total (grains stay inside the grid)
     integral = ds["flux_profile"].sum("z") * sim.dz
     assert np.allclose(integral, ds["total_flux"], rtol=1e-9)
     # fixed grains carry no flux
@@ -67,6 +77,55 @@ def test_flux_observables_are_consistent(small_run):
     assert np.all(ds["grain_flux"].values[:, fixed] == 0)
     d50 = float(ds["d50_transport"].sel(window="transient"))
     assert float(ds["grain_diameter"].min()) <= d50 <= float(ds["grain_diameter"].max())
+
+    every = int(scene.si["output.sample_interval"])
+    sample_dt = every * sim.dt  # the same bed (cached by the fixture), so the same time step
+    run = load_scene(overrides=SMALL + ["run.duration=0.2 s", 'output.windows.steady=["0.1 s", "end"]',
+                                        f"output.snapshot_interval={sample_dt!r} s", "output.profile_interval=0.25 ms"])
+    rsim = build_simulation(run)
+    assert rsim.dt == sim.dt
+    out = rsim.run()
+    lx = run.si["domain.length"]
+    mobile = out["grain_fixed"].values == 0
+    d = out["grain_diameter"].values
+    t = out["snapshot_time"].values
+    assert np.allclose(np.diff(t), sample_dt, rtol=1e-9)  # a snapshot at every sample
+    # V_i / d_i = pi d_i^2 / 6: the Eq. 14 summand of every grain at every snapshot, fixed grains none
+    q = np.where(mobile, np.pi / 6 * d**2 * out["grain_vx"].values / lx, 0.0)
+    assert out["grain_z"].values[:, mobile].max() > 0.01  # saltation, not only creep at the bed
+    rec_t, rec_q = out["time"].values, out["flux"].values
+    # the recorded instantaneous flux, where a record and a snapshot fall on the same step (every 5th
+    # record), is the same sum (round-off: 120 terms)
+    at = np.flatnonzero(np.isclose(rec_t[:, None], t[None, :], rtol=0, atol=1e-3 * sim.dt).any(axis=1))
+    assert at.size >= 100
+    snap = np.argmin(np.abs(rec_t[at, None] - t[None, :]), axis=1)
+    assert np.allclose(rec_q[at], q[snap].sum(axis=1), rtol=1e-12, atol=1e-12 * np.abs(q).sum(axis=1).max())
+    for w in ("transient", "steady"):
+        start = float(out["window_start"].sel(window=w))
+        assert run.si[f"output.windows.{w}"][1] == math.inf  # both windows run to the end
+        # samples: after each block of `every` steps (so not the t = 0 snapshot), start <= t
+        sel = (np.arange(t.size) >= 1) & (t >= start)
+        assert np.all(np.abs(t[1:] - start) > 1e-3 * sim.dt)  # no sample on the edge: the selection is unambiguous
+        # (one sample is 1.5e-4 of a window; the sum of ~6600 weights carries round-off ~1e-12)
+        assert sel.sum() * sample_dt == pytest.approx(float(out["window_length"].sel(window=w)), rel=1e-9, abs=0)
+        qi = q[sel].mean(axis=0)
+        total = float(out["total_flux"].sel(window=w))
+        assert total > 0
+        # round-off: each side sums ~6600 x 120 products in another order, eps * N ~ 1e-12 of the summands'
+        # size; 1e-9 of the mean |summand| per grain (exactly 0 for fixed grains), of the total for the sum
+        assert np.all(np.abs(out["grain_flux"].sel(window=w).values - qi) <= 1e-9 * np.abs(q[sel]).mean(axis=0))
+        assert total == pytest.approx(qi.sum(), rel=1e-9, abs=0)
+        # the time average of the record over the window: N instants of a fluctuating flux; as independent
+        # draws their mean would miss the mean over all samples by sigma/sqrt(N) (a bit less: they are a
+        # subset), and records 0.25 ms apart, well inside a hop (~10 ms), are correlated so the subset tracks
+        # the full mean more closely still; a trend (the transient window) only inflates sigma. 4 sigma/sqrt(N)
+        r = (rec_t > 0) & (rec_t >= start)
+        n = int(r.sum())
+        assert n >= 390
+        sem = rec_q[r].std(ddof=1) / math.sqrt(n)
+        assert abs(rec_q[r].mean() - total) <= 4 * sem
+        if w == "steady":  # the transient window's trend (the flux grows from 0) makes its sigma ~ Q
+            assert 4 * sem < 0.1 * total  # small enough to catch a wrong flux by 10 %
 
 
 def test_run_is_physical(small_run):
