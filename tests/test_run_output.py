@@ -128,17 +128,86 @@ def test_flux_observables_are_consistent(small_run):
             assert 4 * sem < 0.1 * total  # small enough to catch a wrong flux by 10 %
 
 
+def mixing_length(u, dz, nu, u_star, kappa_wall, kappa, rc, r_vd):
+    """Eq. 13 at z = dz/2, then the implicit march (A3) of docs/physics.md, written here (scipy's brentq per
+    cell) to check saltation's flow with: l on the half nodes from the wind u on the full nodes. Where
+    u_j <= 0 there is no growth (the root of (A3) at u_j = 0; the bracket is undefined below 0)."""
+    n = len(u) - 1
+    l = np.zeros(n)
+    z = 0.5 * dz
+    l[0] = kappa_wall * z * -math.expm1(-z * u_star / (r_vd * nu))
+    kdz = kappa * dz
+    for j in range(1, n):
+        lp, c = l[j - 1], max(u[j], 0.0) / (2.0 * nu * rc)
+
+        def g(L):
+            return L - lp + kdz * math.expm1(-math.sqrt(c * (lp + L)))
+
+        hi = lp + kdz  # g(lp) <= 0 <= g(hi)
+        l[j] = lp if c == 0.0 else (hi if g(hi) <= 0.0 else brentq(g, lp, hi, xtol=1e-300, rtol=1e-15))
+    return l
+
+
 def test_run_is_physical(small_run):
+    """The run stays finite, grains above z = 0; and the starting wind is the steady state of Sec. 2.3
+    (Eq. 6 with the bed held fixed): where no grain is, F_d = 0, so the shear stress is the same on every
+    half node up to the top, where it is rho_f u_*^2 (Eq. 7 evaluated here, with the mixing length
+    marched here from that wind); and far above the bed it is a log layer, du/d ln(z - z_d) = u_*/kappa.
+
+    kappa: the spin-up with the grains held marches the mixing length with ``kappa_transient`` (0.40;
+    ``kappa`` = 0.41 only in the wall value Eq. 13 and the particle-free profile the spin-up starts from),
+    so 0.40 is the slope of l(z), dl/dz = kappa [1 - exp(-sqrt(u l / (Rc nu)))] = kappa where
+    u l >> Rc nu."""
     scene, sim, ds, _, _ = small_run
     u = ds["wind_speed"].values
     assert np.all(np.isfinite(u))
-    assert u[0, -1] > 5  # a strong wind at the top
     assert np.all(u[:, 0] == 0)  # no-slip at z = 0
     phi = ds["volume_fraction"].values
     assert 0.3 < phi[0].max() < 0.95  # a packed bed
     assert float(ds["total_flux"].sel(window="transient")) > 0  # the wind moves grains forward
     G = sim.G
     assert np.all(G[loops.Z, : sim.nm] > 0)
+
+    si = scene.si
+    rho_f, nu = si["fluid.density"], si["fluid.viscosity"]
+    # Eq. 16 for u_*, from the scene's Shields number
+    u_star = math.sqrt(si["flow.shields"] * (si["grains.density"] - rho_f) * si["domain.gravity"]
+                       * si["grains.size.d50"] / rho_f)
+    assert ds.attrs["shear_velocity"] == pytest.approx(u_star, rel=1e-12)
+    u0 = ds["initial_wind_speed"].values
+    assert np.array_equal(u[0], u0)
+    z = ds["z"].values
+    dz = z[1] - z[0]
+    zh = z[:-1] + 0.5 * dz
+    mix = scene.laws["mixing_length"]
+    kappa = mix.kappa_transient
+    assert kappa == 0.40
+
+    # log layer: 1/(du/dz) = (z - z_d) / A on the half nodes from 2 cm up (l > 8 mm, u l / (Rc nu) > 800:
+    # the bracket of Eq. 8 is 1 to 1e-12). Corrections to a straight line: the viscous part of Eq. 7 adds
+    # nu / (2 u_*^2) to 1/(du/dz), a constant that shifts z_d only, and nu^2 / (8 l u_*^3) ~ 1e-6 of it; a
+    # stress off rho_f u_*^2 by e changes 1/(du/dz) by e/2: within the steady criterion (below) 1e-4.
+    # rtol 1e-3 then holds with margin and tells kappa = 0.40 from 0.41 (2.5 %) apart.
+    s = np.diff(u0) / dz
+    up = zh > 0.02
+    slope, intercept = np.polyfit(zh[up], 1.0 / s[up], 1)
+    A, z_d = 1.0 / slope, -intercept / slope
+    assert A == pytest.approx(u_star / kappa, rel=1e-3)
+    assert 0 < z_d < 0.002  # the log layer's origin lies at the bed, far below the fitted heights
+
+    # constant stress above the grains. The grains at t = 0 rest in the bed; slab j, [z_j - dz/2, z_j + dz/2],
+    # holds none of them (F_d,j = 0) from the node j0 up, so tau is the same on the half nodes j0 - 1/2 and
+    # above as at the top. The spin-up stops when u changes by < 1e-6 max u over 0.05 s: rho_f du/dt =
+    # d tau/dz then bounds tau(z) - tau(Lz) by rho_f Lz 1e-6 max u / 0.05 s = 2e-4 rho_f u_*^2 here; 1e-3.
+    top = float(np.max(ds["grain_z"].values[0] + 0.5 * ds["grain_diameter"].values))
+    j0 = int(np.ceil((top + 0.5 * dz) / dz))
+    l = mixing_length(u0, dz, nu, u_star, mix.kappa, kappa, mix.rc, mix.r_vd)
+    tau = rho_f * (nu + l**2 * np.abs(s)) * s
+    above = np.arange(j0 - 1, len(tau))
+    assert zh[above[0]] > top
+    worst = int(above[np.argmax(np.abs(tau[above] / (rho_f * u_star**2) - 1))])
+    assert np.allclose(tau[above], rho_f * u_star**2, rtol=1e-3, atol=0), (
+        f"initial wind: tau = {tau[worst] / (rho_f * u_star**2):.5f} rho_f u*^2 at z = {zh[worst] * 1e3:.2f} mm")
 
 
 def test_bed_is_at_rest_cached_and_reused(small_run, monkeypatch):
