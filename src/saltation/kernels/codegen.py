@@ -25,7 +25,8 @@ The module is written to ``$SALTATION_CACHE/numba`` (default
 ``~/.cache/saltation/numba``) under a name that hashes everything it depends
 on: its own source, the source of every module of the package it imports
 (transitively), the modules of the kernels (and what they import from their
-own package), the package and numba versions. So numba's on-disk cache is
+own package), the package and numba versions and the LLVM options
+(:data:`LLVM_OPTIONS`). So numba's on-disk cache is
 reused across processes and a changed module never picks up a stale binary.
 A kernel that cannot be imported by name (defined in ``__main__`` or inside a
 function) is injected into the module instead, and that module is compiled
@@ -43,6 +44,7 @@ import sys
 import warnings
 
 import attrs
+import llvmlite.binding as llvm
 import numba
 
 from ..core.atomic import write_atomic
@@ -53,6 +55,15 @@ from . import loops
 from .integrators import stage_code
 from .layout import GrainLayout
 from .state import argument_list
+
+# Every compiled function starts on a 64-byte boundary. The step's hot loops are sensitive to where the
+# JIT places them: with the default 16-byte alignment the same code ran 67 or 74-78 us per step depending
+# on what was loaded before it (the numba cache changes the order), with 64-byte alignment 67 every time
+# (benchmarks/compare_revisions.py, docs/performance.md). LLVM's options are process-wide; this one only
+# pads between functions.
+LLVM_OPTIONS = ("-align-all-functions=6",)
+for _option in LLVM_OPTIONS:
+    llvm.set_option("saltation", _option)
 
 #: the kernel slots of a composition, in the order the template names them (``<slot>_kernel``)
 KERNEL_SLOTS = ("contact", "drag", "flow", "mixing")
@@ -224,7 +235,7 @@ def composition_key(comp: Composition, src: str | None = None) -> str:
     mods = [loops] + [m for m in (_kernel_module(k) for _, k in comp.kernels if k is not None) if m is not None]
     closure = source_closure(*mods)
     digest = src + "".join(f"\0{name}\0{text}" for name, text in sorted(closure.items()))
-    digest += __version__ + numba.__version__ + sys.version
+    digest += __version__ + numba.__version__ + sys.version + " ".join(LLVM_OPTIONS)
     return hashlib.sha256(digest.encode()).hexdigest()[:20]
 
 
