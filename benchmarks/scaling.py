@@ -1,0 +1,105 @@
+"""Cost per grain-step against the size of the scene: 1, 4 and 16 copies of a bed, 1 and 2 threads.
+
+    python benchmarks/scaling.py [--tiles 1 4 16] [--threads 1 2] [--steps N] [--repeats R] [--bed FILE]
+
+The bed (default: the paper scene's settled bed, sigma_phi = 0.5, 1500 mobile + 100 fixed grains
+over Lx = 2.5 cm) is tiled along x: ``k`` copies side by side in a domain ``k Lx`` long, so that
+every tile is the same bed and the physics per grain is the same at every size (1,600, 6,400 and
+25,600 grains). Each size runs DEM only (``flow.model = none``, ``drag.law = none``) and coupled
+(the paper scene's wind, Theta = 0.04, with its initial flow), on the static bed, for each thread
+count; the time of ``--steps`` compiled steps is the median over ``--repeats`` (``saltation bench``'s
+timing: each repeat from the same state, the list rebuilt first). Printed: us/step, ns/grain-step
+and the ratio of each size's ns/grain-step to the smallest one's, and two threads against one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from saltation import build_simulation, load_scene
+from saltation.application.bed import bed_for_scene
+from saltation.bench import _machine, timed_steps
+from saltation.io.grainfile import read_grain_file
+from saltation.kernels.state import COLUMNS, Grains
+
+DEM_ONLY = ["flow.model=none", "drag.law=none"]
+
+
+def tiled(g: Grains, k: int, Lx: float) -> Grains:
+    """``k`` copies of the bed side by side along x (copy j shifted by j Lx)."""
+    parts = []
+    for j in range(k):
+        c = g.copy()
+        c.x = c.x + j * Lx
+        parts.append(c)
+    return Grains(*(np.concatenate([getattr(p, name) for p in parts]) for name in COLUMNS))
+
+
+def measure(base, grains: Grains, k: int, mode: str, threads: int, steps: int, repeats: int) -> dict:
+    Lx = base.si["domain.length"]
+    overrides = [f"domain.length={k * Lx} m", f"bed.fixed_count={k * int(base.si['bed.fixed_count'])}",
+                 f"run.threads={threads}", "run.progress=false", "grains.file="]
+    if mode == "dem":
+        overrides += DEM_ONLY
+    scene = load_scene(base.tree, overrides)
+    sim = build_simulation(scene, grains=tiled(grains, k, Lx), observers=[], progress=False)
+    times = timed_steps(sim, steps, repeats, force_rebuild=True)
+    med = statistics.median(times)
+    return {"tiles": k, "grains": sim.n, "mode": mode, "threads": threads, "steps": steps, "repeats": repeats,
+            "us_per_step": med / steps * 1e6, "ns_per_grain_step": med / steps / sim.n * 1e9,
+            "min_us": min(times) / steps * 1e6, "max_us": max(times) / steps * 1e6,
+            "parallel": bool(sim.coupler.parallel)}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--tiles", type=int, nargs="+", default=[1, 4, 16])
+    p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    p.add_argument("--modes", nargs="+", default=["dem", "coupled"], choices=["dem", "coupled"])
+    p.add_argument("--steps", type=int, default=1000, help="steps per repeat at one tile (fewer for more tiles, "
+                                                          "the same number of grain-steps)")
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--bed", default=None, help="a bed file (default: the paper scene's bed)")
+    p.add_argument("--json", default=None)
+    args = p.parse_args(argv)
+    base = load_scene(overrides=["run.progress=false"])
+    grains = read_grain_file(Path(args.bed)) if args.bed else bed_for_scene(base, progress=False)
+    rows = []
+    t0 = time.perf_counter()
+    for mode in args.modes:
+        for k in args.tiles:
+            for th in args.threads:
+                steps = max(50, args.steps // k)
+                r = measure(base, grains, k, mode, th, steps, args.repeats)
+                rows.append(r)
+                sys.stderr.write(f"{mode} {r['grains']} grains {th} thread(s): {r['ns_per_grain_step']:.1f} "
+                                 f"ns/grain-step ({time.perf_counter() - t0:.0f} s)\n")
+    m = _machine()
+    print(f"machine: {m['cpu']}, {m['cores']} cores; python {m['python']}, numpy {m['numpy']}, numba {m['numba']}")
+    print(f"bed: {args.bed or 'the paper scene (sigma_phi = 0.5)'} tiled {args.tiles}; static; median of "
+          f"{args.repeats} repeats")
+    print(f"{'mode':>8} {'grains':>7} {'threads':>7} {'us/step':>9} {'ns/grain-step':>14} {'vs smallest':>12} "
+          f"{'2 vs 1 thread':>14}")
+    for r in rows:
+        ref = next(x for x in rows if x["mode"] == r["mode"] and x["threads"] == r["threads"]
+                   and x["tiles"] == min(args.tiles))
+        one = next((x for x in rows if x["mode"] == r["mode"] and x["tiles"] == r["tiles"] and x["threads"] == 1),
+                   None)
+        speedup = f"{one['us_per_step'] / r['us_per_step']:.2f}x" if one and r["threads"] != 1 else ""
+        print(f"{r['mode']:>8} {r['grains']:>7} {r['threads']:>7} {r['us_per_step']:>9.1f} "
+              f"{r['ns_per_grain_step']:>14.1f} {r['ns_per_grain_step'] / ref['ns_per_grain_step']:>11.2f}x "
+              f"{speedup:>14}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"machine": m, "args": vars(args), "rows": rows}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
