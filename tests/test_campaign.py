@@ -87,9 +87,42 @@ def test_campaign_members(mini):
     m = mini.members[3]
     assert m.scene.si["grains.size.sigma_phi"] == 0.5 and m.scene.si["flow.shields"] == 0.06
     assert m.scene.tree["run"]["progress"] is False and m.scene.si["grains.count"] == 40
+
+
+def test_shipped_paper_campaigns_have_seeds(tmp_path, capsys):
+    """paper: the 42 members with seeds 1, 2, 3 (126 runs, one bed per sigma_phi and seed), seed 1 being the runs of
+    the single-seed campaign; paper-onset: seeds 4 ... 8 of the onset cells, with paper's settings."""
+    from saltation.campaign.ensemble import _settings
+    from saltation.cli import main
+
     paper = load_campaign("paper")
-    assert [len(d.values) for d in paper.dims] == [6, 7]
-    assert len({m.sample for m in paper.members}) == 6
+    assert [(d.name, d.key, list(d.values)) for d in paper.dims][2] == ("seed", "grains.seed", [1, 2, 3])
+    assert [len(d.values) for d in paper.dims] == [6, 7, 3] and len(paper.members) == 126
+    assert len({m.sample for m in paper.members}) == 18
+    assert all(m.scene.si["grains.seed"] == m.params["seed"] for m in paper.members)
+    # without seeds = [...] the campaign is the single-seed one: its members are the seed-1 members, file for file
+    text = (Path(__file__).parents[1] / "src/saltation/campaigns/paper.toml").read_text()
+    assert "seeds = [1, 2, 3]\n" in text
+    single = tmp_path / "single.toml"
+    single.write_text(text.replace("seeds = [1, 2, 3]\n", ""))
+    one = load_campaign(single)
+    assert len(one.members) == 42
+    assert [m.digest for m in one.members] == [m.digest for m in paper.members if m.params["seed"] == 1]
+    onset = load_campaign("paper-onset")
+    assert [(d.name, list(d.values)) for d in onset.dims] == [
+        ("sigma_phi", [0.0, 0.1, 0.2]), ("shields", [0.01, 0.02, 0.03, 0.04, 0.05]), ("seed", [4, 5, 6, 7, 8])]
+    assert len(onset.members) == 75
+    # the same scenes as paper's members but for the seed: a summary of each can be combined along seed
+    assert _settings(xr.Dataset(attrs={"campaign_toml": onset.text})) == \
+        _settings(xr.Dataset(attrs={"campaign_toml": paper.text}))
+    assert not {m.digest for m in onset.members} & {m.digest for m in paper.members}
+    assert main(["campaign", "show", "paper"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == ("campaign paper: 126 members over sigma_phi (grains.size.sigma_phi, 6) x shields (flow.shields, "
+                      "7) x seed (grains.seed, 3); base scene paper (embedded)")
+    assert out[1:5] == ["  sigma_phi: 0.0, 0.1, 0.2, 0.3, 0.4, 0.5", "  shields: 0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07",
+                        "  seed: 1, 2, 3", "  18 bed samples"]
+    assert len(out) == 5 + 126 and out[5].split()[:3] == ["sigma_phi=0.0", "shields=0.01", "seed=1"]
 
 
 def test_process_run_prepares_each_bed_once_before_its_members(proc_dir, mini, cache):
@@ -345,23 +378,28 @@ Q_OF_THETA = [1e-5, 3e-5, 8e-5]  # steady Q at Theta = 0.02, 0.04, 0.08 (times a
 ZB = 0.00525  # bed surface, 0.25 mm above the 5 mm node: nodes at -0.25, 0.75 ... mm above it (none at 0, 2, 6 cm)
 Z = np.arange(101) * 1e-3
 D50B = 250e-6
-FINDINGS_USE = {"total_flux": ("sigma_phi", "shields", "window"), "d50_transport": ("sigma_phi", "shields", "window"),
-                "d50_bed": ("sigma_phi", "shields"), "bed_surface_z": ("sigma_phi", "shields"),
-                "flux_profile": ("sigma_phi", "shields", "window", "z"),
-                "d50_transport_profile": ("sigma_phi", "shields", "window", "z")}
+RHO_P, RHO_F, G = 2700.0, 1.225, 9.81  # the paper scene's
+SCALE = D50B * np.sqrt((RHO_P / RHO_F - 1) * G * D50B)  # Q* = Q / SCALE; 5.81e-4 m^2/s
+MEMBER = ("sigma_phi", "shields")
+FINDINGS_USE = {"total_flux": MEMBER + ("window",), "d50_transport": MEMBER + ("window",),
+                "scaled_flux": MEMBER + ("window",), "mass_flux": MEMBER + ("window",),
+                "d50_bed": MEMBER, "bed_surface_z": MEMBER, "run_complete": MEMBER,
+                "flux_profile": MEMBER + ("window", "z"), "d50_transport_profile": MEMBER + ("window", "z")}
 
 
-def _synthetic_summary(folder, factor=(0.9, 1.0, 1.1, 1.0), at_001=(0.0, 0.0, 0.0, 2e-6), off=(),
+def _synthetic_dataset(factor=(0.9, 1.0, 1.1, 1.0), at_001=(0.0, 0.0, 0.0, 2e-6), off=(),
                        ratio=(1.0, 0.96, 0.88, 0.80), over_theta=(0.95, 1.0, 1.05), d50_at=(300, 250, 230),
                        low_share=(0.60, 0.62, 0.64, 0.66), efold_mm=(8.0, 7.0, 6.0, 5.0)):
-    """Write ``folder/summary.nc``. Steady window:
+    """One seed's summary (no seed dimension). Steady window:
 
     - Q(sigma_i, Theta_j) = Q_OF_THETA[j] * factor[i] for Theta >= 0.02, at_001[i] at Theta = 0.01, 0 at the
-      (sigma_phi, Theta) in ``off``;
+      (sigma_phi, Theta) in ``off``; Q* = Q / SCALE (so Q > 5.8e-8 m^2/s transports), rho_p Q = RHO_P Q;
     - d50,t = D50B * ratio[i] * over_theta[j] for Theta >= 0.02 (NaN without transport), d50,b = D50B;
     - d50,t(z) = d50_at (um) at the nodes 0, 1 and 3 cm above the bed surface (flat around each of them);
     - q(z): a tent between the first and the last node below 2 cm above the bed holding low_share[i] of Q
-      (the trapezoidal rule is exact on it), then Q (1 - low_share) / L exp(-(h - 2 cm) / L), L = efold_mm.
+      (zero at the nodes around h = 0 and h = 2 cm, so that the integral from exactly there to exactly there, linear
+      between nodes, is low_share Q), then Q (1 - low_share) / L exp(-(h - 2 cm) / L), L = efold_mm, from the
+      first node above 2.1 cm on (a pure exponential: the fit over 2-6 cm returns L).
 
     The transient window holds other values (no sorting by size, the same Q everywhere), so that a finding
     measured on it would come out differently.
@@ -385,23 +423,42 @@ def _synthetic_summary(folder, factor=(0.9, 1.0, 1.1, 1.0), at_001=(0.0, 0.0, 0.
     profile = np.zeros((ns, nt, nz))
     for i in range(ns):
         L = efold_mm[i] * 1e-3
-        shape = low_share[i] * tent + np.where(h >= 0.02, (1 - low_share[i]) / L * np.exp(-(h - 0.02) / L), 0.0)
+        shape = low_share[i] * tent + np.where(h >= 0.021, (1 - low_share[i]) / L * np.exp(-(h - 0.02) / L), 0.0)
         profile[i] = q[i][:, None] * shape[None, :]
     Q = np.stack([np.full((ns, nt), 1e-5), q], axis=-1)
     D = np.stack([np.full((ns, nt), D50B), d50t], axis=-1)
     P = np.stack([np.full((ns, nt, nz), 1e-3), profile], axis=2)
     DZ = np.stack([np.full((ns, nt, nz), D50B), np.broadcast_to(d50z, (ns, nt, nz))], axis=2)
     dims = FINDINGS_USE
-    ds = xr.Dataset({"total_flux": (dims["total_flux"], Q), "d50_transport": (dims["d50_transport"], D),
-                     "d50_bed": (dims["d50_bed"], np.full((ns, nt), D50B)),
-                     "bed_surface_z": (dims["bed_surface_z"], np.full((ns, nt), ZB)),
-                     "flux_profile": (dims["flux_profile"], P),
-                     "d50_transport_profile": (dims["d50_transport_profile"], DZ)},
-                    coords={"sigma_phi": SIGMAS, "shields": THETAS, "z": Z,
-                            "window": np.array(["transient", "steady"], dtype=object)})
+    return xr.Dataset({"total_flux": (dims["total_flux"], Q), "d50_transport": (dims["d50_transport"], D),
+                       "scaled_flux": (dims["scaled_flux"], Q / SCALE), "mass_flux": (dims["mass_flux"], RHO_P * Q),
+                       "d50_bed": (dims["d50_bed"], np.full((ns, nt), D50B)),
+                       "bed_surface_z": (dims["bed_surface_z"], np.full((ns, nt), ZB)),
+                       "run_complete": (dims["run_complete"], np.ones((ns, nt), np.int8)),
+                       "flux_profile": (dims["flux_profile"], P),
+                       "d50_transport_profile": (dims["d50_transport_profile"], DZ)},
+                      coords={"sigma_phi": SIGMAS, "shields": THETAS, "z": Z,
+                              "window": np.array(["transient", "steady"], dtype=object)})
+
+
+def _write(ds, folder):
     folder.mkdir(parents=True, exist_ok=True)
     ds.to_netcdf(folder / "summary.nc", engine="netcdf4", encoding={"window": {"dtype": str}})
     return folder
+
+
+def _synthetic_summary(folder, **change):
+    """Write one seed's ``folder/summary.nc`` (:func:`_synthetic_dataset`)."""
+    return _write(_synthetic_dataset(**change), folder)
+
+
+def _ensemble_summary(folder, per_seed, seeds=None, campaign="synthetic"):
+    """Write ``folder/summary.nc`` with a dimension seed: one :func:`_synthetic_dataset` per dict of ``per_seed``."""
+    seeds = seeds or list(range(1, len(per_seed) + 1))
+    ds = xr.concat([_synthetic_dataset(**kw) for kw in per_seed], dim="seed").assign_coords(seed=seeds)
+    ds = ds.transpose("sigma_phi", "shields", "seed", ...)
+    ds.attrs["campaign"] = campaign
+    return _write(ds, folder)
 
 
 NAMES = ["total Q depends on Theta", "d50,t falls as sigma_phi grows", "d50,t falls with height",
@@ -420,9 +477,9 @@ def test_findings_all_hold_on_a_summary_made_to_agree(tmp_path):
     assert "Q varies over sigma_phi by 7% " in one and "Theta = 0.02...0.08" in one and "grows 8.0x" in one
     assert "no transport" not in one
     # 2. d50,t / d50,b = ratio by sigma_phi; over Theta (0.95, 1, 1.05): spread sqrt(0.05 / 30) = 4.1 %
-    assert rows[1]["measured"] == ("d50,t/d50,b = 0.96 at sigma_phi = 0.1 and 0.80 at 0.5 (mean over Theta >= 0.02; "
-                                   "by sigma_phi: 1.00, 0.96, 0.88, 0.80); at sigma_phi = 0.5 d50,t varies by 4% "
-                                   "over Theta")
+    assert rows[1]["measured"] == ("d50,t/d50,b = 0.96 at sigma_phi = 0.1 and 0.80 at 0.5 (mean over Theta >= 0.02 "
+                                   "where there is transport; by sigma_phi: 1.00, 0.96, 0.88, 0.80); at sigma_phi = 0.5 "
+                                   "d50,t varies by 4% over Theta")
     # 3. 300, 250, 230 um at 0, 1, 3 cm: 50 um over the first cm, 20 um over the next two
     assert rows[2]["measured"] == ("sigma_phi = 0.5, Theta = 0.04: d50,t = 300 um at the bed surface, 250 um 1 cm "
                                    "above, 230 um 3 cm above (50 um over the first cm, 10 um/cm above)")
@@ -430,14 +487,20 @@ def test_findings_all_hold_on_a_summary_made_to_agree(tmp_path):
     four = rows[3]["measured"]
     assert four == ("Theta = 0.04: share of Q in the lowest 2 cm 0.60, 0.62, 0.64, 0.66; e-folding height over "
                     "2-6 cm 8.0, 7.0, 6.0, 5.0 mm (sigma_phi = 0, 0.1, 0.3, 0.5)")
-    # 5. only sigma_phi = 0.5 moves at Theta = 0.01 (2e-6 against 1 % of 1e-5)
+    # 5. only sigma_phi = 0.5 moves at Theta = 0.01 (Q* = 2e-6 / 5.81e-4 = 3.4e-3 > 1e-4)
     assert rows[4]["measured"] == ("steady Q at Theta = 0.01: 0.00e+00, 0.00e+00, 0.00e+00, 2.00e-06 m^2/s "
-                                   "(sigma_phi = 0, 0.1, 0.3, 0.5); above 1 % of the mean Q at Theta = 0.02: "
-                                   "sigma_phi = 0.5")
+                                   "(sigma_phi = 0, 0.1, 0.3, 0.5); transporting (Q* > 1e-4): sigma_phi = 0.5")
+    # every verdict names the statistic that decided it, with its value
+    assert rows[0]["statistic"] == "coefficient of variation over sigma_phi 7%; growth 8.0x"
+    assert rows[1]["statistic"] == "steps within 0.02: yes; spread over Theta 4%"
+    assert rows[2]["statistic"] == "excess of the near-bed drop 30 um"  # 50 - |250 - 230|
+    assert rows[3]["statistic"] == "range of the shares 0.06; decay height falls: yes"
+    assert rows[4]["statistic"] == "onset fractions 0/1, 0/1, 0/1, 1/1"
     table = findings_table(tmp_path / "agree" / "summary.nc")
     lines = table.splitlines()
-    assert len(lines) == 7 and lines[0].startswith("| finding of the paper |")
+    assert len(lines) == 7 and lines[0] == "| finding of the paper | this campaign | decided by | agree? |"
     assert all("| agree (" in line for line in lines[2:])
+    assert lines[2].count(" | ") == 3 and "| coefficient of variation over sigma_phi 7%; growth 8.0x |" in lines[2]
 
 
 @pytest.mark.parametrize("change, fails, measured", [
@@ -456,11 +519,15 @@ def test_findings_all_hold_on_a_summary_made_to_agree(tmp_path):
     ({"low_share": (0.50, 0.55, 0.60, 0.80)}, 3, ["lowest 2 cm 0.50, 0.55, 0.60, 0.80;", "8.0, 7.0, 6.0, 5.0 mm"]),
     # q(z) decays more slowly above for larger sigma_phi
     ({"efold_mm": (5.0, 6.0, 7.0, 8.0)}, 3, ["0.60, 0.62, 0.64, 0.66;", "2-6 cm 5.0, 6.0, 7.0, 8.0 mm"]),
+    # d50,t / d50,b rises from sigma_phi = 0 to 0.1 (the first step counts too)
+    ({"ratio": (0.90, 0.96, 0.88, 0.80)}, 1, ["by sigma_phi: 0.90, 0.96, 0.88, 0.80)"]),
     # nothing moves at Theta = 0.01
-    ({"at_001": (0.0, 0.0, 0.0, 0.0)}, 4, ["above 1 % of the mean Q at Theta = 0.02: sigma_phi = none"]),
+    ({"at_001": (0.0, 0.0, 0.0, 0.0)}, 4, ["transporting (Q* > 1e-4): sigma_phi = none"]),
+    # sigma_phi = 0.5 just below the transport threshold: Q* = 0.9e-4
+    ({"at_001": (0.0, 0.0, 0.0, 0.9e-4 * SCALE)}, 4, ["transporting (Q* > 1e-4): sigma_phi = none"]),
     # sigma_phi = 0.3 moves at Theta = 0.01 too
     ({"at_001": (0.0, 0.0, 1e-6, 2e-6)}, 4, ["0.00e+00, 0.00e+00, 1.00e-06, 2.00e-06 m^2/s",
-                                              "Theta = 0.02: sigma_phi = 0.3, 0.5"]),
+                                              "transporting (Q* > 1e-4): sigma_phi = 0.3, 0.5"]),
 ])
 def test_a_finding_that_fails_is_measured_and_disagrees(tmp_path, change, fails, measured):
     from saltation.campaign.findings import findings_table, measure
@@ -471,6 +538,39 @@ def test_a_finding_that_fails_is_measured_and_disagrees(tmp_path, change, fails,
         assert fragment in rows[fails]["measured"], rows[fails]["measured"]
     lines = findings_table(tmp_path / "one-fails").splitlines()[2:]
     assert [("| disagree (" in line) for line in lines] == [i == fails for i in range(5)]
+
+
+@pytest.mark.parametrize("qstar, moves", [(0.9e-4, False), (1.1e-4, True)])
+def test_one_definition_of_transport_decides_the_onset(tmp_path, qstar, moves):
+    """A member transports when its steady Q* exceeds 1e-4: sigma_phi = 0.5 at Theta = 0.01 just below or just above
+    it is counted as still or moving by the onset fraction, the finding and the tables alike."""
+    from saltation.campaign.ensemble import TRANSPORT_THRESHOLD, ensemble_tables, onset, open_summaries
+    from saltation.campaign.findings import measure
+
+    assert TRANSPORT_THRESHOLD == 1e-4
+    folder = _synthetic_summary(tmp_path / "edge", at_001=(0.0, 0.0, 0.0, qstar * SCALE))
+    ds = open_summaries(folder)
+    assert float(onset(ds)["onset_fraction"].sel(sigma_phi=0.5, shields=0.01)) == (1.0 if moves else 0.0)
+    assert int(ds["transports"].sel(sigma_phi=0.5, shields=0.01)) == moves
+    rows = measure(folder)
+    assert [r["agree"] for r in rows] == [True, True, True, True, moves]
+    assert rows[4]["statistic"] == f"onset fractions 0/1, 0/1, 0/1, {int(moves)}/1"
+    assert ("| 0.5 | 1/1 | 1/1 | 1/1 | 1/1 |" if moves else "| 0.5 | 0/1 | 1/1 | 1/1 | 1/1 |") in ensemble_tables(ds)
+
+
+def test_layer_integral_runs_from_exactly_the_bed_surface_to_exactly_2_cm():
+    """The share of Q in the lowest 2 cm integrates q(z), linear between nodes, from the bed surface itself to 2 cm
+    above it: with nodes at -0.5, 0.5 ... mm and q = h, the integral is 0.02^2 / 2 = 2e-4 m^2 (the nodes inside
+    alone, 0.5 ... 19.5 mm, would give (19.5^2 - 0.5^2) / 2 mm^2 = 1.9e-4)."""
+    from saltation.campaign.findings import layer_integral
+
+    h = (np.arange(-1, 60) + 0.5) * 1e-3
+    assert layer_integral(h, h, 0.0, 0.02) == pytest.approx(2e-4, rel=1e-12)
+    inside = (h > 0) & (h < 0.02)
+    assert np.trapezoid(h[inside], h[inside]) == pytest.approx(1.9e-4, rel=1e-12)  # what the nodes alone hold
+    assert layer_integral(h, np.full(h.shape, 3.0), 0.0, 0.02) == pytest.approx(0.06, rel=1e-12)
+    # a bed surface between nodes: from 0.25 mm to 20.25 mm of q = h: (20.25^2 - 0.25^2) / 2 mm^2
+    assert layer_integral(h, h, 0.25e-3, 0.02025) == pytest.approx(205.0e-6, rel=1e-12)
 
 
 def test_findings_on_the_campaign_summary(proc_dir):

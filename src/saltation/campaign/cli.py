@@ -4,10 +4,13 @@
     saltation campaign show CAMPAIGN
     saltation campaign status DIR
     saltation campaign summary DIR
-    saltation campaign figures DIR -o FIGDIR [--format png pdf]
-    saltation campaign findings DIR
+    saltation campaign figures DIR [DIR ...] -o FIGDIR [--format png pdf]
+    saltation campaign findings DIR [DIR ...]
+    saltation campaign tables DIR [DIR ...]
 
-CAMPAIGN is a campaign TOML file or the name of a shipped one (``paper``).
+CAMPAIGN is a campaign TOML file or the name of a shipped one (``paper``). Several DIRs
+(e.g. ``runs/paper runs/paper-onset``) are summaries of one study with other seeds, combined
+along ``seed``.
 """
 
 from __future__ import annotations
@@ -52,8 +55,13 @@ def cmd_show(args):
     print(f"campaign {c.name}: {len(c.members)} members over "
           + " x ".join(f"{d.name} ({d.key}, {len(d.values)})" for d in c.dims)
           + f"; base scene {c.base or 'paper (embedded)'}")
+    for d in c.dims:
+        print(f"  {d.name}: " + ", ".join(str(v) for v in d.values))
+    if c.seeds is not None and len(c.seeds) == 1:
+        print(f"  seed: {c.seeds[0]} (fixed)")
+    print(f"  {len({m.sample for m in c.members})} bed samples")
     for m in c.members:
-        print(f"  {m.label:<40} {m.file}  bed {m.sample or '(grains.file)'}")
+        print(f"  {m.label:<48} {m.file}  bed {m.sample or '(grains.file)'}")
     return 0
 
 
@@ -94,9 +102,16 @@ def cmd_findings(args):
     return 0
 
 
+def cmd_tables(args):
+    from .ensemble import ensemble_tables, open_summaries
+
+    print(ensemble_tables(open_summaries(args.dir)))
+    return 0
+
+
 def add_parser(sub):
     """Add ``campaign`` and its subcommands to the ``saltation`` parser's subparsers ``sub``."""
-    p = sub.add_parser("campaign", help="run a parameter study (e.g. the paper's 42 runs), summarise it, plot it",
+    p = sub.add_parser("campaign", help="run a parameter study (e.g. the paper's 126 runs), summarise it, plot it",
                        description=__doc__.split("\n\n")[0])
     cs = p.add_subparsers(dest="campaign_command", required=True)
     r = cs.add_parser("run", help="run every member that is not complete (resuming interrupted ones), "
@@ -117,12 +132,17 @@ def add_parser(sub):
     s = cs.add_parser("summary", help="(re)build DIR/summary.nc from the complete member outputs")
     s.add_argument("dir")
     s.set_defaults(func=cmd_summary)
+    several = "campaign folder or summary.nc; several: summaries of one study with other seeds, combined along seed"
     s = cs.add_parser("figures", help="Figures 1-8 of the paper from DIR/summary.nc (PNG and PDF)")
-    s.add_argument("dir", help="campaign folder (or a summary.nc)")
+    s.add_argument("dir", nargs="+", help=several)
     s.add_argument("-o", "--output", required=True, metavar="FIGDIR", help="folder for the figures")
     s.add_argument("--format", nargs="+", default=["png", "pdf"], choices=["png", "pdf", "svg"])
     s.set_defaults(func=cmd_figures)
     s = cs.add_parser("findings", help="the paper's findings measured on DIR/summary.nc, as a Markdown table")
-    s.add_argument("dir", help="campaign folder (or a summary.nc)")
+    s.add_argument("dir", nargs="+", help=several)
     s.set_defaults(func=cmd_findings)
+    s = cs.add_parser("tables", help="onset fractions, steady flux and d50,t per (sigma_phi, Theta), mean +- 1 SE "
+                                     "over the seeds, as Markdown tables")
+    s.add_argument("dir", nargs="+", help=several)
+    s.set_defaults(func=cmd_tables)
     return p

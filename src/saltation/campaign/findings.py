@@ -1,48 +1,71 @@
-"""The paper's findings (docs/physics.md, end), measured on a campaign summary.
+"""The paper's findings (docs/physics.md, end), measured on a campaign summary and decided by a stated statistic.
 
-Each finding of Campmans & Wijnberg (2022) becomes one number or a few,
-computed from ``summary.nc`` alone, with the test that decides agree /
-disagree stated beside it:
+Each finding of Campmans & Wijnberg (2022) becomes a few numbers computed from
+``summary.nc`` alone, and a verdict decided by a rule stated beside it. Whether a member
+transports is decided once, in :mod:`.ensemble` (steady Q* > 1e-4), and so is what a mean
+over seeds and its standard error (SE) are.
 
-1. *Total Q depends on Theta but hardly on sigma_phi*: the spread of the
-   steady Q over sigma_phi at each Theta (coefficient of variation, mean over
-   the Theta with transport), against the change of Q over the Theta range.
-2. *d50,t falls as sigma_phi grows and hardly depends on Theta*: d50,t / d50,b
-   (steady) at sigma_phi = 0.1 and 0.5, averaged over Theta >= 0.02, and the
-   spread over Theta of d50,t at sigma_phi = 0.5.
-3. *d50,t falls with height, fastest near the bed*: the drop of d50,t(z)
-   (steady, sigma_phi = 0.5, Theta = 0.04) from the bed surface to 1 cm above
-   it, against its change from 1 cm to 3 cm above it.
-4. *q(z) is alike for all sigma_phi in the lowest ~2 cm and decays faster above
-   for larger sigma_phi*: the e-folding height of q(z) (steady, Theta = 0.04)
-   fitted over 2–6 cm above the bed surface, per sigma_phi, and the spread of
-   q/Q between sigma_phi in the lowest 2 cm.
-5. *At Theta = 0.01 only sigma_phi = 0.5 transports*: the steady Q at
-   Theta = 0.01 per sigma_phi, against 1 % of the Q at Theta = 0.02.
+With several seeds (a summary with a dimension ``seed``, or several combined) every verdict
+is decided by the ensemble, in units of the standard errors:
+
+- a claim that something *does not depend* on a parameter ("hardly", "alike") agrees when
+  the means (over the moving seeds) are consistent with one common value: the chi-square
+  sum_i (m_i - m_w)^2 / SE_i^2 about their 1/SE^2-weighted mean m_w, summed over the
+  groups compared, has a p-value >= :data:`P_MIN` = 0.05;
+- a claim that something *rises or falls* agrees when the change exceeds :data:`Z_MIN` = 2
+  standard errors, and for a monotone trend no step between neighbours goes the other
+  way by 2 SE or more;
+- the onset (Theta = 0.01) is decided by onset fractions: a cell transports when more
+  than half of its seeds do.
+
+Only cells with at least two moving seeds (so with an SE) enter an SE-based test. With one
+seed (no SE) the single-seed rules of the earlier version apply: size tolerances, stated
+in each verdict.
+
+1. *Total Q depends on Theta but hardly on sigma_phi*: chi-square of the steady Q over
+   sigma_phi at each Theta (single seed: its coefficient of variation < 20 %), the growth
+   of Q over the Theta range (>= 2 SE; single seed: > 3x), and every sample transporting
+   from Theta = 0.02 on.
+2. *d50,t falls as sigma_phi grows and hardly depends on Theta*: d50,t / d50,b (steady) per
+   sigma_phi, averaged over Theta >= 0.02, falls from the first to the last sigma_phi by
+   >= 2 SE with no rise of 2 SE between neighbours (from sigma_phi = 0 on; single seed: no
+   rise above 0.02); at sigma_phi = 0.5 the chi-square of d50,t over Theta (single seed:
+   spread < 15 %).
+3. *d50,t falls with height, fastest near the bed*: per seed at sigma_phi = 0.5, Theta =
+   0.04, the excess of the drop of d50,t(z) over the first cm above the bed surface over its
+   change (either way) from 1 to 3 cm; agree when its mean is >= 2 SE above zero (single
+   seed: above zero).
+4. *q(z) is alike for all sigma_phi in the lowest ~2 cm and decays faster above for larger
+   sigma_phi*: per seed at Theta = 0.04, the share of Q between the bed surface and 2 cm
+   above it (the integral of q(z), linear between nodes, from exactly there to exactly
+   there) and the e-folding height of q(z) fitted over 2-6 cm; chi-square of the shares over
+   sigma_phi (single seed: within 0.2), and the e-folding height falling over sigma_phi as
+   in 2 (single seed: no rise above 10 % of its largest value).
+5. *At Theta = 0.01 only sigma_phi = 0.5 transports*: the onset fractions at Theta = 0.01;
+   agree when sigma_phi = 0.5 transports in more than half of its seeds and every other
+   sigma_phi in less than half.
 
     >>> from saltation.campaign.findings import findings_table  # doctest: +SKIP
-    >>> print(findings_table("paper-study"))                    # doctest: +SKIP
+    >>> print(findings_table(["runs/paper", "runs/paper-onset"]))  # doctest: +SKIP
 """
 
 from __future__ import annotations
 
-from pathlib import Path
+import math
 
 import numpy as np
 import xarray as xr
+from scipy import stats
 
+from .ensemble import (SEED, TRANSPORT_THRESHOLD, mean_all, mean_moving, mean_se, number, onset, open_summaries,
+                       steady_window, transports, with_seed)
 
-def _open(source) -> xr.Dataset:
-    path = Path(source)
-    if path.is_dir():
-        path = path / "summary.nc"
-    with xr.open_dataset(path, engine="netcdf4") as ds:
-        return ds.load()
-
-
-def _steady(ds, name):
-    w = "steady" if "steady" in ds["window"].values else str(ds["window"].values[-1])
-    return ds[name].sel(window=w)
+#: A change counts when it exceeds this many standard errors.
+Z_MIN = 2.0
+#: Means are consistent with one value when the chi-square about it has at least this p-value.
+P_MIN = 0.05
+#: A cell transports when more than this fraction of its seeds do.
+MAJORITY = 0.5
 
 
 def _nearest(values, x):
@@ -50,120 +73,357 @@ def _nearest(values, x):
     return float(values[np.argmin(np.abs(values - x))])
 
 
-def measure(source) -> list[dict]:
-    """The findings as dicts: ``finding``, ``measured`` (text), ``agree`` (bool), ``why`` (the criterion)."""
-    ds = _open(source)
-    sig = ds["sigma_phi"].values
-    th = ds["shields"].values
-    Q = _steady(ds, "total_flux")  # (sigma_phi, shields)
-    d50t = _steady(ds, "d50_transport")
-    d50b = ds["d50_bed"]
+def homogeneity(means, ses) -> tuple[float, int, float]:
+    """(chi-square, degrees of freedom, p-value) of ``means`` with standard errors ``ses`` about their
+    1/SE^2-weighted mean; only pairs with a finite mean and a finite SE > 0 count. (0, 0, 1) for fewer than 2."""
+    m = np.asarray(means, float)
+    s = np.asarray(ses, float)
+    ok = np.isfinite(m) & np.isfinite(s) & (s > 0)
+    m, s = m[ok], s[ok]
+    if m.size < 2:
+        return 0.0, 0, 1.0
+    w = 1.0 / s**2
+    chi2 = float(np.sum(w * (m - np.sum(w * m) / np.sum(w)) ** 2))
+    dof = int(m.size - 1)
+    return chi2, dof, float(stats.chi2.sf(chi2, dof))
+
+
+def zscore(diff: float, se: float) -> float:
+    """``diff / se``; for se = 0: 0 when diff = 0, else +-inf; NaN when either is not finite."""
+    if not (math.isfinite(diff) and math.isfinite(se)):
+        return math.nan
+    if se == 0:
+        return 0.0 if diff == 0 else math.copysign(math.inf, diff)
+    return diff / se
+
+
+def falls(values, ses) -> dict:
+    """Does the sequence ``values`` (standard errors ``ses``) fall? Over its finite entries: ``z_rise``, the
+    largest rise between neighbours in SE (negative when every step falls), and ``z_fall``, the fall from the
+    first to the last in SE; ``agree`` when z_fall >= Z_MIN and z_rise < Z_MIN."""
+    v = np.asarray(values, float)
+    s = np.asarray(ses, float)
+    ok = np.isfinite(v) & np.isfinite(s)
+    v, s = v[ok], s[ok]
+    if v.size < 2:
+        return {"z_rise": math.nan, "z_fall": math.nan, "agree": False, "n": int(v.size)}
+    rises = [zscore(b - a, math.hypot(sa, sb)) for a, b, sa, sb in zip(v, v[1:], s, s[1:])]
+    z_fall = zscore(v[0] - v[-1], math.hypot(s[0], s[-1]))
+    z_rise = max(rises)
+    return {"z_rise": z_rise, "z_fall": z_fall, "agree": bool(z_fall >= Z_MIN and z_rise < Z_MIN), "n": int(v.size)}
+
+
+def _pm(mean, se, fmt=".2f", scale=1.0):
+    if not math.isfinite(mean):
+        return "—"
+    return f"{mean * scale:{fmt}}" + (f" ± {se * scale:{fmt}}" if math.isfinite(se) else "")
+
+
+def _z(z):
+    if math.isnan(z):
+        return "n/a"
+    return f"{z:.1f} SE" if math.isfinite(z) else f"{'' if z > 0 else '-'}inf SE"
+
+
+def layer_integral(z, q, lo, hi) -> float:
+    """Integral of q(z), linear between the nodes ``z``, from exactly ``lo`` to exactly ``hi`` (inside the grid)."""
+    z = np.asarray(z, float)
+    q = np.asarray(q, float)
+    inside = (z > lo) & (z < hi)
+    zz = np.concatenate([[lo], z[inside], [hi]])
+    qq = np.concatenate([[np.interp(lo, z, q)], q[inside], [np.interp(hi, z, q)]])
+    return float(np.trapezoid(qq, zz))
+
+
+def _efold(h, qz, lo=0.02, hi=0.06):
+    sel = (h > lo) & (h < hi) & (qz > 0)
+    if sel.sum() > 3:
+        return -1.0 / np.polyfit(h[sel], np.log(qz[sel]), 1)[0]
+    return math.nan
+
+
+def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
+    """The findings as dicts: ``finding``, ``measured`` (text), ``agree`` (bool), ``why`` (the rule),
+    ``statistic`` (what decided, with its value, as text) and ``values`` (those numbers).
+
+    ``source``: a campaign folder, a ``summary.nc``, a Dataset, or a list of them (combined along ``seed``).
+    """
+    ds = with_seed(open_summaries(source))
+    w = steady_window(ds)
+    sig = [float(s) for s in ds["sigma_phi"].values]
+    th = [float(t) for t in ds["shields"].values]
+    on = onset(ds, threshold)
+    frac = on["onset_fraction"].transpose("sigma_phi", "shields").values
+    ensemble = int(on["seeds_complete"].max()) >= 2
+    moving = transports(ds, threshold)
+    cell_on = frac > MAJORITY if ensemble else frac >= 1
     out = []
 
+    Qe = mean_moving(ds, ds["total_flux"].sel(window=w, drop=True), threshold)
+    Qm = Qe.mean.transpose("sigma_phi", "shields").values
+    Qs = Qe.se.transpose("sigma_phi", "shields").values
+
     # 1. Q against Theta and sigma_phi
-    q = Q.transpose("sigma_phi", "shields").values
-    on = q > 1e-3 * np.nanmax(q)  # transport at all (below this, a few creeping grains)
-    cols = [j for j in range(len(th)) if on[:, j].sum() >= 2]
-    cv = [np.nanstd(q[on[:, j], j]) / np.nanmean(q[on[:, j], j]) for j in cols] if cols else [np.nan]
-    q_lo = np.nanmean(q[on[:, cols[0]], cols[0]]) if cols else np.nan
-    q_hi = np.nanmean(q[on[:, -1], -1])
-    still = [f"sigma_phi = {sig[i]:g} up to Theta = {max(th[j] for j in range(len(th)) if not on[i, j]):g}"
-             for i in range(len(sig)) if (~on[i, 1:]).any()]
-    out.append({"finding": "total Q depends on Theta but hardly on sigma_phi",
-                "measured": f"where there is transport, Q varies over sigma_phi by {np.nanmean(cv):.0%} (coefficient "
-                            f"of variation, mean over Theta = {th[cols[0]]:g}...{th[-1]:g}), while the mean Q grows "
-                            f"{q_hi / q_lo:.1f}x over that Theta range"
-                            + ("; no transport for " + ", ".join(still) if still else ""),
-                "agree": bool(np.nanmean(cv) < 0.2 and q_hi / q_lo > 3 and not still),
-                "why": "agree when every sample transports from Theta = 0.02 on, and the spread over sigma_phi "
-                       "(< 20 %) is far below the growth with Theta (> 3x)"})
+    from_002 = [j for j in range(len(th)) if th[j] >= 0.02 - 1e-9]
+    still = [f"sigma_phi = {sig[i]:g} up to Theta = {max(th[j] for j in from_002 if not cell_on[i, j]):g}"
+             for i in range(len(sig)) if any(not cell_on[i, j] for j in from_002)]
+    still_text = ("; transport in at most half of the seeds for " if ensemble else "; no transport for ") \
+        + ", ".join(still) if still else ""
+    if ensemble:
+        usable = cell_on & np.isfinite(Qs) & (Qs > 0)
+        cols = [j for j in range(len(th)) if usable[:, j].sum() >= 2]
+        chi2 = dof = 0
+        for j in cols:
+            c, d, _ = homogeneity(Qm[usable[:, j], j], Qs[usable[:, j], j])
+            chi2, dof = chi2 + c, dof + d
+        p = float(stats.chi2.sf(chi2, dof)) if dof else math.nan
+        cv = float(np.mean([np.std(Qm[usable[:, j], j]) / np.mean(Qm[usable[:, j], j]) for j in cols])) \
+            if cols else math.nan
 
-    # 2. d50,t against sigma_phi and Theta
-    ratio = (d50t / d50b).transpose("sigma_phi", "shields")
-    cols = [j for j in range(len(th)) if th[j] >= 0.02 - 1e-9]
-    s_lo = _nearest(sig, 0.1)
-    s_hi = _nearest(sig, 0.5)
-    r_lo = float(np.nanmean(ratio.sel(sigma_phi=s_lo).values[cols]))
-    r_hi = float(np.nanmean(ratio.sel(sigma_phi=s_hi).values[cols]))
-    per_sigma = [float(np.nanmean(ratio.sel(sigma_phi=s).values[cols])) for s in sig]
-    monotone = all(b <= a + 0.02 for a, b in zip(per_sigma[1:], per_sigma[2:])) if len(per_sigma) > 2 else True
-    d_hi = d50t.sel(sigma_phi=s_hi).values[cols]
-    spread = float(np.nanstd(d_hi) / np.nanmean(d_hi))
-    out.append({"finding": "d50,t falls as sigma_phi grows and hardly depends on Theta",
-                "measured": f"d50,t/d50,b = {r_lo:.2f} at sigma_phi = {s_lo:g} and {r_hi:.2f} at {s_hi:g} "
-                            f"(mean over Theta >= 0.02; by sigma_phi: "
-                            + ", ".join(f"{v:.2f}" for v in per_sigma)
-                            + f"); at sigma_phi = {s_hi:g} d50,t varies by {spread:.0%} over Theta",
-                "agree": bool(r_hi < r_lo and monotone and spread < 0.15),
-                "why": "agree when d50,t/d50,b falls with sigma_phi (within 0.02 per step) and varies by < 15 % "
-                       "over Theta"})
+        def theta_mean(j):
+            k = usable[:, j]
+            return float(np.mean(Qm[k, j])), float(math.sqrt(np.sum(Qs[k, j] ** 2)) / k.sum())
 
-    # 3. d50,t(z)
-    zb = float(ds["bed_surface_z"].sel(sigma_phi=s_hi, shields=_nearest(th, 0.04)))
-    prof = _steady(ds, "d50_transport_profile").sel(sigma_phi=s_hi, shields=_nearest(th, 0.04))
-    z = ds["z"].values
-
-    def at(h):
-        k = int(np.argmin(np.abs(z - (zb + h))))
-        return float(prof.values[k])
-
-    p0, p1, p3 = at(0.0), at(0.01), at(0.03)
-    out.append({"finding": "d50,t falls with height, fastest near the bed",
-                "measured": f"sigma_phi = {s_hi:g}, Theta = {_nearest(th, 0.04):g}: d50,t = {p0 * 1e6:.0f} um at the "
-                            f"bed surface, {p1 * 1e6:.0f} um 1 cm above, {p3 * 1e6:.0f} um 3 cm above "
-                            f"({(p0 - p1) * 1e6:.0f} um over the first cm, {(p1 - p3) * 1e6 / 2:.0f} um/cm above)",
-                "agree": bool(p0 > p1 and (p0 - p1) > abs(p1 - p3)),
-                "why": "agree when d50,t falls over the first cm above the bed by more than it changes, either "
-                       "way, from 1 to 3 cm"})
-
-    # 4. q(z) shapes
-    theta = _nearest(th, 0.04)
-    fold, low = [], []
-    for s in sig:
-        qz = _steady(ds, "flux_profile").sel(sigma_phi=s, shields=theta).values
-        zb_s = float(ds["bed_surface_z"].sel(sigma_phi=s, shields=theta))
-        h = z - zb_s
-        qtot = float(Q.sel(sigma_phi=s, shields=theta))
-        sel = (h > 0.02) & (h < 0.06) & (qz > 0)
-        if sel.sum() > 3 and qtot > 0:
-            slope = np.polyfit(h[sel], np.log(qz[sel]), 1)[0]
-            fold.append(-1.0 / slope)
+        if cols:
+            (lo, slo), (hi, shi) = theta_mean(cols[0]), theta_mean(cols[-1])
+            z_grow = zscore(hi - lo, math.hypot(slo, shi))
         else:
-            fold.append(np.nan)
-        below = (h > 0) & (h < 0.02)
-        low.append(float(np.trapezoid(qz[below], z[below]) / qtot) if qtot > 0 else np.nan)
-    fold = np.array(fold)
-    low = np.array(low)
-    finite = fold[np.isfinite(fold)]
-    decreasing = finite.size > 1 and bool(np.all(np.diff(finite) <= 0.1 * finite.max()))
-    out.append({"finding": "q(z) is alike for all sigma_phi in the lowest ~2 cm, and decays faster above it for "
-                           "larger sigma_phi",
-                "measured": f"Theta = {theta:g}: share of Q in the lowest 2 cm " + ", ".join(f"{v:.2f}" for v in low)
-                            + "; e-folding height over 2-6 cm " + ", ".join(f"{v * 1e3:.1f}" for v in fold)
-                            + " mm (sigma_phi = " + ", ".join(f"{s:g}" for s in sig) + ")",
-                "agree": bool(np.isfinite(low).any() and np.nanmax(low) - np.nanmin(low) < 0.2 and decreasing
-                              and fold[-1] < fold[0]),
-                "why": "agree when the lowest-2-cm shares differ by < 0.2 and the decay height falls from sigma_phi "
-                       "= 0 to 0.5 (no rise of more than 10 % of its largest value between neighbours)"})
+            lo = hi = z_grow = math.nan
+        agree = bool(cols and p >= P_MIN and z_grow >= Z_MIN and not still)
+        span = f"Theta = {th[cols[0]]:g}...{th[cols[-1]]:g}" if cols else "no Theta with two sigma_phi of >= 2 " \
+                                                                           "moving seeds"
+        out.append({
+            "finding": "total Q depends on Theta but hardly on sigma_phi",
+            "measured": f"mean Q of the moving seeds over sigma_phi: chi2 = {chi2:.1f} for {dof} dof (p = {p:.2g}) "
+                        f"about the weighted mean at each {span}, a spread of {cv:.0%} (coefficient of variation); "
+                        f"Q grows {hi / lo:.1f}x over that range ({_z(z_grow)})" + still_text,
+            "agree": agree,
+            "why": f"agree when every sample transports (in more than half of its seeds) from Theta = 0.02 on, the "
+                   f"sigma_phi means are consistent with one value at each Theta (chi-square p >= {P_MIN}) and Q "
+                   f"grows over the Theta range by >= {Z_MIN:g} SE",
+            "statistic": f"chi-square over sigma_phi p = {p:.2g}; growth with Theta {_z(z_grow)}",
+            "values": {"chi2": chi2, "dof": dof, "p": p, "cv": cv, "growth": hi / lo, "z_growth": z_grow,
+                       "still": still}})
+    else:
+        cols = [j for j in range(len(th)) if cell_on[:, j].sum() >= 2]
+        cv = float(np.mean([np.std(Qm[cell_on[:, j], j]) / np.mean(Qm[cell_on[:, j], j]) for j in cols])) \
+            if cols else math.nan
+        lo = float(np.mean(Qm[cell_on[:, cols[0]], cols[0]])) if cols else math.nan
+        hi = float(np.mean(Qm[cell_on[:, -1], -1])) if cell_on[:, -1].any() else math.nan
+        agree = bool(cols and cv < 0.2 and hi / lo > 3 and not still)
+        span = f"Theta = {th[cols[0]]:g}...{th[-1]:g}" if cols else "no Theta with two transporting sigma_phi"
+        out.append({
+            "finding": "total Q depends on Theta but hardly on sigma_phi",
+            "measured": f"where there is transport, Q varies over sigma_phi by {cv:.0%} (coefficient of variation, "
+                        f"mean over {span}), while the mean Q grows {hi / lo:.1f}x over that Theta range" + still_text,
+            "agree": agree,
+            "why": "one seed: agree when every sample transports from Theta = 0.02 on, and the spread over sigma_phi "
+                   "(< 20 %) is far below the growth with Theta (> 3x)",
+            "statistic": f"coefficient of variation over sigma_phi {cv:.0%}; growth {hi / lo:.1f}x",
+            "values": {"cv": cv, "growth": hi / lo, "still": still}})
 
-    # 5. Theta = 0.01
-    t_lo = _nearest(th, 0.01)
-    t_2 = _nearest(th, 0.02)
-    q1 = Q.sel(shields=t_lo).values
-    ref = float(np.nanmean(Q.sel(shields=t_2).values))
-    moving = [f"{s:g}" for s, v in zip(sig, q1) if v > 0.01 * ref]
-    out.append({"finding": "at Theta = 0.01 only sigma_phi = 0.5 transports",
-                "measured": f"steady Q at Theta = {t_lo:g}: " + ", ".join(f"{v:.2e}" for v in q1)
-                            + " m^2/s (sigma_phi = " + ", ".join(f"{s:g}" for s in sig) + "); above 1 % of the "
-                            f"mean Q at Theta = {t_2:g}: sigma_phi = " + (", ".join(moving) or "none"),
-                "agree": moving == [f"{_nearest(sig, 0.5):g}"],
-                "why": "agree when only sigma_phi = 0.5 carries more than 1 % of the Theta = 0.02 flux"})
+    # 2. d50,t against sigma_phi and Theta (members that transport; cells averaged over Theta >= 0.02)
+    ratio = ds["d50_transport"].sel(window=w, drop=True) / ds["d50_bed"]
+    Re = mean_moving(ds, ratio, threshold)
+    Rm = Re.mean.transpose("sigma_phi", "shields").values
+    Rs = Re.se.transpose("sigma_phi", "shields").values
+    s_lo, s_hi = _nearest(sig, 0.1), _nearest(sig, 0.5)
+    i_lo, i_hi = sig.index(s_lo), sig.index(s_hi)
+    dm = ds["d50_transport"].sel(window=w, drop=True)
+    De = mean_moving(ds, dm, threshold)
+    Dm = De.mean.transpose("sigma_phi", "shields").values
+    Ds = De.se.transpose("sigma_phi", "shields").values
+    if ensemble:
+        use = np.isfinite(Rs)  # cells with >= 2 moving seeds
+        per, per_se = [], []
+        for i in range(len(sig)):
+            js = [j for j in from_002 if use[i, j]]
+            per.append(float(np.mean(Rm[i, js])) if js else math.nan)
+            per_se.append(float(math.sqrt(np.sum(Rs[i, js] ** 2)) / len(js)) if js else math.nan)
+        trend = falls(per, per_se)
+        js = [j for j in from_002 if use[i_hi, j] and Ds[i_hi, j] > 0]
+        chi2, dof, p = homogeneity(Dm[i_hi, js], Ds[i_hi, js])
+        spread = float(np.std(Dm[i_hi, js]) / np.mean(Dm[i_hi, js])) if js else math.nan
+        agree = bool(trend["agree"] and dof >= 1 and p >= P_MIN)
+        out.append({
+            "finding": "d50,t falls as sigma_phi grows and hardly depends on Theta",
+            "measured": "d50,t/d50,b of the moving seeds (mean over Theta >= 0.02 of the cells with >= 2 moving "
+                        "seeds), by sigma_phi: " + ", ".join(_pm(m, s) for m, s in zip(per, per_se))
+                        + f"; largest rise between neighbours {_z(trend['z_rise'])}, fall from first to last "
+                          f"{_z(trend['z_fall'])}; at sigma_phi = {s_hi:g} d50,t over Theta: chi2 = {chi2:.1f} for "
+                          f"{dof} dof (p = {p:.2g}), a spread of {spread:.0%}",
+            "agree": agree,
+            "why": f"agree when d50,t/d50,b falls from the first to the last sigma_phi by >= {Z_MIN:g} SE with no "
+                   f"rise of {Z_MIN:g} SE between neighbours, and d50,t at sigma_phi = {s_hi:g} is consistent with "
+                   f"one value over Theta (chi-square p >= {P_MIN})",
+            "statistic": f"fall {_z(trend['z_fall'])}, largest rise {_z(trend['z_rise'])}; chi-square over Theta "
+                         f"p = {p:.2g}",
+            "values": {"per_sigma": per, "per_sigma_se": per_se, **{k: trend[k] for k in ("z_rise", "z_fall")},
+                       "chi2": chi2, "dof": dof, "p": p, "spread": spread}})
+    else:
+        per = [float(np.nanmean(Rm[i, from_002])) if np.isfinite(Rm[i, from_002]).any() else math.nan
+               for i in range(len(sig))]
+        finite = [v for v in per if math.isfinite(v)]
+        monotone = all(b <= a + 0.02 for a, b in zip(finite, finite[1:]))
+        d_hi = Dm[i_hi, from_002]
+        spread = float(np.nanstd(d_hi) / np.nanmean(d_hi)) if np.isfinite(d_hi).any() else math.nan
+        r_lo, r_hi = per[i_lo], per[i_hi]
+        out.append({
+            "finding": "d50,t falls as sigma_phi grows and hardly depends on Theta",
+            "measured": f"d50,t/d50,b = {r_lo:.2f} at sigma_phi = {s_lo:g} and {r_hi:.2f} at {s_hi:g} "
+                        f"(mean over Theta >= 0.02 where there is transport; by sigma_phi: "
+                        + ", ".join(f"{v:.2f}" for v in per)
+                        + f"); at sigma_phi = {s_hi:g} d50,t varies by {spread:.0%} over Theta",
+            "agree": bool(r_hi < r_lo and monotone and spread < 0.15),
+            "why": "one seed: agree when d50,t/d50,b falls with sigma_phi (within 0.02 per step, from the first "
+                   "sigma_phi that transports) and varies by < 15 % over Theta",
+            "statistic": f"steps within 0.02: {'yes' if monotone else 'no'}; spread over Theta {spread:.0%}",
+            "values": {"per_sigma": per, "monotone": monotone, "spread": spread}})
+
+    # 3. d50,t(z), per moving seed
+    t04 = _nearest(th, 0.04)
+    z = ds["z"].values
+    cell = ds.sel(sigma_phi=s_hi, shields=t04)
+    mov = moving.sel(sigma_phi=s_hi, shields=t04).values
+    rows = []
+    for k in range(cell.sizes[SEED]):
+        if not mov[k]:
+            continue
+        c = cell.isel({SEED: k})
+        zb = float(c["bed_surface_z"])
+        prof = c["d50_transport_profile"].sel(window=w).values
+
+        def at(h):
+            return float(prof[int(np.argmin(np.abs(z - (zb + h))))])
+
+        p0, p1, p3 = at(0.0), at(0.01), at(0.03)
+        rows.append((p0, p1, p3, (p0 - p1) - abs(p1 - p3)))
+    rows = np.array(rows, float).reshape(-1, 4)
+    (m0, s0, _), (m1, s1, _), (m3, s3, _), (mx, sx, nx) = (mean_se(rows[:, c]) for c in range(4))
+    head = f"sigma_phi = {s_hi:g}, Theta = {t04:g}"
+    if nx == 0:
+        out.append({"finding": "d50,t falls with height, fastest near the bed",
+                    "measured": f"{head}: no seed transports", "agree": False,
+                    "why": "agree when d50,t falls over the first cm above the bed by more than it changes, either "
+                           "way, from 1 to 3 cm", "statistic": "no transport", "values": {"n": 0}})
+    elif ensemble and nx >= 2:
+        zx = zscore(mx, sx)
+        out.append({
+            "finding": "d50,t falls with height, fastest near the bed",
+            "measured": f"{head}, {nx} moving seeds: d50,t = {_pm(m0, s0, '.0f', 1e6)} um at the bed surface, "
+                        f"{_pm(m1, s1, '.0f', 1e6)} um 1 cm above, {_pm(m3, s3, '.0f', 1e6)} um 3 cm above; the drop "
+                        f"over the first cm exceeds the change from 1 to 3 cm by {_pm(mx, sx, '.0f', 1e6)} um "
+                        f"({_z(zx)})",
+            "agree": bool(zx >= Z_MIN),
+            "why": f"agree when, seed by seed, the drop of d50,t over the first cm above the bed exceeds its change "
+                   f"(either way) from 1 to 3 cm, on average by >= {Z_MIN:g} SE",
+            "statistic": f"excess of the near-bed drop {_z(zx)}",
+            "values": {"d50_0": m0, "d50_1": m1, "d50_3": m3, "excess": mx, "excess_se": sx, "z": zx, "n": nx}})
+    else:
+        out.append({
+            "finding": "d50,t falls with height, fastest near the bed",
+            "measured": f"{head}: d50,t = {m0 * 1e6:.0f} um at the bed surface, {m1 * 1e6:.0f} um 1 cm above, "
+                        f"{m3 * 1e6:.0f} um 3 cm above ({(m0 - m1) * 1e6:.0f} um over the first cm, "
+                        f"{(m1 - m3) * 1e6 / 2:.0f} um/cm above)",
+            "agree": bool(mx > 0),
+            "why": "one moving seed: agree when d50,t falls over the first cm above the bed by more than it changes, "
+                   "either way, from 1 to 3 cm",
+            "statistic": f"excess of the near-bed drop {mx * 1e6:.0f} um",
+            "values": {"d50_0": m0, "d50_1": m1, "d50_3": m3, "excess": mx, "n": nx}})
+
+    # 4. q(z) shapes, per moving seed
+    fold, fold_se, low, low_se = [], [], [], []
+    qz_all = ds["flux_profile"].sel(window=w, shields=t04)
+    Q = ds["total_flux"].sel(window=w, shields=t04)
+    for s in sig:
+        f_k, l_k = [], []
+        mv = moving.sel(sigma_phi=s, shields=t04).values
+        for k in range(ds.sizes[SEED]):
+            if not mv[k]:
+                continue
+            qz = qz_all.sel(sigma_phi=s).isel({SEED: k}).values
+            zb = float(ds["bed_surface_z"].sel(sigma_phi=s, shields=t04).isel({SEED: k}))
+            qtot = float(Q.sel(sigma_phi=s).isel({SEED: k}))
+            f_k.append(_efold(z - zb, qz))
+            l_k.append(layer_integral(z, qz, zb, zb + 0.02) / qtot if qtot > 0 else math.nan)
+        for vals, m_out, s_out in ((f_k, fold, fold_se), (l_k, low, low_se)):
+            m, se, _ = mean_se(vals)
+            m_out.append(m)
+            s_out.append(se)
+    sig_text = " (sigma_phi = " + ", ".join(f"{s:g}" for s in sig) + ")"
+    if ensemble:
+        chi2, dof, p = homogeneity(low, low_se)
+        trend = falls(fold, fold_se)
+        agree = bool(dof >= 1 and p >= P_MIN and trend["agree"])
+        out.append({
+            "finding": "q(z) is alike for all sigma_phi in the lowest ~2 cm, and decays faster above it for "
+                       "larger sigma_phi",
+            "measured": f"Theta = {t04:g}, moving seeds: share of Q in the lowest 2 cm "
+                        + ", ".join(_pm(m, s) for m, s in zip(low, low_se))
+                        + f" (chi2 = {chi2:.1f} for {dof} dof, p = {p:.2g}); e-folding height over 2-6 cm "
+                        + ", ".join(_pm(m, s, '.1f', 1e3) for m, s in zip(fold, fold_se)) + " mm" + sig_text
+                        + f"; largest rise between neighbours {_z(trend['z_rise'])}, fall from first to last "
+                          f"{_z(trend['z_fall'])}",
+            "agree": agree,
+            "why": f"agree when the lowest-2-cm shares are consistent with one value (chi-square p >= {P_MIN}) and "
+                   f"the e-folding height falls from the first to the last sigma_phi that transports by >= "
+                   f"{Z_MIN:g} SE with no rise of {Z_MIN:g} SE between neighbours",
+            "statistic": f"chi-square of the shares p = {p:.2g}; e-folding height fall {_z(trend['z_fall'])}, "
+                         f"largest rise {_z(trend['z_rise'])}",
+            "values": {"low": low, "low_se": low_se, "fold": fold, "fold_se": fold_se, "chi2": chi2, "dof": dof,
+                       "p": p, **{k: trend[k] for k in ("z_rise", "z_fall")}}})
+    else:
+        lo_arr, fo_arr = np.array(low), np.array(fold)
+        finite = fo_arr[np.isfinite(fo_arr)]
+        decreasing = finite.size > 1 and bool(np.all(np.diff(finite) <= 0.1 * finite.max()))
+        width = float(np.nanmax(lo_arr) - np.nanmin(lo_arr)) if np.isfinite(lo_arr).any() else math.nan
+        out.append({
+            "finding": "q(z) is alike for all sigma_phi in the lowest ~2 cm, and decays faster above it for "
+                       "larger sigma_phi",
+            "measured": f"Theta = {t04:g}: share of Q in the lowest 2 cm " + ", ".join(f"{v:.2f}" for v in low)
+                        + "; e-folding height over 2-6 cm " + ", ".join(f"{v * 1e3:.1f}" for v in fold) + " mm"
+                        + sig_text,
+            "agree": bool(width < 0.2 and decreasing and finite[-1] < finite[0]),
+            "why": "one seed: agree when the lowest-2-cm shares differ by < 0.2 and the decay height falls from the "
+                   "first to the last sigma_phi that transports (no rise of more than 10 % of its largest value "
+                   "between neighbours)",
+            "statistic": f"range of the shares {width:.2f}; decay height falls: "
+                         f"{'yes' if decreasing and finite.size > 1 and finite[-1] < finite[0] else 'no'}",
+            "values": {"low": low, "fold": fold, "width": width}})
+
+    # 5. Theta = 0.01: onset fractions
+    t01 = _nearest(th, 0.01)
+    j01 = th.index(t01)
+    n = on["seeds_complete"].transpose("sigma_phi", "shields").values[:, j01]
+    k = on["seeds_transporting"].transpose("sigma_phi", "shields").values[:, j01]
+    f01 = frac[:, j01]
+    who = [f"{s:g}" for s, v in zip(sig, f01) if v > MAJORITY]
+    tied = [f"{s:g}" for s, v in zip(sig, f01) if v == MAJORITY]
+    agree = bool(f01[i_hi] > MAJORITY and all(v < MAJORITY for i, v in enumerate(f01) if i != i_hi))
+    fractions = ", ".join(f"{int(a)}/{int(b)}" for a, b in zip(k, n))
+    statistic = f"onset fractions {fractions}"
+    if ensemble:
+        qa = mean_all(ds, "total_flux", threshold).sel(window=w, shields=t01)
+        measured = (f"seeds that transport at Theta = {t01:g}: {fractions}{sig_text}; in more than half of its "
+                    f"seeds: sigma_phi = " + (", ".join(who) or "none")
+                    + (f"; in half: sigma_phi = {', '.join(tied)}" if tied else "")
+                    + "; steady Q, mean over all seeds ± SE: "
+                    + ", ".join(_pm(m, e, ".2e") for m, e in zip(qa.mean.values, qa.se.values)) + " m^2/s")
+    else:
+        q1 = ds["total_flux"].sel(window=w, shields=t01).isel({SEED: 0}).values
+        measured = (f"steady Q at Theta = {t01:g}: " + ", ".join(f"{v:.2e}" for v in q1) + f" m^2/s{sig_text}; "
+                    f"transporting (Q* > {number(threshold)}): sigma_phi = " + (", ".join(who) or "none"))
+    out.append({"finding": "at Theta = 0.01 only sigma_phi = 0.5 transports", "measured": measured, "agree": agree,
+                "why": f"agree when sigma_phi = {s_hi:g} transports (steady Q* > {number(threshold)}) in more than half "
+                       f"of its seeds and every other sigma_phi in less than half",
+                "statistic": statistic, "values": {"fraction": [float(v) for v in f01], "transporting": who}})
     return out
 
 
-def findings_table(source) -> str:
-    """The findings as a Markdown table (finding | measured | agree?)."""
-    rows = ["| finding of the paper | this campaign | agree? |", "|---|---|---|"]
-    for f in measure(source):
-        rows.append(f"| {f['finding']} | {f['measured']} | {'agree' if f['agree'] else 'disagree'} ({f['why']}) |")
+def findings_table(source, threshold: float = TRANSPORT_THRESHOLD) -> str:
+    """The findings as a Markdown table (finding | measured | decided by | agree?)."""
+    rows = ["| finding of the paper | this campaign | decided by | agree? |", "|---|---|---|---|"]
+    for f in measure(source, threshold):
+        rows.append(f"| {f['finding']} | {f['measured']} | {f['statistic']} | "
+                    f"{'agree' if f['agree'] else 'disagree'} ({f['why']}) |")
     return "\n".join(rows)

@@ -7,9 +7,10 @@ distributions on diameter bins shared by all members, and the first and last
 grain snapshots. The reduced members are concatenated with xarray and
 unstacked along the swept dimensions (``sigma_phi``, ``shields``, and ``seed``
 with several seeds, or whatever the campaign sweeps); members without a
-complete output are NaN (``run_complete = 0``). Every variable has ``units``
-and ``long_name``; docs/campaigns.md lists them. The file is written
-atomically.
+complete output are NaN (``run_complete = 0``). The ensemble variables of
+:mod:`.ensemble` follow (``transports``, ``onset_fraction``, means over the
+seeds with their standard errors). Every variable has ``units`` and
+``long_name``; docs/campaigns.md lists them. The file is written atomically.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from ..core.errors import SceneError
 from ..core.units import to_si
 from ..core.version import __version__
 from ..io.runfile import output_complete
+from .ensemble import add_statistics
 from .spec import read_index
 
 #: Width of the diameter bins of the size distributions, in phi units.
@@ -111,7 +113,7 @@ def _scene_values(scene_toml: str) -> dict:
             "rho_f": to_si(tree["fluid"]["density"], "[mass]/[length]^3"),
             "g": to_si(tree["domain"]["gravity"], "[length]/[time]^2"), "d50": d50,
             "length": to_si(tree["domain"]["length"], "[length]"),
-            "sigma_phi": size.get("sigma_phi")}
+            "sigma_phi": size.get("sigma_phi"), "seed": tree["grains"].get("seed")}
 
 
 def diameter_bins(d_min: float, d_max: float, width_phi: float = BIN_WIDTH_PHI) -> np.ndarray:
@@ -270,21 +272,24 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
         diameter_lower=("diameter", edges[:-1]), diameter_upper=("diameter", edges[1:]),
         diameter_phi=("diameter", -np.log2(np.sqrt(edges[:-1] * edges[1:]) / 1e-3)))
     # the paper's parameters as scalar coordinates when the campaign holds them fixed
-    fixed = {"sigma_phi": [s["sigma_phi"] for s in scalars], "shields": shields}
+    fixed = {"sigma_phi": [s["sigma_phi"] for s in scalars], "shields": shields, "seed": [s["seed"] for s in scalars]}
     for name, vals in fixed.items():
         if name not in dims and vals and all(v is not None and v == vals[0] for v in vals):
-            ds = ds.assign_coords({name: float(vals[0])})
+            ds = ds.assign_coords({name: int(vals[0]) if name == "seed" else float(vals[0])})
     for name in ds.variables:
         if name in VARIABLES:
             ds[name].attrs.update(_attrs(name))
     for d in index["dims"]:
         ds[d["name"]].attrs.update({"units": d["units"] or "1", "long_name": d["long_name"],
                                     "scene_key": d["key"]})
-    for name, key in (("sigma_phi", "grains.size.sigma_phi"), ("shields", "flow.shields")):
+    fixed_meta = {"sigma_phi": ("grains.size.sigma_phi", "standard deviation of the bed's size distribution in "
+                                                         "phi units (fixed)"),
+                  "shields": ("flow.shields", "Shields number Theta of the wind (Eq. 16; fixed)"),
+                  "seed": ("grains.seed", "random seed of the bed sample (fixed)")}
+    for name, (key, long_name) in fixed_meta.items():
         if name in ds.coords and name not in dims:
-            units, long_name = ("1", "standard deviation of the bed's size distribution in phi units (fixed)") \
-                if name == "sigma_phi" else ("1", "Shields number Theta of the wind (Eq. 16; fixed)")
-            ds[name].attrs.update({"units": units, "long_name": long_name, "scene_key": key})
+            ds[name].attrs.update({"units": "1", "long_name": long_name, "scene_key": key})
+    ds = add_statistics(ds)
     ds.attrs.update({
         "title": f"saltation campaign summary: {index['name']}",
         "campaign": index["name"],
