@@ -120,8 +120,8 @@ def test_shipped_paper_campaigns_have_seeds(tmp_path, capsys):
     out = capsys.readouterr().out.splitlines()
     assert out[0] == ("campaign paper: 126 members over sigma_phi (grains.size.sigma_phi, 6) x shields (flow.shields, "
                       "7) x seed (grains.seed, 3); base scene paper (embedded)")
-    assert out[1:5] == ["  sigma_phi: 0.0, 0.1, 0.2, 0.3, 0.4, 0.5", "  shields: 0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07",
-                        "  seed: 1, 2, 3", "  18 bed samples"]
+    assert out[1:5] == ["  sigma_phi: 0.0, 0.1, 0.2, 0.3, 0.4, 0.5",
+                        "  shields: 0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07", "  seed: 1, 2, 3", "  18 bed samples"]
     assert len(out) == 5 + 126 and out[5].split()[:3] == ["sigma_phi=0.0", "shields=0.01", "seed=1"]
 
 
@@ -347,27 +347,73 @@ def test_executor_section(tmp_path):
     assert err.value.path == "executors"
 
 
-def test_seeds_are_a_dimension(cache, tmp_path):
+def test_seeds_are_a_dimension(cache, tmp_path, capsys):
+    """Three seeds of one member make a dimension seed; summary.nc's ensemble statistics are those computed here
+    from the seeds' own values; a fourth seed run as a campaign of its own joins along seed (other grain sizes: the
+    union of the diameter bins); the figures, findings and tables are drawn from the four."""
+    from saltation.campaign import make_figures
+    from saltation.campaign.ensemble import open_summaries
+    from saltation.cli import main
+
     text = MINI.read_text().replace('[sweep]\n"grains.size.sigma_phi" = [0.2, 0.5]\n"flow.shields" = [0.03, 0.06]',
                                     '[sweep]\n"grains.size.sigma_phi" = [0.5]\n"flow.shields" = [0.06]')
-    text = text.replace('description = ', 'seeds = [1, 2]\ndescription = ')
     path = tmp_path / "seeds.toml"
-    path.write_text(text)
+    path.write_text(text.replace('description = ', 'seeds = [1, 2, 3]\ndescription = '))
     study = load_campaign(path)
     assert [d.name for d in study.dims] == ["sigma_phi", "shields", "seed"]
-    assert [m.scene.si["grains.seed"] for m in study.members] == [1, 2]
-    assert len({m.sample for m in study.members}) == 2  # another seed is another sample
+    assert [m.scene.si["grains.seed"] for m in study.members] == [1, 2, 3]
+    assert len({m.sample for m in study.members}) == 3  # another seed is another sample
+    (tmp_path / "four.toml").write_text(text.replace('description = ', 'seeds = [4]\ndescription = '))
+    four = load_campaign(tmp_path / "four.toml")
+    assert [d.name for d in four.dims] == ["sigma_phi", "shields"] and four.members[0].scene.si["grains.seed"] == 4
     report = run_campaign(study, tmp_path / "out", workers=2)
-    assert len(report["done"]) == 2 and len(report["beds"]) == 2
+    assert len(report["done"]) == 3 and len(report["beds"]) == 3
+    assert len(run_campaign(four, tmp_path / "out4", workers=1)["done"]) == 1
     with xr.open_dataset(tmp_path / "out" / "summary.nc") as ds:
         assert ds["total_flux"].dims == ("sigma_phi", "shields", "seed", "window")
-        assert list(ds["seed"].values) == [1, 2]
+        assert list(ds["seed"].values) == [1, 2, 3]
         x = ds["bed_x"].sel(sigma_phi=0.5, shields=0.06)
         assert not np.array_equal(x.sel(seed=1).values, x.sel(seed=2).values)
-    from saltation.campaign import make_figures
-
-    written = make_figures(tmp_path / "out", tmp_path / "figs", formats=["png"], figures=[4, 6])
-    assert [p.name for p in written] == ["fig4_flux_vs_shields.png", "fig6_d50_vs_sigma.png"]
+        # the ensemble variables, against the seeds' own numbers
+        qstar = ds["scaled_flux"].sel(sigma_phi=0.5, shields=0.06, window="steady").values
+        q = ds["total_flux"].sel(sigma_phi=0.5, shields=0.06, window="steady").values
+        moves = qstar > 1e-4
+        assert ds["transports"].sel(sigma_phi=0.5, shields=0.06).values.tolist() == moves.astype(float).tolist()
+        assert float(ds["onset_fraction"].sel(sigma_phi=0.5, shields=0.06)) == pytest.approx(moves.mean())
+        mean_all = float(ds["total_flux_seed_mean"].sel(sigma_phi=0.5, shields=0.06, window="steady"))
+        assert mean_all == pytest.approx(np.where(moves, q, 0.0).mean(), rel=1e-12)
+        se_all = float(ds["total_flux_seed_se"].sel(sigma_phi=0.5, shields=0.06, window="steady"))
+        assert se_all == pytest.approx(np.where(moves, q, 0.0).std(ddof=1) / np.sqrt(3), rel=1e-12)
+        mov = ds["total_flux_moving_mean"].sel(sigma_phi=0.5, shields=0.06, window="steady")
+        assert float(mov) == pytest.approx(q[moves].mean(), rel=1e-12) if moves.any() else np.isnan(float(mov))
+    with xr.open_dataset(tmp_path / "out4" / "summary.nc") as ds4:
+        assert int(ds4["seed"]) == 4 and "seed" not in ds4.dims  # a fixed seed: a scalar coordinate
+        q4 = ds4["total_flux"].sel(window="steady").values.ravel()
+        bins4 = ds4["diameter"].values
+        vol4 = ds4["bed_volume_fraction"].values.ravel()
+        moves4 = int(ds4["transports"].item())
+        assert moves4 == int(ds4["scaled_flux"].sel(window="steady").item() > 1e-4)
+    both = open_summaries([tmp_path / "out", tmp_path / "out4"])
+    assert both["seed"].values.tolist() == [1, 2, 3, 4] and int(both["run_complete"].sum()) == 4
+    assert np.array_equal(both["total_flux"].sel(seed=4, window="steady").values.ravel(), q4)
+    assert set(bins4) <= set(both["diameter"].values) and np.all(np.diff(both["diameter"].values) > 0)
+    assert np.array_equal(both["bed_volume_fraction"].sel(seed=4, diameter=bins4).values.ravel(), vol4)
+    assert both["bed_volume_fraction"].sum("diameter").values == pytest.approx(np.ones((1, 1, 4)), rel=1e-12)
+    assert int(both["seeds_complete"].item()) == 4
+    k = int(both["seeds_transporting"].item())
+    assert k == int(moves.sum()) + moves4
+    written = make_figures([tmp_path / "out", tmp_path / "out4"], tmp_path / "figs", formats=["png", "pdf"])
+    assert len(written) == 16
+    for p in written:
+        head = p.read_bytes()[:8]
+        assert head == b"\x89PNG\r\n\x1a\n" if p.suffix == ".png" else head[:5] == b"%PDF-", p
+        assert p.stat().st_size > 10_000, p
+    capsys.readouterr()
+    assert main(["campaign", "findings", str(tmp_path / "out"), str(tmp_path / "out4")]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert len(table) == 7 and table[6].split(" | ")[2] == f"onset fractions {k}/4"
+    assert main(["campaign", "tables", str(tmp_path / "out"), str(tmp_path / "out4")]) == 0
+    assert f"| 0.5 | {k}/4 |" in capsys.readouterr().out
 
 
 # A synthetic summary.nc for the findings, with the summary's variables and dimensions (checked against a
@@ -452,13 +498,28 @@ def _synthetic_summary(folder, **change):
     return _write(_synthetic_dataset(**change), folder)
 
 
-def _ensemble_summary(folder, per_seed, seeds=None, campaign="synthetic"):
-    """Write ``folder/summary.nc`` with a dimension seed: one :func:`_synthetic_dataset` per dict of ``per_seed``."""
+SYNTHETIC_TOML = '[campaign]\nname = "{name}"\nscene = "paper"\n[set]\n"run.overlap_action" = "{action}"\n'
+
+
+def _ensemble_dataset(per_seed, seeds=None, campaign="synthetic", action="count"):
+    """A summary with a dimension seed: one :func:`_synthetic_dataset` per dict of ``per_seed`` (seeds 1, 2 ...),
+    each member with a digest of its own, from a campaign with ``[set] run.overlap_action = action``."""
     seeds = seeds or list(range(1, len(per_seed) + 1))
     ds = xr.concat([_synthetic_dataset(**kw) for kw in per_seed], dim="seed").assign_coords(seed=seeds)
     ds = ds.transpose("sigma_phi", "shields", "seed", ...)
-    ds.attrs["campaign"] = campaign
-    return _write(ds, folder)
+    digests = np.array([[[f"s{s:g}-t{t:g}-k{k}" for k in seeds] for t in THETAS] for s in SIGMAS], dtype=object)
+    ds["run_digest"] = (("sigma_phi", "shields", "seed"), digests)
+    ds.attrs.update(campaign=campaign, campaign_toml=SYNTHETIC_TOML.format(name=campaign, action=action),
+                    diameter_bin_width_phi=0.1)
+    return ds
+
+
+def _ensemble_summary(folder, per_seed, **kw):
+    """Write :func:`_ensemble_dataset` as ``folder/summary.nc``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    _ensemble_dataset(per_seed, **kw).to_netcdf(folder / "summary.nc", engine="netcdf4",
+                                                 encoding={"window": {"dtype": str}, "run_digest": {"dtype": str}})
+    return folder
 
 
 NAMES = ["total Q depends on Theta", "d50,t falls as sigma_phi grows", "d50,t falls with height",
@@ -478,8 +539,8 @@ def test_findings_all_hold_on_a_summary_made_to_agree(tmp_path):
     assert "no transport" not in one
     # 2. d50,t / d50,b = ratio by sigma_phi; over Theta (0.95, 1, 1.05): spread sqrt(0.05 / 30) = 4.1 %
     assert rows[1]["measured"] == ("d50,t/d50,b = 0.96 at sigma_phi = 0.1 and 0.80 at 0.5 (mean over Theta >= 0.02 "
-                                   "where there is transport; by sigma_phi: 1.00, 0.96, 0.88, 0.80); at sigma_phi = 0.5 "
-                                   "d50,t varies by 4% over Theta")
+                                   "where there is transport; by sigma_phi: 1.00, 0.96, 0.88, 0.80); at sigma_phi = "
+                                   "0.5 d50,t varies by 4% over Theta")
     # 3. 300, 250, 230 um at 0, 1, 3 cm: 50 um over the first cm, 20 um over the next two
     assert rows[2]["measured"] == ("sigma_phi = 0.5, Theta = 0.04: d50,t = 300 um at the bed surface, 250 um 1 cm "
                                    "above, 230 um 3 cm above (50 um over the first cm, 10 um/cm above)")
@@ -571,6 +632,285 @@ def test_layer_integral_runs_from_exactly_the_bed_surface_to_exactly_2_cm():
     assert layer_integral(h, np.full(h.shape, 3.0), 0.0, 0.02) == pytest.approx(0.06, rel=1e-12)
     # a bed surface between nodes: from 0.25 mm to 20.25 mm of q = h: (20.25^2 - 0.25^2) / 2 mm^2
     assert layer_integral(h, h, 0.25e-3, 0.02025) == pytest.approx(205.0e-6, rel=1e-12)
+
+
+# ---- several seeds: the statistics, the findings decided by them, summaries combined along seed ----
+D3 = (-1.0, 0.0, 1.0)  # per-seed offsets, in units of a spread: mean 0, std (ddof = 1) 1, so SE = spread / sqrt(3)
+R3 = np.sqrt(3.0)
+
+
+def test_ensemble_statistics_known_by_hand(tmp_path):
+    """Three seeds: Q times 0.9, 1.0, 1.1 everywhere; at (sigma_phi = 0.5, Theta = 0.01) Q = 2e-6, 4e-6 and 0 (the
+    third seed does not move). Onset fractions, the means over all and over the moving seeds and their standard
+    errors std(ddof = 1) / sqrt(n) are known by hand; summary.nc's ensemble variables and the tables hold them."""
+    from saltation.campaign.ensemble import ensemble_tables, mean_all, mean_moving, onset, open_summaries
+
+    per_seed = [dict(factor=(m,) * 4, at_001=(0.0, 0.0, 0.0, a)) for m, a in zip((0.9, 1.0, 1.1), (2e-6, 4e-6, 0.0))]
+    ds = open_summaries(_ensemble_summary(tmp_path / "three", per_seed))
+    on = onset(ds)
+    cell = dict(sigma_phi=0.5, shields=0.01)
+    assert int(on["seeds_complete"].sel(**cell)) == 3 and int(on["seeds_transporting"].sel(**cell)) == 2
+    assert float(on["onset_fraction"].sel(**cell)) == pytest.approx(2 / 3, rel=1e-12)
+    assert float(on["onset_fraction"].sel(sigma_phi=0.0, shields=0.01)) == 0.0  # Q = 0 in every seed
+    assert float(on["onset_fraction"].sel(sigma_phi=0.5, shields=0.04)) == 1.0
+    steady = dict(cell, window="steady")
+    # over all seeds, the still one as 0: (2 + 4 + 0) / 3 = 2; std 2, SE 2 / sqrt(3)
+    e = mean_all(ds, "total_flux")
+    assert float(e.mean.sel(**steady)) == pytest.approx(2e-6, rel=1e-12)
+    assert float(e.se.sel(**steady)) == pytest.approx(2e-6 / R3, rel=1e-12) and int(e.n.sel(**steady)) == 3
+    # its transient values count as they are: 1e-5 in every seed, SE 0
+    assert float(e.mean.sel(**cell, window="transient")) == pytest.approx(1e-5, rel=1e-12)
+    assert float(e.se.sel(**cell, window="transient")) == pytest.approx(0.0, abs=1e-20)
+    # over the two moving seeds: 3e-6, std sqrt(2) 1e-6, SE 1e-6
+    m = mean_moving(ds, "total_flux")
+    assert float(m.mean.sel(**steady)) == pytest.approx(3e-6, rel=1e-12)
+    assert float(m.se.sel(**steady)) == pytest.approx(1e-6, rel=1e-12) and int(m.n.sel(**steady)) == 2
+    # (0.5, 0.04): 3e-5 times 0.9, 1, 1.1: SE 3e-6 / sqrt(3); d50,t = 0.8 d50,b in every seed, SE 0
+    at = dict(sigma_phi=0.5, shields=0.04, window="steady")
+    assert float(m.se.sel(**at)) == pytest.approx(3e-6 / R3, rel=1e-9)
+    d = mean_moving(ds, "d50_transport")
+    assert float(d.mean.sel(**at)) == pytest.approx(200e-6, rel=1e-12) and float(d.se.sel(**at)) == pytest.approx(0)
+    # summary.nc's variables are the same statistics
+    assert ds["transports"].sel(sigma_phi=0.5, shields=0.01).values.tolist() == [1.0, 1.0, 0.0]
+    assert float(ds["onset_fraction"].sel(**cell)) == pytest.approx(2 / 3)
+    assert float(ds["total_flux_seed_mean"].sel(**steady)) == pytest.approx(2e-6, rel=1e-12)
+    assert float(ds["total_flux_seed_se"].sel(**steady)) == pytest.approx(2e-6 / R3, rel=1e-12)
+    assert float(ds["total_flux_moving_se"].sel(**steady)) == pytest.approx(1e-6, rel=1e-12)
+    assert float(ds["scaled_flux_moving_mean"].sel(**steady)) == pytest.approx(3e-6 / SCALE, rel=1e-12)
+    for name in ("onset_fraction", "total_flux_seed_se", "d50_transport_moving_mean"):
+        assert ds[name].attrs["units"] and ds[name].attrs["long_name"], name
+    # the tables, rho_p = 2700 kg/m^3: 2e-6 m^2/s -> 5.4 g/m/s (SE 3.1), 3e-6 -> 8.1 (SE 2.7); Q_OF_THETA 1e-5, 3e-5,
+    # 8e-5 -> 27.0, 81.0, 216.0 g/m/s times 0.9, 1, 1.1: SE 10 % of it / sqrt(3) = 1.6, 4.7, 12.5
+    text = ensemble_tables(ds)
+    assert "| 0.5 | 2/3 | 3/3 | 3/3 | 3/3 |" in text and "| 0 | 0/3 | 3/3 | 3/3 | 3/3 |" in text
+    assert "| 0.5 | 5.4 ± 3.1 | 27.0 ± 1.6 | 81.0 ± 4.7 | 216.0 ± 12.5 |" in text  # over all seeds
+    assert "| 0.5 | 8.1 ± 2.7 | 27.0 ± 1.6 | 81.0 ± 4.7 | 216.0 ± 12.5 |" in text  # over the moving seeds
+    assert "| 0 | — | 27.0 ± 1.6 | 81.0 ± 4.7 | 216.0 ± 12.5 |" in text  # nothing moves at Theta = 0.01
+    assert "| 0.5 | 200.0 ± 0.0 | 190.0 ± 0.0 | 200.0 ± 0.0 | 210.0 ± 0.0 |" in text  # d50,t [um]
+    # one seed alone (the third): onset 0 or 1, the values themselves, no standard errors
+    one = open_summaries(_synthetic_summary(tmp_path / "one", **per_seed[2]))
+    assert float(onset(one)["onset_fraction"].sel(**cell)) == 0.0
+    assert float(one["total_flux_moving_mean"].sel(sigma_phi=0.5, shields=0.04, window="steady")) == \
+        pytest.approx(3.3e-5, rel=1e-12)
+    assert bool(one["total_flux_seed_se"].isnull().all()) and bool(one["d50_transport_moving_se"].isnull().all())
+    rows = [line for line in ensemble_tables(one).splitlines() if line.startswith("| ")]
+    assert len(rows) == 4 * (1 + 4) and not any("±" in line for line in rows)
+    assert "| 0.5 | 0/1 | 1/1 | 1/1 | 1/1 |" in rows
+
+
+def test_decision_helpers_known_values():
+    """chi-square about the weighted mean, z-scores, falls(), mean_se() on numbers worked out by hand."""
+    from scipy.special import erfc
+
+    from saltation.campaign.ensemble import mean_se
+    from saltation.campaign.findings import falls, homogeneity, zscore
+
+    chi2, dof, p = homogeneity([1.0, 3.0], [1.0, 1.0])  # weighted mean 2: 1 + 1
+    assert (chi2, dof) == (2.0, 1) and p == pytest.approx(erfc(1.0), rel=1e-12)  # P(chi2_1 > 2) = erfc(1)
+    chi2, dof, p = homogeneity([1.0, 2.0, np.nan], [1.0, 0.5, 1.0])  # weights 1, 4: mean 1.8; 0.8^2 + 4 * 0.2^2
+    assert chi2 == pytest.approx(0.8, rel=1e-12) and dof == 1
+    assert homogeneity([1.0], [0.1]) == (0.0, 0, 1.0)
+    assert zscore(1.0, 0.0) == np.inf and zscore(0.0, 0.0) == 0.0 and np.isnan(zscore(np.nan, 1.0))
+    f = falls([1.0, 0.8, 0.5], [0.1, 0.1, 0.1])  # steps -0.2, -0.3 over 0.1 sqrt(2); fall 0.5 over 0.1 sqrt(2)
+    assert f["z_rise"] == pytest.approx(-np.sqrt(2), rel=1e-12) and f["z_fall"] == pytest.approx(2.5 * np.sqrt(2))
+    assert f["agree"]
+    f = falls([1.0, 1.3, 0.5], [0.1, 0.1, 0.1])  # a rise of 0.3 / 0.1414 = 2.1 SE
+    assert f["z_rise"] == pytest.approx(1.5 * np.sqrt(2)) and not f["agree"]
+    assert not falls([1.0, 0.99], [0.1, 0.1])["agree"]  # a fall of 0.07 SE is no fall
+    assert mean_se([1.0, 2.0, 3.0]) == pytest.approx((2.0, 1 / R3, 3))
+    m, se, n = mean_se([5.0])
+    assert (m, n) == (5.0, 1) and np.isnan(se)
+    assert mean_se([np.nan, 4.0, 6.0]) == pytest.approx((5.0, 1.0, 2))
+
+
+def _seeds(**override):
+    """Three seeds made to agree with every finding (the offsets D3 scaled per quantity); ``override``: a keyword of
+    :func:`_synthetic_dataset` -> a function of (seed index k, offset d) giving its value for that seed."""
+    seeds = []
+    for k, d in enumerate(D3):
+        kw = dict(factor=(0.98 + 0.1 * d, 1.0 + 0.1 * d, 1.02 + 0.1 * d, 1.0 + 0.1 * d),
+                  at_001=(0.0, 0.0, 1e-6 if k == 1 else 0.0, 2e-6),
+                  ratio=(1.0, 0.96 + 0.01 * d, 0.88 + 0.01 * d, 0.80 + 0.01 * d), over_theta=(0.995, 1.0, 1.005),
+                  d50_at=(300 + 10 * d, 250, 230),
+                  low_share=(0.615 + 0.01 * d, 0.62 + 0.01 * d, 0.625 + 0.01 * d, 0.62 + 0.01 * d),
+                  efold_mm=(8.0 + 0.2 * d, 7.0 + 0.2 * d, 6.0 + 0.2 * d, 5.0 + 0.2 * d))
+        kw.update({name: f(k, d) for name, f in override.items()})
+        seeds.append(kw)
+    return seeds
+
+
+def _chi2(means, ses):
+    """chi-square about the 1/SE^2-weighted mean, written out."""
+    m, s = np.asarray(means, float), np.asarray(ses, float)
+    w = 1 / s**2
+    return float(np.sum((m - np.sum(w * m) / np.sum(w)) ** 2 * w))
+
+
+O3 = np.array([0.995, 1.0, 1.005])  # over_theta of _seeds()
+SE_RATIO = 0.01 / R3 * np.sqrt(np.sum(O3**2)) / 3  # SE of a sigma_phi's d50,t/d50,b averaged over the three Theta
+
+
+def test_findings_decided_by_the_ensemble(tmp_path):
+    """Three seeds made to agree: every verdict agrees, on the statistic it names, whose value is known by hand."""
+    from scipy import stats
+
+    from saltation.campaign.findings import findings_table, measure
+
+    folder = _ensemble_summary(tmp_path / "agree", _seeds())
+    rows = measure(folder)
+    assert [r["agree"] for r in rows] == [True] * 5
+    v = [r["values"] for r in rows]
+    # 1. cell means Q_j f_i, SE Q_j 0.1 / sqrt(3) at every sigma_phi: chi2_j = 300 sum (f_i - 1)^2 = 0.24 per Theta
+    assert v[0]["chi2"] == pytest.approx(0.72, rel=1e-9) and v[0]["dof"] == 9
+    assert v[0]["p"] == pytest.approx(stats.chi2.sf(0.72, 9), rel=1e-9)
+    se_lo, se_hi = (q * 0.1 / R3 / 2 for q in (1e-5, 8e-5))  # SE of the mean over 4 sigma_phi at 0.02 and 0.08
+    assert v[0]["z_growth"] == pytest.approx(7e-5 / np.hypot(se_lo, se_hi), rel=1e-9) and v[0]["growth"] == \
+        pytest.approx(8.0)
+    assert rows[0]["measured"] == ("mean Q of the moving seeds over sigma_phi: chi2 = 0.7 for 9 dof (p = 1) about the "
+                                   "weighted mean at each Theta = 0.02...0.08, a spread of 1% (coefficient of "
+                                   "variation); Q grows 8.0x over that range (30.1 SE)")
+    assert rows[0]["statistic"] == "chi-square over sigma_phi p = 1; growth with Theta 30.1 SE"
+    # 2. d50,t/d50,b 1, 0.96, 0.88, 0.80 with SE 0 (sigma_phi = 0: all grains alike) and SE_RATIO
+    assert v[1]["per_sigma"] == pytest.approx([1.0, 0.96, 0.88, 0.80], rel=1e-12)
+    assert v[1]["per_sigma_se"] == pytest.approx([0.0, SE_RATIO, SE_RATIO, SE_RATIO], rel=1e-9, abs=1e-15)
+    assert v[1]["z_rise"] == pytest.approx(-0.04 / SE_RATIO, rel=1e-9)  # the first step, from sigma_phi = 0
+    assert v[1]["z_fall"] == pytest.approx(0.2 / SE_RATIO, rel=1e-9)
+    d = D50B * 0.8 * O3
+    assert v[1]["chi2"] == pytest.approx(_chi2(d, D50B * 0.01 * O3 / R3), rel=1e-9) and v[1]["dof"] == 2
+    assert v[1]["p"] == pytest.approx(stats.chi2.sf(v[1]["chi2"], 2), rel=1e-9) and v[1]["p"] > 0.05
+    assert rows[1]["statistic"] == (f"fall {0.2 / SE_RATIO:.1f} SE, largest rise {-0.04 / SE_RATIO:.1f} SE; "
+                                    f"chi-square over Theta p = {v[1]['p']:.2g}")
+    # 3. per seed: drop 50 + 10 d um over the first cm, change 20 um above: excess 30 um, SE 10 / sqrt(3)
+    assert v[2]["excess"] == pytest.approx(30e-6, rel=1e-9) and v[2]["excess_se"] == pytest.approx(10e-6 / R3)
+    assert v[2]["z"] == pytest.approx(3 * R3, rel=1e-9) and v[2]["n"] == 3
+    assert rows[2]["measured"] == ("sigma_phi = 0.5, Theta = 0.04, 3 moving seeds: d50,t = 300 ± 6 um at the bed "
+                                   "surface, 250 ± 0 um 1 cm above, 230 ± 0 um 3 cm above; the drop over the first "
+                                   "cm exceeds the change from 1 to 3 cm by 30 ± 6 um (5.2 SE)")
+    # 4. shares 0.615, 0.62, 0.625, 0.62, SE 0.01 / sqrt(3): chi2 = 2 * 0.005^2 / (0.01^2 / 3) = 1.5 for 3 dof;
+    # e-folding heights 8, 7, 6, 5 mm, SE 0.2 / sqrt(3) mm: steps -1 mm, fall 3 mm, over 0.2 sqrt(2 / 3) mm
+    assert v[3]["low"] == pytest.approx([0.615, 0.62, 0.625, 0.62], rel=1e-9)
+    assert v[3]["chi2"] == pytest.approx(1.5, rel=1e-6) and v[3]["dof"] == 3
+    assert v[3]["p"] == pytest.approx(stats.chi2.sf(1.5, 3), rel=1e-6)
+    assert v[3]["fold"] == pytest.approx([8e-3, 7e-3, 6e-3, 5e-3], rel=1e-9)
+    step = 0.2e-3 * np.sqrt(2 / 3)
+    assert v[3]["z_rise"] == pytest.approx(-1e-3 / step, rel=1e-6) and v[3]["z_fall"] == pytest.approx(3e-3 / step)
+    assert "e-folding height over 2-6 cm 8.0 ± 0.1, 7.0 ± 0.1, 6.0 ± 0.1, 5.0 ± 0.1 mm" in rows[3]["measured"]
+    # 5. sigma_phi = 0.3 moves in one seed of three at Theta = 0.01: (0 + 1e-6 + 0) / 3, SE 1e-6 / 3
+    assert rows[4]["measured"] == ("seeds that transport at Theta = 0.01: 0/3, 0/3, 1/3, 3/3 (sigma_phi = 0, 0.1, 0.3, "
+                                   "0.5); in more than half of its seeds: sigma_phi = 0.5; steady Q, mean over all "
+                                   "seeds ± SE: 0.00e+00 ± 0.00e+00, 0.00e+00 ± 0.00e+00, 3.33e-07 ± 3.33e-07, "
+                                   "2.00e-06 ± 0.00e+00 m^2/s")
+    assert rows[4]["statistic"] == "onset fractions 0/3, 0/3, 1/3, 3/3"
+    lines = findings_table(folder).splitlines()
+    assert len(lines) == 7 and all("| agree (" in line for line in lines[2:])
+
+
+@pytest.mark.parametrize("override, finding, agree, check", [
+    # Q differs over sigma_phi by 0.2 of its value, 3.5 SE: chi2_j = 300 * 0.08 = 24 per Theta
+    ({"factor": lambda k, d: (0.8 + 0.1 * d, 1.0 + 0.1 * d, 1.2 + 0.1 * d, 1.0 + 0.1 * d)}, 0, False,
+     lambda v: v["chi2"] == pytest.approx(72.0, rel=1e-9) and v["p"] < 1e-10),
+    # sigma_phi = 0 moves at Theta = 0.02 in one seed of three only
+    ({"off": lambda k, d: [(0.0, 0.02)] if k < 2 else []}, 0, False,
+     lambda v: v["still"] == ["sigma_phi = 0 up to Theta = 0.02"]),
+    # ... in two of three: a majority, and the two moving seeds enter the chi-square
+    ({"off": lambda k, d: [(0.0, 0.02)] if k == 0 else []}, 0, True, lambda v: v["still"] == [] and v["dof"] == 9),
+    # d50,t over Theta (0.95, 1, 1.05): 5 % against an SE of 0.6 %
+    ({"over_theta": lambda k, d: (0.95, 1.0, 1.05)}, 1, False, lambda v: v["chi2"] == pytest.approx(
+        _chi2(D50B * 0.8 * np.array([0.95, 1.0, 1.05]), D50B * 0.01 * np.array([0.95, 1.0, 1.05]) / R3), rel=1e-9)
+     and v["p"] < 0.05),
+    # d50,t/d50,b rises from sigma_phi = 0.1 to 0.3 by 0.01, 2.1 SE
+    ({"ratio": lambda k, d: (1.0, 0.96 + 0.01 * d, 0.97 + 0.01 * d, 0.80 + 0.01 * d)}, 1, False,
+     lambda v: v["z_rise"] == pytest.approx(0.01 / (SE_RATIO * np.sqrt(2)), rel=1e-9)),
+    # ... by 0.005, 1.1 SE: within the noise
+    ({"ratio": lambda k, d: (1.0, 0.96 + 0.01 * d, 0.965 + 0.01 * d, 0.80 + 0.01 * d)}, 1, True,
+     lambda v: v["z_rise"] == pytest.approx(0.005 / (SE_RATIO * np.sqrt(2)), rel=1e-9)),
+    # the near-bed drop of d50,t scatters over the seeds: excess 30 + 60 d um, 0.87 SE
+    ({"d50_at": lambda k, d: (300 + 60 * d, 250, 230)}, 2, False,
+     lambda v: v["z"] == pytest.approx(0.5 * R3, rel=1e-9)),
+    # the lowest-2-cm shares 0.60 ... 0.66 differ by 3.5 SE: chi2 = 0.002 / (0.01^2 / 3) = 60
+    ({"low_share": lambda k, d: (0.60 + 0.01 * d, 0.62 + 0.01 * d, 0.64 + 0.01 * d, 0.66 + 0.01 * d)}, 3, False,
+     lambda v: v["chi2"] == pytest.approx(60.0, rel=1e-6)),
+    # q(z) decays more slowly above 2 cm for larger sigma_phi
+    ({"efold_mm": lambda k, d: (5.0 + 0.2 * d, 6.0 + 0.2 * d, 7.0 + 0.2 * d, 8.0 + 0.2 * d)}, 3, False,
+     lambda v: v["z_fall"] == pytest.approx(-3e-3 / (0.2e-3 * np.sqrt(2 / 3)), rel=1e-6)),
+    # sigma_phi = 0.3 moves at Theta = 0.01 in two seeds of three
+    ({"at_001": lambda k, d: (0.0, 0.0, 1e-6 if k else 0.0, 2e-6)}, 4, False,
+     lambda v: v["fraction"] == pytest.approx([0, 0, 2 / 3, 1]) and v["transporting"] == ["0.3", "0.5"]),
+    # sigma_phi = 0.5 moves at Theta = 0.01 in one seed of three
+    ({"at_001": lambda k, d: (0.0, 0.0, 0.0, 2e-6 if k == 0 else 0.0)}, 4, False,
+     lambda v: v["fraction"] == pytest.approx([0, 0, 0, 1 / 3]) and v["transporting"] == []),
+])
+def test_an_ensemble_finding_decided_by_its_statistic(tmp_path, override, finding, agree, check):
+    """One change to the agreeing seeds: the finding it concerns agrees or not (the others agree), and the statistic
+    that decided has the value known by hand."""
+    from saltation.campaign.findings import measure
+
+    rows = measure(_ensemble_summary(tmp_path / "one-change", _seeds(**override)))
+    assert [r["agree"] for r in rows] == [agree if i == finding else True for i in range(5)]
+    assert check(rows[finding]["values"]), rows[finding]["values"]
+
+
+def test_the_ensemble_decides_where_one_seed_would_not(tmp_path):
+    """Q differing over sigma_phi by 20 % (coefficient of variation 14 %) passes the single-seed tolerance (20 %) in
+    every seed alone, but not the ensemble: the differences are 3.5 standard errors. A near-bed drop of d50,t that
+    one seed shows clearly (excess 90 um) is not shown by three whose excesses are -30, 30 and 90 um."""
+    from saltation.campaign.findings import measure
+
+    seeds = _seeds(factor=lambda k, d: (0.8 + 0.1 * d, 1.0 + 0.1 * d, 1.2 + 0.1 * d, 1.0 + 0.1 * d),
+                   d50_at=lambda k, d: (300 + 60 * d, 250, 230))
+    alone = measure(_synthetic_summary(tmp_path / "seed3", **seeds[2]))
+    assert alone[0]["agree"] and alone[0]["values"]["cv"] < 0.2 and "spread over sigma_phi (< 20 %)" in alone[0]["why"]
+    assert alone[2]["agree"] and alone[2]["values"]["excess"] == pytest.approx(90e-6)
+    together = measure(_ensemble_summary(tmp_path / "three", seeds))
+    assert not together[0]["agree"] and together[0]["values"]["p"] < 0.05
+    assert not together[2]["agree"] and together[2]["values"]["z"] < 2
+
+
+def test_summaries_combine_along_seed(tmp_path):
+    """A main summary (seeds 1-3, every cell) and an onset one (seeds 4, 5 on sigma_phi <= 0.1, Theta <= 0.02) join
+    into one along seed: the onset cells get five seeds, the others keep three; an overlapping member must be the
+    same run; summaries of campaigns with other settings, or without a seed, are refused."""
+    from saltation.campaign.ensemble import combine, onset, open_summaries
+    from saltation.campaign.findings import measure
+    from saltation.cli import main
+
+    main_ds = _ensemble_dataset(_seeds(), campaign="main")
+    cells = dict(sigma_phi=[0.0, 0.1], shields=[0.01, 0.02])
+    extra = _ensemble_dataset([dict(at_001=(0.0, 1e-6, 0.0, 2e-6)), dict(at_001=(0.0, 2e-6, 0.0, 2e-6))],
+                              seeds=[4, 5], campaign="onset").sel(**cells)
+    both = combine([main_ds, extra])
+    assert both["seed"].values.tolist() == [1, 2, 3, 4, 5] and both.attrs["combined_from"] == "main, onset"
+    assert both["run_complete"].sum().item() == 16 * 3 + 4 * 2 and both.attrs["members_complete"] == 56
+    on = onset(both)
+    # sigma_phi = 0.1 at Theta = 0.01: still in seeds 1-3, moving in 4 and 5: 2/5; (0.5, 0.04): three seeds
+    assert int(on["seeds_complete"].sel(sigma_phi=0.1, shields=0.01)) == 5
+    assert float(on["onset_fraction"].sel(sigma_phi=0.1, shields=0.01)) == pytest.approx(0.4)
+    assert int(on["seeds_complete"].sel(sigma_phi=0.5, shields=0.04)) == 3
+    steady = dict(sigma_phi=0.1, shields=0.01, window="steady")
+    assert float(both["total_flux_moving_mean"].sel(**steady)) == pytest.approx(1.5e-6, rel=1e-12)
+    assert float(both["total_flux_moving_se"].sel(**steady)) == pytest.approx(0.5e-6, rel=1e-12)
+    assert str(both["run_digest"].sel(sigma_phi=0.5, shields=0.04, seed=4).item()) == ""
+    assert np.isnan(both["total_flux"].sel(sigma_phi=0.5, shields=0.04, seed=4).values).all()
+    # from files, as the commands read them
+    a = _write(main_ds, tmp_path / "main")
+    b = tmp_path / "onset"
+    b.mkdir()
+    extra.to_netcdf(b / "summary.nc", encoding={"window": {"dtype": str}, "run_digest": {"dtype": str}})
+    assert float(open_summaries([a, b])["onset_fraction"].sel(sigma_phi=0.1, shields=0.01)) == pytest.approx(0.4)
+    assert measure([a, b])[4]["statistic"] == "onset fractions 0/5, 2/5, 1/3, 3/3"
+    # the same member twice (same digest) counts once; another run under the same seed is refused
+    again = main_ds.sel(seed=[3])
+    assert int(onset(combine([main_ds, again]))["seeds_complete"].max()) == 3
+    clash = again.copy()
+    clash["run_digest"] = clash["run_digest"].str.replace("k3", "other")
+    with pytest.raises(SceneError, match="same run"):
+        combine([main_ds, clash])
+    other = _ensemble_dataset(_seeds(), seeds=[7, 8, 9], campaign="other", action="stop")
+    with pytest.raises(SceneError, match=r"base scene and \[set\]"):
+        combine([main_ds, other])
+    with pytest.raises(SceneError, match="seed coordinate"):
+        combine([main_ds, _synthetic_dataset()])
+    assert main(["campaign", "findings", str(a), str(b)]) == 0
 
 
 def test_findings_on_the_campaign_summary(proc_dir):

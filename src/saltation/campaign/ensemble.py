@@ -75,7 +75,8 @@ MOVING = ("total_flux", "mass_flux", "scaled_flux", "d50_transport")
 
 #: The variables of summary.nc made here (:func:`statistics`): name -> (units, long_name).
 VARIABLES = {
-    "transports": ("1", f"1 where the member transports: steady scaled flux Q* > {number(TRANSPORT_THRESHOLD)}; 0 where "
+    "transports": ("1", f"1 where the member transports: steady scaled flux Q* > {number(TRANSPORT_THRESHOLD)}; "
+                        "0 where "
                         "it does not; NaN where its output is missing"),
     "seeds_complete": ("1", "number of seeds with a complete output"),
     "seeds_transporting": ("1", "number of seeds that transport (steady Q* above the threshold)"),

@@ -315,7 +315,8 @@ def fig2_snapshot(st: _Study, sigma=0.5, theta=0.05, tail_time=2e-3, max_height=
 
         fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="grain diameter [µm]", shrink=0.8)
     ts = float(g["snapshot_time"])
-    fig.suptitle(f"Fig. 2. Snapshot at t = {ts:.3g} s, $\\Theta$ = {t:g}, $\\sigma_\\phi$ = {s:g}{st.seed_label(s, t)}; "
+    fig.suptitle(f"Fig. 2. Snapshot at t = {ts:.3g} s, $\\Theta$ = {t:g}, $\\sigma_\\phi$ = {s:g}"
+                 f"{st.seed_label(s, t)}; "
                  f"tails: the distance moved in {tail_time * 1e3:g} ms"
                  + (f"\n({above} grains above z = {top * 1e3:.3g} mm not shown)" if above else ""))
     return fig

@@ -414,7 +414,8 @@ def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
         measured = (f"steady Q at Theta = {t01:g}: " + ", ".join(f"{v:.2e}" for v in q1) + f" m^2/s{sig_text}; "
                     f"transporting (Q* > {number(threshold)}): sigma_phi = " + (", ".join(who) or "none"))
     out.append({"finding": "at Theta = 0.01 only sigma_phi = 0.5 transports", "measured": measured, "agree": agree,
-                "why": f"agree when sigma_phi = {s_hi:g} transports (steady Q* > {number(threshold)}) in more than half "
+                "why": f"agree when sigma_phi = {s_hi:g} transports (steady Q* > {number(threshold)}) in more than "
+                       f"half "
                        f"of its seeds and every other sigma_phi in less than half",
                 "statistic": statistic, "values": {"fraction": [float(v) for v in f01], "transporting": who}})
     return out
