@@ -101,7 +101,7 @@ def test_shipped_paper_campaigns_have_seeds(tmp_path, capsys):
     assert len({m.sample for m in paper.members}) == 18
     assert all(m.scene.si["grains.seed"] == m.params["seed"] for m in paper.members)
     # without seeds = [...] the campaign is the single-seed one: its members are the seed-1 members, file for file
-    text = (Path(__file__).parents[1] / "src/saltation/campaigns/paper.toml").read_text()
+    text = paper.text
     assert "seeds = [1, 2, 3]\n" in text
     single = tmp_path / "single.toml"
     single.write_text(text.replace("seeds = [1, 2, 3]\n", ""))
@@ -158,6 +158,16 @@ def test_summary_layout(proc_dir, mini):
         for name in ds.variables:
             assert ds[name].attrs.get("units") is not None and ds[name].attrs.get("long_name"), name
         assert ds["run_complete"].values.tolist() == [[1, 1], [1, 1]]
+        # one seed (the default, 1): a scalar coordinate; the ensemble variables are those of one member per cell
+        assert "seed" not in ds.dims and int(ds["seed"]) == 1
+        moves = ds["scaled_flux"].sel(window="steady").values > 1e-4
+        assert ds["transports"].values.tolist() == moves.astype(float).tolist()
+        assert ds["onset_fraction"].values.tolist() == moves.astype(float).tolist()
+        assert ds["seeds_complete"].values.tolist() == [[1, 1], [1, 1]]
+        mov = ds["total_flux_moving_mean"].sel(window="steady").values
+        q = ds["total_flux"].sel(window="steady").values
+        assert np.array_equal(mov, np.where(moves, q, np.nan), equal_nan=True)
+        assert bool(ds["total_flux_moving_se"].isnull().all()) and bool(ds["total_flux_seed_se"].isnull().all())
         # the summary holds each member's own results
         for m in mini.members:
             at = ds.sel(sigma_phi=m.params["sigma_phi"], shields=m.params["shields"])
@@ -366,6 +376,9 @@ def test_seeds_are_a_dimension(cache, tmp_path, capsys):
     (tmp_path / "four.toml").write_text(text.replace('description = ', 'seeds = [4]\ndescription = '))
     four = load_campaign(tmp_path / "four.toml")
     assert [d.name for d in four.dims] == ["sigma_phi", "shields"] and four.members[0].scene.si["grains.seed"] == 4
+    assert main(["campaign", "show", str(tmp_path / "four.toml")]) == 0
+    assert capsys.readouterr().out.splitlines()[1:5] == ["  sigma_phi: 0.5", "  shields: 0.06", "  seed: 4 (fixed)",
+                                                          "  1 bed sample"]
     report = run_campaign(study, tmp_path / "out", workers=2)
     assert len(report["done"]) == 3 and len(report["beds"]) == 3
     assert len(run_campaign(four, tmp_path / "out4", workers=1)["done"]) == 1

@@ -59,7 +59,8 @@ def cmd_show(args):
         print(f"  {d.name}: " + ", ".join(str(v) for v in d.values))
     if c.seeds is not None and len(c.seeds) == 1:
         print(f"  seed: {c.seeds[0]} (fixed)")
-    print(f"  {len({m.sample for m in c.members})} bed samples")
+    samples = len({m.sample for m in c.members})
+    print(f"  {samples} bed sample{'' if samples == 1 else 's'}")
     for m in c.members:
         print(f"  {m.label:<48} {m.file}  bed {m.sample or '(grains.file)'}")
     return 0
