@@ -142,3 +142,22 @@ def test_the_published_start_is_300_dem_steps_over_the_authors_bed_surface(bed):
     assert a.z_bed == pytest.approx(first * a.dz, rel=1e-12)
     # 0.5 ms of flow over still grains is far from the steady state (the paper's start)
     assert a.initial_residual > 1e-2
+
+
+class _OtherStress(__import__("saltation").laws.flow.MixingLengthFlow):
+    """The paper's flow model, declared as one whose stress the steady start may not assume."""
+
+    name = "test-other-stress"
+    stress_form = "other"
+
+
+def test_a_flow_model_with_another_stress_gets_the_plain_march(bed):
+    """Without the mixing-length stress the spin-up does no Newton step for it and stops when the wind no
+    longer changes; here (the same kernel after all) it must still end near the steady state."""
+    sc = load_scene(overrides=SMALL + [f"flow.model={__name__}:_OtherStress", "flow.initial.time_step=1 ms",
+                                       "flow.initial.tolerance=1e-8"])
+    sim = build_simulation(sc, grains=bed, observers=[])
+    assert not sim.params.newton and math.isnan(sim.initial_residual)
+    eq = Equations(sim.G[Z], sim.G[D], sim.params.lx, sim.dz, sim.nz, sim.u_star)
+    r = np.max(np.abs(eq.residual(sim.u_initial[1:]))) / (RHO * sim.u_star**2 / sim.dz)
+    assert r < 1e-3  # the change criterion bounds rho du/dt, the residual of the march, by 1e-8 rho u*^2/dz

@@ -83,13 +83,15 @@ class RunSettings:
     t_c: float = math.nan
     dt_limit: float = math.nan
 
-    def params(self, d_min: float) -> SimParams:
+    def params(self, d_min: float, flow=None) -> SimParams:
         """The compiled step's parameters (reduced gravity ``g (1 - rho_f/rho_p)``, Eq. 1 with Eq. 4)."""
         return SimParams(dt=self.dt, lx=self.length, g=self.gravity * (1.0 - self.fluid_density / self.grain_density),
                          skin=self.skin, dz=self.dz, ztop=self.height, nz=self.nz, phimax=self.phi_max,
                          flowevery=self.flow_every, ustar=self.shear_velocity, nu=self.viscosity,
                          sample=self.sample_every, maxoverlap=self.max_overlap, maxspeed=self.max_speed,
-                         dmin=d_min, horizon=self.skin_steps * self.dt, overlapstop=self.overlap_stop)
+                         dmin=d_min, horizon=self.skin_steps * self.dt, overlapstop=self.overlap_stop,
+                         newton=getattr(flow, "stress_form", "mixing-length") == "mixing-length",
+                         topfree=getattr(flow, "top_boundary", "stress") == "velocity")
 
 
 #: the authors' bed-surface threshold of the published start (their code; the paper says 0.3)
@@ -140,7 +142,7 @@ class Simulation:
         self.u_star = settings.shear_velocity
         G = grains.pack(settings.grain_density, coupler.layout)
         d_min = float(grains.d.min()) if grains.count else 0.0
-        self.params = settings.params(d_min)
+        self.params = settings.params(d_min, coupler.flow)
         self.sp = self.params.pack()
         self.cp, self.dp, self.fp, self.mp = coupler.law_parameters(settings.fluid_density, settings.viscosity,
                                                                      self.u_star, self.dz)
@@ -293,11 +295,18 @@ class Simulation:
                 dt_s = init.time_step
                 check = max(1, int(round(0.05 / dt_s)))  # the residual is tested every 0.05 s or every step
                 elapsed = 0.0
+                exact = self.params.newton  # the residual of steady_residual is the flow model's own
                 while True:
+                    before = self.state.u.copy()
                     self.module.spinup_flow(*self.args(), dt_s, check, True)
                     elapsed += check * dt_s
                     G[[VX, VZ, OM]] = 0.0
-                    residual, _ = self.steady_residual()
+                    if exact:
+                        residual, _ = self.steady_residual()
+                    else:  # rho_f du/dt of the last chunk: the residual of the march's own equations
+                        change = np.max(np.abs(self.state.u - before)) / (check * dt_s)
+                        residual = self.settings.fluid_density * change * self.dz / max(
+                            self.settings.fluid_density * self.u_star**2, 1e-300)
                     if residual < init.tolerance:
                         break
                     if elapsed > init.max_time:
@@ -309,7 +318,7 @@ class Simulation:
             G[[VX, VZ, OM]] = saved
             self.state.beta[:] = 0.0  # the implicit drag is a spin-up device only: the coupled run is explicit
         self.u_initial = self.state.u.copy()
-        if self.coupler.flow_kind == 2:
+        if self.coupler.flow_kind == 2 and self.params.newton:
             self.initial_residual, self.initial_bed_drag = self.steady_residual()
         self.timings["initial_flow"] = _time.perf_counter() - t0
         self._initial_forces()

@@ -27,8 +27,8 @@ from saltation.kernels.layout import (BELOW_FLOOR, D, FDA, FDX, FX, FZ, INV_I, I
                                       ST_PAIRS, ST_REBUILDS, ST_STATUS, ST_STEPS, TOO_FAST, TQ, VOL, VX, VZ, X,
                                       XREF, Z, ZREF)
 from saltation.kernels.params import (NSP, SP_DMIN, SP_DT, SP_DZ, SP_FLOWEVERY, SP_G, SP_HORIZON,  # noqa: F401
-                                      SP_LX, SP_MAXOVERLAP, SP_MAXSPEED, SP_NU, SP_NZ, SP_OVERLAPSTOP,
-                                      SP_PHIMAX, SP_SAMPLE, SP_SKIN, SP_USTAR, SP_ZTOP)
+                                      SP_LX, SP_MAXOVERLAP, SP_MAXSPEED, SP_NEWTON, SP_NU, SP_NZ, SP_OVERLAPSTOP,
+                                      SP_PHIMAX, SP_SAMPLE, SP_SKIN, SP_TOPFREE, SP_USTAR, SP_ZTOP)
 from saltation.kernels.slabs import deposit, slab_range, slab_volume
 from saltation.laws.contact import linear_spring_dashpot_kernel as contact_kernel
 from saltation.laws.drag import duran2012_kernel as drag_kernel
@@ -637,17 +637,20 @@ def spinup(G, n, nm, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, dt, nsteps, 
             # length sqrt(2) l), and the explicit remainder -rho l^2 |g| g goes into the body force, so that
             # the stress is rho (nu + l^2 |g|) g again at the fixed point (the lagged viscosity alone
             # oscillates: its secant is half the tangent).
-            rho = fp[0]
-            prev = 0.0
-            for j in range(nz):
-                g = (u[j + 1] - u[j]) / dz
-                extra = rho * l[j] * l[j] * abs(g) * g  # at z_{j+1/2}
-                if j > 0:
-                    Fd[j] += (extra - prev) / dz
-                prev = extra
-                ltan[j] = math.sqrt(2.0) * l[j]
-            Fd[nz] -= prev / dz
-            flow_kernel(fp, u, ltan, Fd, beta, dt, work)
+            if sp[SP_NEWTON] != 0.0:
+                rho = fp[0]
+                prev = 0.0
+                for j in range(nz):
+                    g = (u[j + 1] - u[j]) / dz
+                    extra = rho * l[j] * l[j] * abs(g) * g  # at z_{j+1/2}
+                    if j > 0:
+                        Fd[j] += (extra - prev) / dz
+                    prev = extra
+                    ltan[j] = math.sqrt(2.0) * l[j]
+                Fd[nz] -= prev / dz
+                flow_kernel(fp, u, ltan, Fd, beta, dt, work)
+            else:
+                flow_kernel(fp, u, l, Fd, beta, dt, work)
             mixing_kernel(mp, u, l, sp[SP_DZ], sp[SP_NU], sp[SP_USTAR], False)
         else:
             body_and_fluid_forces(G, n, nm, 0.0, u, sp[SP_DZ], nz, sp[SP_ZTOP], dp)
@@ -663,7 +666,8 @@ def flow_residual(G, n, nm, u, l, Fx, Phi, Fd, sp, fp, mp, dp):
     ``tau_{nz+1/2} = rho_f u_*^2`` and the mixing length of the time-dependent march (``l`` is updated).
 
     Returns ``(max_j |R_j|, sum_j Fd_j dz)``: the largest residual and the drag of the grains on the
-    fluid per unit area [Pa] (``rho_f u_*^2`` in a steady state whose wall stress is negligible).
+    fluid per unit area [Pa] (``rho_f u_*^2`` in a steady state whose wall stress is negligible). With
+    ``SP_TOPFREE`` (a flow that holds u at the top) the top node's equation is left out.
     """
     nz = int(sp[SP_NZ])
     dz = sp[SP_DZ]
@@ -683,7 +687,7 @@ def flow_residual(G, n, nm, u, l, Fx, Phi, Fd, sp, fp, mp, dp):
         else:
             tau_p = rho * ustar * ustar
         r = abs((tau_p - tau_m) / dz - Fd[j])
-        if r > worst:
+        if r > worst and (j < nz or sp[SP_TOPFREE] == 0.0):
             worst = r
         total += Fd[j] * dz
         tau_m = tau_p

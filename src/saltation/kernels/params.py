@@ -47,6 +47,9 @@ class SimParams:
     dmin: float = _field(0.0, "m", "smallest diameter present")
     horizon: float = _field(0.0, "s", "a moving grain's skin covers its travel over this time")
     overlapstop: bool = _field(True, "1", "a deep overlap stops the run (else it is counted)")
+    newton: bool = _field(True, "1", "the steady spin-up linearises the eddy stress (the flow's stress_form is "
+                                     "mixing-length)")
+    topfree: bool = _field(False, "1", "the flow holds u at the top node (its equation is not in the residual)")
 
     def pack(self) -> np.ndarray:
         """The ``sp`` array of the compiled step (booleans as 0/1)."""
@@ -80,3 +83,5 @@ SP_MAXSPEED: int
 SP_DMIN: int
 SP_HORIZON: int
 SP_OVERLAPSTOP: int
+SP_NEWTON: int
+SP_TOPFREE: int

@@ -44,6 +44,14 @@ class FlowModel(Law, abc.ABC):
 
     kind = "dynamic"
     kernel = None
+    #: the discrete stress of the kernel: "mixing-length" when it is rho_f (nu + l^2 |du/dz|) du/dz on the
+    #: half nodes with the given l (App. A), which the steady start's residual and its Newton step for the
+    #: eddy stress assume; any other value makes the steady start a plain pseudo-time march that stops when
+    #: the wind no longer changes
+    stress_form = "mixing-length"
+    #: the top boundary: "stress" (rho_f u_*^2 through the top face, the paper's) or "velocity" (u(Lz)
+    #: held; the top node is then no unknown and its equation is left out of the residual)
+    top_boundary = "stress"
 
     def kernel_parameters(self, rho_f: float, nu: float, u_star: float, dz: float) -> np.ndarray:
         return np.concatenate(([rho_f, nu, u_star, dz], self.parameters()))

@@ -87,6 +87,8 @@ class FixedTopFlow(FlowModel):
     name = "fixed-top"
     kind = "dynamic"
     kernel = fixed_top_kernel
+    stress_form = "mixing-length"  # (F1): the paper's stress with the given mixing length
+    top_boundary = "velocity"  # (F2): u_n held, its equation not in the steady residual
 
     top_speed: float = param("0 m/s", "[length]/[time]", "wind speed U_top held at z = Lz; 0: the top speed of the "
                              "initial wind (the particle-free steady profile for the scene's u_*)", minimum=0.0)
