@@ -3,6 +3,8 @@ made by other code (in the user cache or shipped with the package) is never used
 
 import inspect
 
+import numpy as np
+
 import pytest
 
 from saltation import load_scene
@@ -57,3 +59,37 @@ def test_the_shipped_bed_is_the_one_this_code_makes():
     fresh clone would settle it again): regenerate it with `saltation bed` when the settling code changes."""
     pkg, _ = bedmod.cache_paths(bedmod.sample_key(load_scene()))
     assert pkg.exists(), f"no shipped bed {pkg.name}: run saltation bed and ship it (docs/reproduction.md)"
+
+
+SETTLE = ["grains.count=60", "bed.fixed_count=10", "domain.length=2.5 mm", "bed.placement_height=6 mm",
+          "bed.min_settle_time=0.05 s", "bed.cache=false", "run.progress=false"]
+
+
+def _bed(*overrides):
+    return bedmod.prepare_bed(load_scene(overrides=SETTLE + list(overrides)), progress=False)[0]
+
+
+def test_the_settling_medium_and_the_kept_velocities_define_the_sample():
+    base = load_scene(overrides=SETTLE)
+    keys = {bedmod.sample_key(load_scene(overrides=SETTLE + extra)) for extra in
+            ([], ["bed.medium=vacuum"], ["bed.keep_velocities=true"])}
+    assert len(keys) == 3 and bedmod.sample_key(base) in keys
+
+
+def test_a_bed_settled_in_vacuum_is_one_settled_without_drag():
+    vacuum = _bed("bed.medium=vacuum")
+    nodrag = _bed("drag.law=none")  # the scene's drag law switched off instead: the same settling physics
+    air = _bed()
+    np.testing.assert_array_equal(vacuum.x, nodrag.x)
+    np.testing.assert_array_equal(vacuum.z, nodrag.z)
+    assert not np.array_equal(vacuum.z, air.z)  # the drag of still air changes how the grains settle
+
+
+def test_kept_velocities_are_the_settled_ones_below_the_rest_speed():
+    kept = _bed("bed.keep_velocities=true")
+    rest = _bed()
+    np.testing.assert_array_equal(kept.x, rest.x)  # the same settling, only the start velocities differ
+    assert np.all(rest.vx == 0) and np.all(rest.vz == 0) and np.all(rest.omega == 0)
+    speed = np.hypot(kept.vx, kept.vz)[~kept.fixed]
+    assert 0 < speed.max() < 1e-3  # at rest by bed.rest_speed = 1 mm/s, but not exactly still
+    assert np.all(kept.vx[kept.fixed] == 0)

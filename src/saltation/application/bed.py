@@ -7,10 +7,11 @@
    ``bed.placement_height`` (largest first; a sample that cannot be placed is
    refused).
 3. Settling in still air (``flow.model = "none"``, the scene's contact and
-   drag laws, velocity Verlet with a time step of 0.05 t_c of the smallest grain, one thread) until **no
+   drag laws; with ``bed.medium = "vacuum"`` no drag), velocity Verlet with a time step of 0.05 t_c of the smallest grain, one thread) until **no
    mobile grain moves faster than ``bed.rest_speed``** (default 1 mm/s),
    tested every 10 ms after ``bed.min_settle_time``; after
-   ``bed.max_settle_time`` without rest the preparation fails.
+   ``bed.max_settle_time`` without rest the preparation fails. The bed starts
+   at rest (velocities zeroed) unless ``bed.keep_velocities``.
 
 The settled bed depends only on the *sample* (its key: sizes, seed, counts,
 densities, domain length, gravity, fluid, contact and drag laws, the
@@ -51,7 +52,7 @@ from .compose import coupler_for, settings_for
 #: Scene keys that define a bed sample (its cache key).
 SAMPLE_KEYS = ("domain.length", "domain.gravity", "fluid.density", "fluid.viscosity", "grains.count",
                "grains.density", "grains.seed", "bed.fixed_count", "bed.fixed_diameter", "bed.placement_height",
-               "bed.rest_speed", "bed.min_settle_time", "bed.max_settle_time")
+               "bed.rest_speed", "bed.min_settle_time", "bed.max_settle_time", "bed.medium", "bed.keep_velocities")
 SAMPLE_SECTIONS = ("grains.size", "contact", "drag")
 
 
@@ -211,9 +212,12 @@ def unsettled_sample(scene) -> Grains:
 
 
 def settle(scene, grains: Grains, progress: bool = True) -> tuple[Grains, float]:
-    """Step 3: settle in still air until at rest; returns the bed and the settling time [s]."""
+    """Step 3: settle in still air (``bed.medium``: or in vacuum, no drag) until at rest; returns the bed and the
+    settling time [s]. The velocities are zeroed unless ``bed.keep_velocities``."""
     tree = scene.to_dict()
     tree["flow"] = {"model": "none", "shields": 0.0}
+    if scene.tree["bed"]["medium"] == "vacuum":
+        tree["drag"] = {"law": "none"}
     tree["run"]["time_step"] = 0.05
     tree["run"]["integrator"] = "velocity-verlet"  # settling numerics are part of the sample, not of the run
     tree["run"]["threads"] = 1
@@ -242,9 +246,10 @@ def settle(scene, grains: Grains, progress: bool = True) -> tuple[Grains, float]
     if progress:
         sys.stderr.write("\n")
     g = sim.grains()
-    g.vx[:] = 0.0
-    g.vz[:] = 0.0
-    g.omega[:] = 0.0
+    if not scene.tree["bed"]["keep_velocities"]:
+        g.vx[:] = 0.0
+        g.vz[:] = 0.0
+        g.omega[:] = 0.0
     return g, sim.time
 
 

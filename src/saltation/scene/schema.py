@@ -49,6 +49,10 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "min_settle_time": Q("0.3 s", "[time]", "settle at least this long before testing for rest", 0.0),
         "max_settle_time": Q("5 s", "[time]", "give up settling (error) after this long", 0.0, True),
         "cache": Spec("bool", True, "reuse a settled bed of the same sample (package data or user cache)"),
+        "medium": Spec("choice", "still-air", "what the bed settles in: still-air (the scene's drag law, no wind) or "
+                       "vacuum (no drag, as the authors' code settles)", choices=("still-air", "vacuum")),
+        "keep_velocities": Spec("bool", False, "keep the settled grains' residual velocities (below bed.rest_speed) "
+                                "as the run's start, as the authors' code does; false: the bed starts at rest"),
     },
     "contact": {
         "law": Spec("str", "linear-spring-dashpot", "contact law (registered name or module:Class)"),
