@@ -77,13 +77,30 @@ def test_binary_head_on_collision_matches_closed_forms():
     assert np.all(np.abs(sim.G[loops.OM, :2]) < 1e-9)
 
 
-pair = st.tuples(st.floats(50e-6, 700e-6), st.floats(50e-6, 700e-6), st.floats(-math.pi, math.pi),
-                 st.floats(0.05, 5.0), st.floats(-2000.0, 2000.0), st.floats(-2000.0, 2000.0),
-                 st.floats(-1.0, 1.0))
+@st.composite
+def collision(draw):
+    """(d1, d2, angle, speed, w1, w2, tang) of a pair that touches or misses for sure, never a grazing one.
+
+    With the relative position r = gap n and velocity w = -speed n - 2 tang t, the closest approach is
+    b = gap 2|tang| / sqrt(speed^2 + 4 tang^2). A touch takes b = beta gap with beta <= 0.89 (below
+    0.9 R, since R/gap > 0.98 for these sizes); a miss takes speed <= 0.1 m/s and |tang| >= 1 m/s, so
+    that beta >= 0.99875 > R/gap (at most 0.99857): the centres never come closer than R."""
+    d1, d2 = draw(st.floats(50e-6, 700e-6)), draw(st.floats(50e-6, 700e-6))
+    angle = draw(st.floats(-math.pi, math.pi))
+    w1, w2 = draw(st.floats(-2000.0, 2000.0)), draw(st.floats(-2000.0, 2000.0))
+    sign = draw(st.sampled_from([-1.0, 1.0]))
+    if draw(st.booleans()):  # touch
+        speed = draw(st.floats(0.05, 5.0))
+        beta = draw(st.floats(0.0, 0.89))
+        tang = sign * speed * beta / (2.0 * math.sqrt(1.0 - beta * beta))
+    else:  # miss
+        speed = draw(st.floats(0.05, 0.1))
+        tang = sign * draw(st.floats(1.0, 5.0))
+    return d1, d2, angle, speed, w1, w2, tang
 
 
 @settings(max_examples=25, deadline=None)
-@given(pair)
+@given(collision())
 def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
     """For any collision the soft spring can represent (peak overlap below a quarter of the smaller
     diameter; with Table 1's k a 5 m/s head-on impact of two 0.5 mm grains would overlap by more than
@@ -110,7 +127,7 @@ def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
     R = 0.5 * (d1 + d2)
     wx, wz = vx[1] - vx[0], vz[1] - vz[0]
     b = abs(gap * c * wz - gap * s * wx) / math.hypot(wx, wz)
-    assume(not 0.9 * R <= b <= R)
+    assert not 0.9 * R <= b <= R  # the strategy draws no grazing pair
     touches = b < R
     event("touch" if touches else "miss")
     g = grains([x1, x2 % 0.025], [z1, z2], [d1, d2], vx=vx, vz=vz, omega=[w1, w2])
