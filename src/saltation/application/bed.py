@@ -47,7 +47,7 @@ from ..io.grainfile import read_grain_file
 from ..kernels.layout import VX, VZ
 from ..kernels.state import Grains
 from ..scene.loader import load_scene
-from .compose import coupler_for, settings_for
+from .compose import checked_time_step, coupler_for, settings_for
 
 #: Scene keys that define a bed sample (its cache key).
 SAMPLE_KEYS = ("domain.length", "domain.gravity", "fluid.density", "fluid.viscosity", "grains.count",
@@ -163,11 +163,6 @@ def place_random(d, Lx, z_low, z_high, rng, key="grains.count", max_tries=20000)
     return x, z
 
 
-def si_fixed(scene) -> float:
-    """The fixed grains' diameter [m] (the smallest diameter of a bed without mobile grains)."""
-    return scene.si["bed.fixed_diameter"]
-
-
 def smallest_diameter(scene) -> float:
     """The smallest diameter [m] a generated bed of the scene will hold, fixed grains included (what sets
     the time step); nan without grains."""
@@ -176,6 +171,16 @@ def smallest_diameter(scene) -> float:
     if scene.si["bed.fixed_count"]:
         sizes.append(scene.si["bed.fixed_diameter"])
     return float(min(sizes)) if sizes else math.nan
+
+
+def refuse_unstable_time_step(scene, contact=None):
+    """Refuse an unstable ``run.time_step`` for the bed a scene would generate, before settling it
+    (a SceneError); nothing for a scene with a grain file or without grains."""
+    if scene.grain_file() is not None:
+        return
+    d_min = smallest_diameter(scene)
+    if math.isfinite(d_min):
+        checked_time_step(scene, contact or scene.laws["contact"], d_min)
 
 
 def _streams(scene):
@@ -224,7 +229,7 @@ def settle(scene, grains: Grains, progress: bool = True) -> tuple[Grains, float]
     tree["run"]["skin"] = "100 um"  # the list skin orders the force sums: fix it so that the key decides the bed
     tree["grains"]["file"] = ""
     settle_scene = load_scene(tree)
-    d_min = float(grains.d.min()) if grains.count else si_fixed(scene)
+    d_min = float(grains.d.min()) if grains.count else scene.si["bed.fixed_diameter"]
     sim = Simulation(coupler_for(settle_scene, threads=1), grains, settings_for(settle_scene, d_min), observers=[],
                      prepare_flow=False)
     si = scene.si

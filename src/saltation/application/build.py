@@ -26,7 +26,7 @@ from ..engine.simulation import Simulation
 from ..io.grainfile import check_grains
 from ..kernels.layout import D, X, Z
 from ..kernels.state import Grains
-from .bed import bed_for_scene, sample_key, settling_code, smallest_diameter
+from .bed import bed_for_scene, refuse_unstable_time_step, sample_key, settling_code
 from .compose import coupler_for, metadata_of, scene_observers, settings_for, threads_of
 
 
@@ -73,10 +73,7 @@ def build_simulation(scene, grains: Grains | None = None, coupler: Coupler | Non
         grains = Grains.from_G(resume["G"], int(resume["nm"]))
         prepare_flow = False
     if grains is None:
-        if scene.grain_file() is None:  # refuse an unstable time step before settling a bed
-            d_min = smallest_diameter(scene)
-            if np.isfinite(d_min):
-                settings_for(scene, d_min, coupler.contact)
+        refuse_unstable_time_step(scene, coupler.contact)  # before settling a bed
         grains = bed_for_scene(scene)
     grains = check_grains(grains.ordered(), scene.si["domain.length"], "grains")
     d_min = float(grains.d.min()) if grains.count else scene.si["bed.fixed_diameter"]

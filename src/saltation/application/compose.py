@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 
+import numba
+
 from ..core.errors import SceneError
 from ..core.version import __version__
 from ..engine.coupler import Coupler, time_step
@@ -22,8 +24,6 @@ from ..observe.observers import ProfileRecorder, ProgressReporter, SnapshotRecor
 
 def threads_of(scene) -> int:
     """``run.threads`` (0 = every core numba may use), at most numba's thread count."""
-    import numba
-
     t = int(scene.si["run.threads"])
     return numba.config.NUMBA_NUM_THREADS if t == 0 else min(t, numba.config.NUMBA_NUM_THREADS)
 

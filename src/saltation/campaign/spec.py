@@ -38,8 +38,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..application.bed import sample_key, smallest_diameter
-from ..application.compose import checked_time_step
+from ..application.bed import refuse_unstable_time_step, sample_key
 from ..core.atomic import write_atomic
 from ..core.errors import SceneError
 from ..core.units import parse
@@ -291,7 +290,7 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
             coords[dname] = _coordinate(scene, key, params[dname])
         if check:
             try:
-                _check_time_step(scene)
+                refuse_unstable_time_step(scene)
             except SceneError as exc:
                 raise SceneError(exc.path, exc.value, f"{exc.expected} ({what} of campaign {name})") from None
         sample = None if scene.grain_file() is not None else sample_key(scene)
@@ -342,15 +341,6 @@ def _coordinate(scene: Scene, key: str, value):
     if isinstance(value, (int, float)):
         return value
     return json.dumps(value)
-
-
-def _check_time_step(scene: Scene):
-    """Refuse an unstable time step now, not after the beds are settled (as ``build_simulation`` does)."""
-    if scene.grain_file() is not None:
-        return
-    d_min = smallest_diameter(scene)
-    if math.isfinite(d_min):
-        checked_time_step(scene, scene.laws["contact"], d_min)
 
 
 def read_index(folder) -> dict:

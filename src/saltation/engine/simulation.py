@@ -300,13 +300,12 @@ class Simulation:
                     before = self.state.u.copy()
                     self.module.spinup_flow(*self.args(), dt_s, check, True)
                     elapsed += check * dt_s
-                    G[[VX, VZ, OM]] = 0.0
                     if exact:
                         residual, _ = self.steady_residual()
-                    else:  # rho_f du/dt of the last chunk: the residual of the march's own equations
+                    else:  # rho_f du/dt of the last chunk, the residual of the march's own equations, in
+                        # rho_f u*^2/dz
                         change = np.max(np.abs(self.state.u - before)) / (check * dt_s)
-                        residual = self.settings.fluid_density * change * self.dz / max(
-                            self.settings.fluid_density * self.u_star**2, 1e-300)
+                        residual = change * self.dz / self.u_star**2
                     if residual < init.tolerance:
                         break
                     if elapsed > init.max_time:
@@ -474,10 +473,6 @@ class Simulation:
         })
         self._dataset = (key, ds)
         return ds
-
-    def flux_results(self) -> dict:
-        """The Eq. 14-15 outputs now (see :class:`saltation.observe.fluxes.FluxAverages`)."""
-        return {k: v for k, v in FluxAverages().variables(self).items()}
 
 
 def _state_property(name):

@@ -617,15 +617,16 @@ def spinup(G, n, nm, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, dt, nsteps, 
     for s in range(nsteps):
         if implicit_drag:
             _slab_drag(G, n, nm, u, Fx, Phi, Fd, sp, dp)
-            for i in range(n):  # each grain's drag coefficient, in row FDA (reset below)
+            for i in range(n):  # each grain's drag coefficient [kg/s], in row FDA (reset below)
                 zi = G[Z, i]
                 G[FDA, i] = 0.0
                 if zi <= ztop:
                     w = _wind_at(u, zi, dz, nz, ztop) - G[VX, i]
-                    if abs(w) < wmin:
-                        w = wmin
-                    fx, fz = drag_kernel(dp, w, 0.0, G[D, i])
-                    c = fx / w
+                    if abs(w) >= wmin:
+                        c = G[FDX, i] / w  # the drag _slab_drag evaluated at this slip
+                    else:
+                        fx, fz = drag_kernel(dp, wmin, 0.0, G[D, i])
+                        c = fx / wmin
                     G[FDA, i] = c if c > 0.0 else 0.0
             deposit(G[Z], G[D], G[FDA], G[VOL], n, sp[SP_LX], dz, nz, beta, Phi)
             phimax = sp[SP_PHIMAX]
