@@ -14,6 +14,10 @@ A campaign is a TOML file (docs/campaigns.md)::
     [set]                  # optional: overrides applied to every member
     "run.duration" = "5 s"
 
+    [variants]             # optional: named sets of overrides, a dimension `variant` (first: the reference)
+    defaults = {}
+    no_cap = { "contact.friction" = inf }
+
     [executor]             # optional: how `saltation campaign run` runs the members
     kind = "dask"          # "process" (default) or "dask"
     address = "tcp://10.0.0.1:8786"   # dask: a scheduler address, or "local"
@@ -60,7 +64,9 @@ KNOWN_DIMS = {
     "grains.seed": ("seed", "1", "random seed of the bed sample (grains.seed)"),
 }
 _SECTIONS = {"campaign": ("name", "description", "scene", "seeds"), "sweep": None, "set": None,
-             "executor": ("kind", "address", "workers")}
+             "variants": None, "executor": ("kind", "address", "workers")}
+#: The dimension of the [variants] section.
+VARIANT = "variant"
 EXECUTOR_KINDS = ("process", "dask")
 
 
@@ -220,7 +226,8 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
 
     sweep = _flatten(doc.get("sweep", {}))
     fixed = _flatten(doc.get("set", {}))
-    if not sweep:
+    variants = _variants(doc.get("variants"), sweep, fixed)
+    if not sweep and not variants:
         raise SceneError("sweep", {}, "expected at least one scene key with a list of values")
     for key, values in sweep.items():
         if not isinstance(values, list) or not values:
@@ -263,12 +270,18 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
     # the fixed part alone first, so that an error there is not blamed on a swept value
     load(list(fixed.items()) + list(MEMBER_FIXED), "[set]")
     axes = [(key, list(values)) for key, values in sweep.items()]
+    if variants:
+        for vname, table in variants.items():
+            load(list(fixed.items()) + list(table.items()) + list(MEMBER_FIXED), f"[variants.{vname}]")
+        axes.append((VARIANT, list(variants)))
     if seeds is not None and len(seeds) > 1:
         axes.append(("grains.seed", list(seeds)))
     fixed_all = dict(fixed)
     if seeds is not None and len(seeds) == 1:
         fixed_all["grains.seed"] = seeds[0]
     for key, values in axes:
+        if key == VARIANT:
+            continue
         for v in values:
             load(list(fixed_all.items()) + [(key, v)] + list(MEMBER_FIXED), f"[sweep] {key}")
 
@@ -278,7 +291,10 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
         overrides = list(fixed_all.items())
         params, coords = {}, {}
         for (key, values), i, dname in zip(axes, idx, names):
-            overrides.append((key, values[i]))
+            if key == VARIANT:
+                overrides += list(variants[values[i]].items())
+            else:
+                overrides.append((key, values[i]))
             params[dname] = values[i]
         overrides += list(MEMBER_FIXED)
         what = "member " + " ".join(f"{n}={params[n]}" for n in names)
@@ -287,7 +303,7 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
             overrides.append(("grains.file", str(scene.grain_file())))
             scene = load(overrides, what)
         for (key, values), dname in zip(axes, names):
-            coords[dname] = _coordinate(scene, key, params[dname])
+            coords[dname] = params[dname] if key == VARIANT else _coordinate(scene, key, params[dname])
         if check:
             try:
                 refuse_unstable_time_step(scene)
@@ -312,12 +328,40 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
     return Campaign(name, description, where, text, base_path, dims, fixed_all, seeds, executor, members)
 
 
+def _variants(node, sweep: dict, fixed: dict) -> dict[str, dict[str, Any]]:
+    """The ``[variants]`` section: variant name -> its overrides (dotted keys), in file order; {} without one."""
+    if node is None:
+        return {}
+    if not node:
+        raise SceneError("variants", node, "expected at least one named table of overrides, e.g. "
+                                           "no_cap = { \"contact.friction\" = inf }")
+    out = {}
+    for vname, table in node.items():
+        if not isinstance(table, dict):
+            raise SceneError(f"variants.{vname}", table, "expected a table of scene keys -> values "
+                                                         "({} for the reference)")
+        flat = _flatten(table)
+        for key, val in flat.items():
+            if key in sweep:
+                raise SceneError(f"variants.{vname}.{key}", val, "is also swept; give it in one of [sweep] "
+                                                                 "and [variants]")
+            if key in fixed:
+                raise SceneError(f"variants.{vname}.{key}", val, "is also in [set]; give it in one of [set] "
+                                                                 "and [variants]")
+            if key == "grains.seed":
+                raise SceneError(f"variants.{vname}.{key}", val, "give the seeds in campaign.seeds")
+        out[vname] = flat
+    return out
+
+
 def _dim_names(keys: list[str]) -> list[str]:
     names = [KNOWN_DIMS[k][0] if k in KNOWN_DIMS else k.rpartition(".")[2] for k in keys]
     return [n if names.count(n) == 1 else k.replace(".", "_") for n, k in zip(names, keys)]
 
 
 def _dim_meta(key: str, values) -> tuple[str, str]:
+    if key == VARIANT:
+        return "", "variant of the scene: a named set of overrides of the campaign's [variants] section"
     if key in KNOWN_DIMS:
         return KNOWN_DIMS[key][1], KNOWN_DIMS[key][2]
     units = "1"
