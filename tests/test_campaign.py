@@ -972,3 +972,79 @@ def test_interrupt_stops_the_running_members(tmp_path):
     for f in futures:
         assert isinstance(f.exception(timeout=30), BrokenProcessPool)  # the members did not finish
     assert not any(Path(t["finished"]).exists() for t in tasks)
+
+
+def test_variants_are_a_dimension_of_named_overrides(tmp_path):
+    """[variants]: each named table of overrides is a point of a dimension `variant` (after the sweep, before the
+    seeds); the first is the reference; its members are those of the same campaign without the section."""
+    text = MINI.read_text().replace('"flow.shields" = [0.03, 0.06]', '"flow.shields" = [0.06]')
+    plain = tmp_path / "plain.toml"
+    plain.write_text(text.replace('description = ', 'seeds = [1, 2]\ndescription = '))
+    path = tmp_path / "variants.toml"
+    path.write_text(plain.read_text() + '\n[variants]\ndefaults = {}\nno_cap = { "contact.friction" = inf }\n'
+                    'kappa = { flow.mixing_length.kappa_transient = 0.41 }\n')
+    study = load_campaign(path)
+    assert [d.name for d in study.dims] == ["sigma_phi", "shields", "variant", "seed"]
+    assert study.dims[2].values == ("defaults", "no_cap", "kappa") and study.dims[2].coords == study.dims[2].values
+    by = {(m.params["sigma_phi"], m.params["variant"], m.params["seed"]): m for m in study.members}
+    assert len(by) == 2 * 3 * 2
+    assert by[(0.2, "no_cap", 1)].scene.si["contact.friction"] == float("inf")
+    assert by[(0.2, "kappa", 2)].scene.tree["flow"]["mixing_length"]["kappa_transient"] == 0.41
+    assert by[(0.2, "defaults", 1)].scene.si["contact.friction"] == 0.5
+    # the reference variant is the plain campaign's member (same digest, same bed); kappa settles the same bed
+    ref = {(m.params["sigma_phi"], m.params["seed"]): m for m in load_campaign(plain).members}
+    assert all(by[(s, "defaults", k)].digest == ref[(s, k)].digest for (s, k) in ref)
+    assert by[(0.5, "kappa", 1)].sample == by[(0.5, "defaults", 1)].sample
+    assert by[(0.5, "no_cap", 1)].sample != by[(0.5, "defaults", 1)].sample  # the contact law settles the bed
+
+
+@pytest.mark.parametrize("section, key", [
+    ('[variants]\na = { "flow.shields" = 0.02 }', "variants.a.flow.shields"),
+    ('[variants]\na = { "run.duration" = "1 ms" }', "variants.a.run.duration"),
+    ('[variants]\na = { "contact.frictionz" = 1 }', "contact.frictionz"),
+    ('[variants]\na = 3', "variants.a"),
+    ('[variants]', "variants"),
+])
+def test_bad_variants_are_one_scene_error_naming_the_key(tmp_path, section, key):
+    path = tmp_path / "bad.toml"
+    path.write_text(MINI.read_text() + "\n" + section + "\n")
+    with pytest.raises(SceneError) as err:
+        load_campaign(path)
+    assert err.value.path == key
+
+
+def test_the_longest_members_are_given_to_the_executor_first(tmp_path):
+    """The campaign hands the members to the executor longest first (grains x steps), so that the last member to
+    start is a short one: the sigma_phi = 0.5 members (dt of their smallest grain) before the narrow ones."""
+    from saltation.campaign import runner
+
+    path = _campaign_file(tmp_path, '"grains.size.sigma_phi" = [0.0, 0.5, 0.2]\n"flow.shields" = [0.03]')
+    study = load_campaign(path)
+    costs = {m.digest: m.cost for m in study.members}
+    assert costs[study.members[1].digest] > costs[study.members[2].digest] > costs[study.members[0].digest]
+
+    class Recorder:
+        slots = 1
+        order = []
+
+        def describe(self):
+            return "recorder"
+
+        def submit(self, fn, arg, key=None):
+            self.order.append(arg.get("digest") or arg["sample"])
+            import concurrent.futures as cf
+            fut = cf.Future()
+            fut.set_result({"ok": False, "error": "not run", "wall_s": 0.0} if "digest" in arg else
+                           {"ok": True, "wall_s": 0.0, "where": "here"})
+            return fut
+
+        def as_completed(self, futures):
+            return list(futures)
+
+        def close(self, cancel=False):
+            pass
+
+    rec = Recorder()
+    runner.run_campaign(study, tmp_path / "out", executor=rec, summary=False, stream=open(os.devnull, "w"))
+    members = [k for k in rec.order if k in costs]
+    assert members == sorted(costs, key=costs.get, reverse=True)

@@ -8,6 +8,7 @@ from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 
 from saltation.kernels import loops
+from saltation.kernels.state import in_user_order
 from saltation.laws.contact import LinearSpringDashpot
 
 from conftest import grains, simulation
@@ -141,7 +142,7 @@ def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
     overlap, v_normal, normal = [], [], []
     for _ in range(steps):
         sim.advance(1)
-        G = sim.G
+        G = in_user_order(sim.G)  # the engine keeps the grains in cell order
         rx = (G[loops.X, 1] - G[loops.X, 0] + 0.0125) % 0.025 - 0.0125  # minimum image, periodic x
         rz = G[loops.Z, 1] - G[loops.Z, 0]
         dist = math.hypot(rx, rz)
@@ -154,7 +155,7 @@ def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
     scale = np.abs(m1 * np.array(vx[0:1] + vz[0:1])).max() + 1e-30
     assert np.all(np.abs(p1 - p0) <= 1e-12 * (scale + np.abs(p0).max()))
     assert energy(sim) <= e0 * (1 + 1e-12)
-    impulse = m2 * (sim.G[[loops.VX, loops.VZ], 1] - v2_0)  # on grain 1, from grain 0
+    impulse = m2 * (in_user_order(sim.G)[[loops.VX, loops.VZ], 1] - v2_0)  # on grain 1, from grain 0
     if touches:
         inside = np.flatnonzero(overlap > 0)
         assert inside.size > 0, "the grains should have touched"

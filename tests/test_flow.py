@@ -116,7 +116,7 @@ def test_wind_loses_the_momentum_the_grains_gain(seed):
     sim._initial_forces()  # drag for this wind
     G = sim.G
     fdx = G[loops.FDX, :n].copy()
-    gained = np.sum(fdx / (sim.sp[loops.SP_LX] * d))  # grain momentum per unit area per unit time
+    gained = np.sum(fdx / (sim.sp[loops.SP_LX] * G[loops.D, :n]))  # grain momentum per unit area and time
     # a flow step with no stresses (nu = 0, l = 0, u_* = 0): only the drag acts
     fp = sim.coupler.flow.kernel_parameters(RHO_F, 0.0, 0.0, sim.dz)
     u0 = sim.u.copy()

@@ -93,7 +93,7 @@ def test_pair_across_the_periodic_boundary_feels_the_same_force():
         g = grains([x0, (x0 + dx) % Lx], [0.05, 0.05 + dz], d, vx=[0.3, -0.1], vz=[0.0, 0.2], omega=[10.0, -5.0])
         sim = simulation(g)
         sim._initial_forces()
-        out.append(sim.G[[loops.FX, loops.FZ, loops.TQ], :2].copy())
+        out.append(sim.user_rows([loops.FX, loops.FZ, loops.TQ])[:, :2])  # the engine sorts them by cell
     assert np.any(out[0] != 0)
     assert np.allclose(out[0], out[1], rtol=1e-9, atol=0)
 

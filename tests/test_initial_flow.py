@@ -122,6 +122,16 @@ def test_the_steady_start_matches_an_independent_steady_solve(steady):
     guess = np.where(z > sim.z_bed, sim.u_star / KAPPA * np.log1p(np.maximum(z - sim.z_bed, 0.0) / 1e-4), 0.0)
     scale = RHO * sim.u_star**2 / sim.dz
     sol = root(lambda v: eq.residual(v) / scale, guess[1:], method="hybr", options={"xtol": 1e-12})
+    if not np.max(np.abs(eq.residual(sol.x))) / scale < 1e-8:
+        # Newton from the log law may stall on the bed's stiff drag: march the same equations in time
+        # first (rho du/dt = residual, scipy's BDF), well past the ~0.4 s diffusion time of the 2 cm
+        # grid, then Newton from there
+        from scipy.integrate import solve_ivp
+
+        march = solve_ivp(lambda t, v: eq.residual(v) / RHO, (0.0, 20.0), guess[1:], method="BDF",
+                          rtol=1e-8, atol=1e-10)
+        assert march.success, march.message
+        sol = root(lambda v: eq.residual(v) / scale, march.y[:, -1], method="hybr", options={"xtol": 1e-12})
     assert np.max(np.abs(eq.residual(sol.x))) / scale < 1e-8, sol.message
     above = z[1:] > sim.z_bed
     assert above.sum() > 80

@@ -6,6 +6,7 @@ the compiled and the plain-Python build must agree.
 """
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba.typed import List
@@ -126,3 +127,36 @@ def test_a_grain_with_a_wider_skin_may_travel_farther():
     G[loops.X, 2] -= 0.2 * skin
     G[loops.Z, 0] += 0.15 * skin  # excess -0.35 skin: 0.4 - 0.35 > 0
     assert loops.needs_rebuild(G, nm, 1e-2, 0.5 * skin, 1e9, stats)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_parallel_list_check_decides_as_the_serial_one(seed):
+    """The parallel step's list check (fixed chunks of grains, merged in order) gives the serial check's verdict and
+    reports the same first unhealthy grain, on 10,000 grains whose two largest excesses straddle the rebuild
+    criterion and may sit in any chunk."""
+    from saltation import load_scene
+    from saltation.application.compose import coupler_for
+
+    par = coupler_for(load_scene(overrides=["run.threads=2"]), threads=2).build()
+    assert par.PARALLEL and par.CHECK_CHUNK < 10_000
+    rng = np.random.default_rng(seed)
+    n = nm = 10_000
+    skin = 1e-4
+    for trial in range(20):
+        G = np.zeros((loops.NROWS, n))
+        G[loops.X] = G[loops.XREF] = rng.uniform(0, 0.4, n)
+        G[loops.Z] = G[loops.ZREF] = rng.uniform(0, 0.01, n)
+        G[loops.SKN] = 0.5 * skin
+        G[loops.X] += rng.uniform(-0.3, 0.3, n) * skin
+        a, b = rng.choice(n, 2, replace=False)
+        G[loops.X, a] += rng.uniform(0.3, 0.7) * skin
+        G[loops.Z, b] += rng.uniform(0.3, 0.7) * skin
+        if trial % 5 == 4:  # an unhealthy grain (or two): the first is reported
+            bad = np.sort(rng.choice(n, 2, replace=False))
+            G[loops.VX, bad[0]] = 1e3
+            G[loops.VZ, bad[1]] = np.nan
+        s1 = np.zeros(loops.NSTATS, np.int64)
+        s2 = np.zeros(loops.NSTATS, np.int64)
+        serial = loops.needs_rebuild(G, nm, 0.4, 0.5 * skin, 50.0, s1)
+        assert par.needs_rebuild(G, nm, 0.4, 0.5 * skin, 50.0, s2) == serial
+        np.testing.assert_array_equal(s1, s2)

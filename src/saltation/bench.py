@@ -90,7 +90,9 @@ def timed_steps(sim, steps: int, repeats: int, force_rebuild: bool = False) -> l
 
 
 def measure(scene, steps: int, repeats: int, threads: int, grains=None) -> dict:
-    scene = load_scene(scene.tree, [("run.threads", threads)])
+    # the step of that many threads whatever the scene's size (the engine itself uses one thread below
+    # run.parallel_min_grains)
+    scene = load_scene(scene.tree, [("run.threads", threads), ("run.parallel_min_grains", 0)])
     sim = build_simulation(scene, grains=grains, observers=[], progress=False)
     times = timed_steps(sim, steps, repeats, force_rebuild=True)
     med = statistics.median(times)

@@ -47,8 +47,9 @@ def check_start_overlaps(sim: Simulation, limit: float):
     frac = (0.5 * (G[D, i] + G[D, j]) - dist) / np.minimum(G[D, i], G[D, j])
     k = int(np.argmax(frac))
     if frac[k] > limit:
+        ids = sim.user_index()
         raise SceneError("grains.overlap_limit", limit,
-                         f"grains {i[k]} and {j[k]} start overlapping by {frac[k]:.1%} of the smaller diameter "
+                         f"grains {ids[i[k]]} and {ids[j[k]]} start overlapping by {frac[k]:.1%} of the smaller diameter "
                          f"(at x = {G[X, i[k]]:.4g} m, z = {G[Z, i[k]]:.4g} m); separate them or "
                          "let them relax by raising grains.overlap_limit")
 
@@ -64,24 +65,25 @@ def build_simulation(scene, grains: Grains | None = None, coupler: Coupler | Non
     checkpoint's state (:func:`saltation.io.checkpoint.newest`);
     ``prepare_flow=False`` skips the initial flow of Sec. 2.3.
     """
-    threads = threads_of(scene)
-    coupler = coupler or coupler_for(scene, threads)
-    if coupler.parallel:
-        numba.set_num_threads(threads)
     given = grains is not None
     if resume is not None:
         grains = Grains.from_G(resume["G"], int(resume["nm"]))
         prepare_flow = False
     if grains is None:
-        refuse_unstable_time_step(scene, coupler.contact)  # before settling a bed
+        refuse_unstable_time_step(scene, coupler.contact if coupler is not None else None)  # before settling
         grains = bed_for_scene(scene)
     grains = check_grains(grains.ordered(), scene.si["domain.length"], "grains")
+    threads = threads_of(scene, grains.count)
+    coupler = coupler or coupler_for(scene, threads)
+    if coupler.parallel:
+        numba.set_num_threads(threads)
     d_min = float(grains.d.min()) if grains.count else scene.si["bed.fixed_diameter"]
     settings = settings_for(scene, d_min, coupler.contact)
     if observers is None:
         observers = scene_observers(scene, progress)
     limit = scene.si["grains.overlap_limit"]
     metadata = metadata_of(scene)
+    metadata["threads"] = threads if coupler.parallel else 1
     if scene.grain_file() is None and not given:  # a generated bed: the sample and the code that settled it
         metadata.update(bed_sample_key=sample_key(scene), bed_settling_code=settling_code())
     return Simulation(coupler, grains, settings, observers, metadata=metadata, prepare_flow=prepare_flow,

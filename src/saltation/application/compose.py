@@ -22,10 +22,14 @@ from ..engine.simulation import InitialFlow, RunSettings
 from ..observe.observers import ProfileRecorder, ProgressReporter, SnapshotRecorder
 
 
-def threads_of(scene) -> int:
-    """``run.threads`` (0 = every core numba may use), at most numba's thread count."""
+def threads_of(scene, grains: int | None = None) -> int:
+    """``run.threads`` (0 = every core numba may use), at most numba's thread count; 1 for a scene of
+    ``grains`` fewer than ``run.parallel_min_grains`` (the parallel step does not pay there)."""
     t = int(scene.si["run.threads"])
-    return numba.config.NUMBA_NUM_THREADS if t == 0 else min(t, numba.config.NUMBA_NUM_THREADS)
+    t = numba.config.NUMBA_NUM_THREADS if t == 0 else min(t, numba.config.NUMBA_NUM_THREADS)
+    if grains is not None and grains < int(scene.si["run.parallel_min_grains"]):
+        return 1
+    return t
 
 
 def coupler_for(scene, threads: int | None = None) -> Coupler:
@@ -68,6 +72,7 @@ def settings_for(scene, d_min: float, contact=None) -> RunSettings:
         skin_steps=int(si["run.skin_steps"]), phi_max=si["flow.phi_max"], flow_every=int(si["flow.update_interval"]),
         sample_every=int(si["output.sample_interval"]), max_overlap=si["run.max_overlap"],
         max_speed=si["run.max_speed"], overlap_stop=scene.tree["run"]["overlap_action"] == "stop",
+        sort_grains=bool(scene.tree["run"]["sort_grains"]),
         windows=windows,
         initial=InitialFlow(init["mode"], si["flow.initial.bed_fraction"], int(si["flow.initial.spinup_steps"]),
                             si["flow.initial.time_step"], si["flow.initial.tolerance"], si["flow.initial.max_time"]),

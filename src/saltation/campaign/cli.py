@@ -7,6 +7,7 @@
     saltation campaign figures DIR [DIR ...] -o FIGDIR [--format png pdf]
     saltation campaign findings DIR [DIR ...]
     saltation campaign tables DIR [DIR ...]
+    saltation campaign sensitivity DIR [--reference VARIANT]
 
 CAMPAIGN is a campaign TOML file or the name of a shipped one (``paper``). Several DIRs
 (e.g. ``runs/paper runs/paper-onset``) are summaries of one study with other seeds, combined
@@ -110,6 +111,14 @@ def cmd_tables(args):
     return 0
 
 
+def cmd_sensitivity(args):
+    from .ensemble import open_summaries
+    from .sensitivity import sensitivity_table
+
+    print(sensitivity_table(open_summaries(args.dir), args.reference))
+    return 0
+
+
 def add_parser(sub):
     """Add ``campaign`` and its subcommands to the ``saltation`` parser's subparsers ``sub``."""
     p = sub.add_parser("campaign", help="run a parameter study (e.g. the paper's 126 runs), summarise it, plot it",
@@ -146,4 +155,10 @@ def add_parser(sub):
                                      "over the seeds, as Markdown tables")
     s.add_argument("dir", nargs="+", help=several)
     s.set_defaults(func=cmd_tables)
+    s = cs.add_parser("sensitivity", help="a campaign with [variants]: each variant against the reference (the "
+                                          "first), per cell, in units of the seed noise, as a Markdown table")
+    s.add_argument("dir", nargs="+", help=several)
+    s.add_argument("--reference", default=None, metavar="VARIANT", help="the variant compared with (default: the "
+                                                                       "first)")
+    s.set_defaults(func=cmd_sensitivity)
     return p

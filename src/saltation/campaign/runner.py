@@ -138,7 +138,9 @@ def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = N
 
 def _run(campaign, folder, todo, executor, log, report, progress):
 
-    # 1. each bed sample once, before the members that share it
+    # 1. each bed sample once, before the members that share it; the longest members first (the pool takes
+    # tasks in the order given), so that no long member starts last while the other cores idle
+    todo = sorted(todo, key=_cost, reverse=True)
     by_sample: dict[str, list] = {}
     for m in todo:
         by_sample.setdefault(m.sample, []).append(m)
@@ -197,6 +199,12 @@ def _run(campaign, folder, todo, executor, log, report, progress):
             report["failed"].append((m, res["error"]))
             progress.stream.write(f"campaign {campaign.name}: FAILED {m.label}: {res['error']}\n")
             progress.line(len(runs))
+
+
+def _cost(member) -> float:
+    """The member's estimated grain-steps (spec.member_cost); 0 when unknown."""
+    c = getattr(member, "cost", math.nan)
+    return c if math.isfinite(c) else 0.0
 
 
 def _bed_ready(path: Path) -> bool:

@@ -42,7 +42,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..application.bed import refuse_unstable_time_step, sample_key
+from ..application.bed import refuse_unstable_time_step, sample_key, smallest_diameter
+from ..application.compose import checked_time_step
 from ..core.atomic import write_atomic
 from ..core.errors import SceneError
 from ..core.units import parse
@@ -112,6 +113,7 @@ class Member:
     digest: str
     sample: str | None  # bed sample key (application.bed.sample_key); None for a scene with grains.file
     scene: Scene = field(compare=False, repr=False)
+    cost: float = field(default=math.nan, compare=False)  # estimated grain-steps (member_cost), for the schedule
 
     @property
     def file(self) -> str:
@@ -310,7 +312,8 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
             except SceneError as exc:
                 raise SceneError(exc.path, exc.value, f"{exc.expected} ({what} of campaign {name})") from None
         sample = None if scene.grain_file() is not None else sample_key(scene)
-        members.append(Member(tuple(idx), params, coords, tuple(overrides), member_digest(scene), sample, scene))
+        members.append(Member(tuple(idx), params, coords, tuple(overrides), member_digest(scene), sample, scene,
+                              member_cost(scene)))
     dims = []
     for a, ((key, values), dname) in enumerate(zip(axes, names)):
         seen = {}  # coordinate of each value: from the first member that has it
@@ -326,6 +329,22 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
         raise SceneError("sweep", {k: v for k, v in sweep.items()},
                          f"expected distinct member scenes; {' and '.join(same)} resolve to the same scene")
     return Campaign(name, description, where, text, base_path, dims, fixed_all, seeds, executor, members)
+
+
+def member_cost(scene: Scene) -> float:
+    """The estimated work of a member in grain-steps, ``grains x duration / dt`` (dt of the smallest grain the
+    sample will hold); NaN when it cannot be told before the bed exists (a grain file)."""
+    if scene.grain_file() is not None:
+        return math.nan
+    d_min = smallest_diameter(scene)
+    if not math.isfinite(d_min):
+        return math.nan
+    try:
+        dt = checked_time_step(scene, scene.laws["contact"], d_min)[0]
+    except SceneError:
+        return math.nan
+    grains = int(scene.si["grains.count"]) + int(scene.si["bed.fixed_count"])
+    return grains * scene.si["run.duration"] / dt
 
 
 def _variants(node, sweep: dict, fixed: dict) -> dict[str, dict[str, Any]]:

@@ -34,7 +34,7 @@ from ..kernels import layout
 from ..kernels.layout import D, FDA, FDX, OM, VOL, VX, VZ, X, Z
 from ..kernels.params import SimParams
 from ..kernels.slabs import deposit
-from ..kernels.state import ARRAYS, Grains, RunState
+from ..kernels.state import ARRAYS, Grains, RunState, user_index
 from ..laws.flow import steady_profile
 from ..laws.sizes import volume_median
 from ..observe.fluxes import FluxAverages
@@ -78,6 +78,7 @@ class RunSettings:
     max_overlap: float = math.inf
     max_speed: float = math.inf
     overlap_stop: bool = True
+    sort_grains: bool = True
     windows: tuple = (("transient", 0.0, math.inf),)
     initial: InitialFlow = InitialFlow()
     t_c: float = math.nan
@@ -91,7 +92,7 @@ class RunSettings:
                          sample=self.sample_every, maxoverlap=self.max_overlap, maxspeed=self.max_speed,
                          dmin=d_min, horizon=self.skin_steps * self.dt, overlapstop=self.overlap_stop,
                          newton=getattr(flow, "stress_form", "mixing-length") == "mixing-length",
-                         topfree=getattr(flow, "top_boundary", "stress") == "velocity")
+                         topfree=getattr(flow, "top_boundary", "stress") == "velocity", sort=self.sort_grains)
 
 
 #: the authors' bed-surface threshold of the published start (their code; the paper says 0.3)
@@ -210,7 +211,20 @@ class Simulation:
                 ob.set_state({n: st[f"obs{k}_{n}"] for n in names})
 
     def grains(self) -> Grains:
+        """The grains now, in the user's order."""
         return Grains.from_G(self.G, self.nm)
+
+    def user_index(self) -> np.ndarray:
+        """For every column of the engine's array ``G``, the grain's index in the user's order (the engine
+        renumbers the grains in cell order at each list build, ``run.sort_grains``)."""
+        return user_index(self.G)
+
+    def user_rows(self, rows) -> np.ndarray:
+        """The rows ``rows`` (indices of ``kernels.layout``) of ``G`` with the grains in the user's order."""
+        G = self.G
+        out = np.empty((len(rows), self.n))
+        out[:, user_index(G)] = G[list(rows)]
+        return out
 
     def volume_fraction(self) -> np.ndarray:
         """Eq. 11 on the flow grid now."""
@@ -330,7 +344,8 @@ class Simulation:
         i = int(st[layout.ST_GRAIN])
         step = self.step + int(st[layout.ST_STEPS])
         G = self.G
-        where = (f"grain {i} (d = {G[D, i] * 1e6:.1f} um) at step {step} (t = {step * self.dt:.6g} s), "
+        ids = user_index(G)
+        where = (f"grain {ids[i]} (d = {G[D, i] * 1e6:.1f} um) at step {step} (t = {step * self.dt:.6g} s), "
                  f"x = {G[X, i]:.4g} m, z = {G[Z, i]:.4g} m, v = ({G[VX, i]:.4g}, {G[VZ, i]:.4g}) m/s")
         hint = f"try a smaller run.time_step (now {self.dt:.3g} s = {self.dt / self.t_c:.3g} t_c)"
         if code == layout.NOT_FINITE:
@@ -338,7 +353,7 @@ class Simulation:
         elif code == layout.OVERLAP:
             j = int(st[layout.ST_OTHER])
             what = (f"overlap beyond run.max_overlap = {self.params.maxoverlap:g} of the contact distance "
-                    f"(d_i + d_j)/2 between {where} and grain {j} (d = {G[D, j] * 1e6:.1f} um)")
+                    f"(d_i + d_j)/2 between {where} and grain {ids[j]} (d = {G[D, j] * 1e6:.1f} um)")
             hint = ("the grains are about to pass through each other: the contact is too soft for this impact "
                     "(raise contact.stiffness) or the time step too long; " + hint)
         elif code == layout.BELOW_FLOOR:
@@ -411,7 +426,7 @@ class Simulation:
     def variables(self) -> dict[str, Variable]:
         """Every output variable: the engine's own, then each observer's declared ones."""
         G, nm, n = self.G, self.nm, self.n
-        core = {"grain_diameter": G[D].copy(), "grain_fixed": (np.arange(n) >= nm).astype(np.int8),
+        core = {"grain_diameter": self.user_rows([D])[0], "grain_fixed": (np.arange(n) >= nm).astype(np.int8),
                 "d50_bed": np.array(volume_median(G[D, :nm]) if nm else np.nan), "mixing_length": self.state.l.copy()}
         if self.u_initial is not None:
             core["initial_wind_speed"] = self.u_initial

@@ -2,7 +2,8 @@
 
 Grain state is one float64 array ``G[row, grain]``: mobile grains first
 (``0 .. nm-1``), fixed grains after them (``nm .. n-1``, inverse mass and
-inertia zero). All values SI. The rows of every scene are :data:`BASE_ROWS`;
+inertia zero), each part in the order of the flow's cells (renumbered at each
+neighbour-list build; row ``ID`` holds each column's index in the user's order). All values SI. The rows of every scene are :data:`BASE_ROWS`;
 a law that declares per-grain state (``Law.grain_state``, a tuple of
 :class:`~saltation.laws.base.GrainField`) adds one row per field after them,
 and only in the scenes that use that law (:class:`GrainLayout`).
@@ -14,11 +15,11 @@ Example
 -------
 >>> from saltation.kernels.layout import GrainLayout, NROWS, X, VX
 >>> (X, VX, NROWS)
-(0, 2, 18)
+(0, 2, 19)
 >>> from saltation.laws.base import GrainField
 >>> lay = GrainLayout((("drag", GrainField("ut", "m/s", "turbulent velocity")),))
 >>> lay.nrows, lay.extra_rows()
-(19, {'DRAG_UT': 18})
+(20, {'DRAG_UT': 19})
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ BASE_ROWS = (
     ("VOL", "m^3", "volume pi d^3/6"),
     ("FDA", "N", "drag FDX summed over the DEM steps since the last flow update"),
     ("SKN", "m", "the grain's own Verlet skin, set at each list build"),
+    ("ID", "1", "the grain's index in the user's order (mobile grains first); the engine keeps the grains "
+                "in cell order (run.sort_grains), so G's columns are a permutation of the user's grains"),
 )
 NROWS = len(BASE_ROWS)
 globals().update({name: k for k, (name, _, _) in enumerate(BASE_ROWS)})
@@ -66,6 +69,7 @@ ZREF: int
 VOL: int
 FDA: int
 SKN: int
+ID: int
 
 #: slots of the int64 ``stats`` array the compiled step reports through.
 #: ST_DEEP: contact evaluations with an overlap beyond max_overlap (counted, and a stop with SP_OVERLAPSTOP);

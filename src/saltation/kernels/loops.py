@@ -22,13 +22,15 @@ import numba
 import numpy as np
 from numba import prange
 
-from saltation.kernels.layout import (BELOW_FLOOR, D, FDA, FDX, FX, FZ, INV_I, INV_M, M, NOT_FINITE, NROWS,  # noqa: F401
+from saltation.kernels.layout import (BELOW_FLOOR, D, FDA, FDX, FX, FZ, ID, INV_I, INV_M, M, NOT_FINITE,  # noqa: F401
+                                      NROWS,
                                       NSTATS, OK, OM, OVERLAP, SKN, ST_DEEP, ST_DEEPMAX, ST_GRAIN, ST_OTHER,
                                       ST_PAIRS, ST_REBUILDS, ST_STATUS, ST_STEPS, TOO_FAST, TQ, VOL, VX, VZ, X,
                                       XREF, Z, ZREF)
 from saltation.kernels.params import (NSP, SP_DMIN, SP_DT, SP_DZ, SP_FLOWEVERY, SP_G, SP_HORIZON,  # noqa: F401
                                       SP_LX, SP_MAXOVERLAP, SP_MAXSPEED, SP_NEWTON, SP_NU, SP_NZ, SP_OVERLAPSTOP,
-                                      SP_PHIMAX, SP_SAMPLE, SP_SKIN, SP_TOPFREE, SP_USTAR, SP_ZTOP)
+                                      SP_PHIMAX, SP_SAMPLE, SP_SKIN, SP_SORT, SP_TOPFREE, SP_USTAR,
+                                      SP_ZTOP)
 from saltation.kernels.slabs import deposit, slab_range, slab_volume
 from saltation.laws.contact import linear_spring_dashpot_kernel as contact_kernel
 from saltation.laws.drag import duran2012_kernel as drag_kernel
@@ -38,12 +40,12 @@ from saltation.laws.mixing import duran2012_mixing_kernel as mixing_kernel
 # The feature flags: compile-time constants of the generated module, each set exactly once by the code
 # generator between the two markers (one "NAME = value" line per flag).
 #
-# PARALLEL compiles the two heavy per-grain loops (contacts, fluid forces) with prange, the contact
-# loop as a per-grain gather over a full neighbour list (each pair computed from both sides, no write
-# conflicts, results independent of the thread count); serial runs use the half list. The light loops
-# (kicks, drifts, floor, flux sampling) stay serial: a parallel region costs more to start than they
-# take. For the 1600-grain paper scene on two cores this parallel step is no faster than the serial
-# one (docs/performance.md); it is there for larger scenes. CACHE is numba's on-disk cache (off for a
+# PARALLEL compiles every per-grain loop of the step with prange (contacts, fluid forces, kicks,
+# drifts, floor, the list check in fixed chunks, flux sampling), the contact loop as a per-grain
+# gather over a full neighbour list (each pair computed from both sides, no write conflicts, results
+# independent of the thread count); serial runs use the half list. The list build, the grain sort
+# and the flow update stay serial. For the 1600-grain paper scene on two cores the parallel step is
+# slower than the serial one (docs/performance.md); the engine uses it from run.parallel_min_grains. CACHE is numba's on-disk cache (off for a
 # composition with a kernel that cannot be imported by name).
 # <flags>
 PARALLEL = False
@@ -67,7 +69,38 @@ def _minimum_image(dx, Lx):
     return dx
 
 
-@numba.njit(cache=CACHE, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _check_range(G, lo, hi, Lx, half_skin, vmax2):
+    """The two largest excesses ``|dr_i| - s_i`` over grains ``lo .. hi-1`` and the first unhealthy grain there
+    (index and status code; -1 and OK when all are healthy). See :func:`needs_rebuild`."""
+    m1 = -half_skin  # largest and second largest excess |dr_i| - s_i
+    m2 = -half_skin
+    for i in range(lo, hi):
+        dx = _minimum_image(G[X, i] - G[XREF, i], Lx)
+        dz = G[Z, i] - G[ZREF, i]
+        r2 = dx * dx + dz * dz
+        v2 = G[VX, i] * G[VX, i] + G[VZ, i] * G[VZ, i]
+        if not (v2 <= vmax2 and r2 == r2 and G[OM, i] == G[OM, i]):
+            finite = math.isfinite(v2) and math.isfinite(r2) and math.isfinite(G[OM, i])
+            return m1, m2, i, TOO_FAST if finite else NOT_FINITE
+        if HAS_FLOOR and G[Z, i] < 0.0:
+            return m1, m2, i, BELOW_FLOOR
+        b = G[SKN, i] + m2  # excess > m2  <=>  |dr| > s_i + m2 (>= 0, since m2 >= -half_skin >= -s_i)
+        if r2 > b * b:
+            e = math.sqrt(r2) - G[SKN, i]
+            if e > m1:
+                m2 = m1
+                m1 = e
+            else:
+                m2 = e
+    return m1, m2, -1, OK
+
+
+#: grains per chunk of the parallel list check (each chunk keeps its own two largest excesses)
+CHECK_CHUNK = 2048
+
+
+@numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def needs_rebuild(G, nm, Lx, half_skin, vmax, stats):
     """True when two grains may have closed the gap the list allowed them.
 
@@ -86,29 +119,38 @@ def needs_rebuild(G, nm, Lx, half_skin, vmax, stats):
     the caller stops.
     """
     vmax2 = vmax * vmax
-    m1 = -half_skin  # largest and second largest excess |dr_i| - s_i
+    if not PARALLEL or nm <= CHECK_CHUNK:
+        m1, m2, bad, code = _check_range(G, 0, nm, Lx, half_skin, vmax2)
+        if bad >= 0:
+            stats[ST_STATUS] = code
+            stats[ST_GRAIN] = bad
+            return True
+        return m1 + m2 > 0.0
+    # the parallel step: chunks of fixed size (not one per thread), merged in chunk order, so the outcome and
+    # the grain reported are those of the serial check whatever the thread count
+    nch = (nm + CHECK_CHUNK - 1) // CHECK_CHUNK
+    tops = np.empty((nch, 2))
+    bads = np.empty((nch, 2), np.int64)
+    for c in prange(nch):
+        lo = c * CHECK_CHUNK
+        hi = min(nm, lo + CHECK_CHUNK)
+        a, b, bad, code = _check_range(G, lo, hi, Lx, half_skin, vmax2)
+        tops[c, 0] = a
+        tops[c, 1] = b
+        bads[c, 0] = bad
+        bads[c, 1] = code
+    m1 = -half_skin
     m2 = -half_skin
-    for i in range(nm):
-        dx = _minimum_image(G[X, i] - G[XREF, i], Lx)
-        dz = G[Z, i] - G[ZREF, i]
-        r2 = dx * dx + dz * dz
-        v2 = G[VX, i] * G[VX, i] + G[VZ, i] * G[VZ, i]
-        if not (v2 <= vmax2 and r2 == r2 and G[OM, i] == G[OM, i]):
-            finite = math.isfinite(v2) and math.isfinite(r2) and math.isfinite(G[OM, i])
-            stats[ST_STATUS] = TOO_FAST if finite else NOT_FINITE
-            stats[ST_GRAIN] = i
+    for c in range(nch):
+        if bads[c, 0] >= 0:
+            stats[ST_STATUS] = bads[c, 1]
+            stats[ST_GRAIN] = bads[c, 0]
             return True
-        if HAS_FLOOR and G[Z, i] < 0.0:
-            stats[ST_STATUS] = BELOW_FLOOR
-            stats[ST_GRAIN] = i
-            return True
-        b = G[SKN, i] + m2  # excess > m2  <=>  |dr| > s_i + m2 (>= 0, since m2 >= -half_skin >= -s_i)
-        if r2 > b * b:
-            e = math.sqrt(r2) - G[SKN, i]
+        for e in (tops[c, 0], tops[c, 1]):
             if e > m1:
                 m2 = m1
                 m1 = e
-            else:
+            elif e > m2:
                 m2 = e
     return m1 + m2 > 0.0
 
@@ -329,8 +371,92 @@ def _build_into(G, n, nm, Lx, skin, start, nbr, horizon=0.0):
 
 
 @numba.njit(cache=CACHE, error_model="numpy")
-def build_neighbours(G, n, nm, Lx, skin, start, nbl, stats, horizon=0.0):
-    """Rebuild the Verlet list ``nbl[0]`` (a one-array typed list, grown here when full)."""
+def sort_by_cell(G, n, nm, Lx, skin):
+    """Renumber the grains in the order of the cells of the list build: the mobile grains among
+    themselves (``0 .. nm-1``), the fixed ones among themselves (``nm .. n-1``), each stably by cell
+    (rows of cells from the lowest, each row periodic in x). Every row of ``G`` moves with its grain;
+    row ID keeps each column's index in the user's order. Grains that touch then sit close in
+    memory, and the contact loop reads the arrays nearly in order. Returns True when the order changed
+    (the Verlet list must then be rebuilt before it is used)."""
+    x = G[X]
+    z = G[Z]
+    d = G[D]
+    dmax = 0.0
+    zmin = np.inf
+    zmax = -np.inf
+    for i in range(n):
+        if d[i] > dmax:
+            dmax = d[i]
+        if z[i] < zmin:
+            zmin = z[i]
+        if z[i] > zmax:
+            zmax = z[i]
+    cut = dmax + skin
+    ncx = int(Lx // cut)
+    if ncx < 1:
+        ncx = 1
+    cw = Lx / ncx
+    ncz = int((zmax - zmin) // cut) + 1
+    if ncz > 4096:
+        ncz = 4096
+    ncell = ncx * ncz
+    cell = np.empty(n, np.int64)
+    for i in range(n):
+        cx = int(x[i] / cw)
+        if cx >= ncx:
+            cx = ncx - 1
+        if cx < 0:
+            cx = 0
+        cz = int((z[i] - zmin) / cut)
+        if cz >= ncz:
+            cz = ncz - 1
+        cell[i] = cz * ncx + cx
+    order = np.empty(n, np.int64)
+    count = np.empty(ncell + 1, np.int64)
+    changed = False
+    for part in range(2):
+        lo = 0 if part == 0 else nm
+        hi = nm if part == 0 else n
+        if hi - lo < 2:
+            for i in range(lo, hi):
+                order[i] = i
+            continue
+        sorted_already = True
+        for i in range(lo + 1, hi):
+            if cell[i] < cell[i - 1]:
+                sorted_already = False
+                break
+        if sorted_already:
+            for i in range(lo, hi):
+                order[i] = i
+            continue
+        changed = True
+        count[:] = 0
+        for i in range(lo, hi):
+            count[cell[i] + 1] += 1
+        for c in range(ncell):
+            count[c + 1] += count[c]
+        for i in range(lo, hi):
+            c = cell[i]
+            order[lo + count[c]] = i
+            count[c] += 1
+    if not changed:
+        return False
+    tmp = np.empty(n)
+    for r in range(G.shape[0]):
+        for i in range(n):
+            tmp[i] = G[r, order[i]]
+        for i in range(n):
+            G[r, i] = tmp[i]
+    return True
+
+
+@numba.njit(cache=CACHE, error_model="numpy")
+def build_neighbours(G, n, nm, Lx, skin, start, nbl, stats, horizon=0.0, sort=False):
+    """Rebuild the Verlet list ``nbl[0]`` (a one-array typed list, grown here when full), the grains
+    renumbered in cell order first with ``sort`` (:func:`sort_by_cell`)."""
+    if sort:
+        sort_by_cell(G, n, nm, Lx, skin)
     while True:
         k = _build_into(G, n, nm, Lx, skin, start, nbl[0], horizon)
         if k <= nbl[0].shape[0]:
@@ -470,10 +596,10 @@ def _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp):
     return fn * nx - ft * nz, fn * nz + ft * nx, ft, delta
 
 
-@numba.njit(cache=CACHE, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def floor_forces(G, nm, cp):
     """A flat floor at z = 0 (published code): the normal part of the contact law, wall of infinite mass."""
-    for i in range(nm):
+    for i in prange(nm):
         r = 0.5 * G[D, i]
         delta = r - G[Z, i]
         if delta > 0.0:
@@ -542,20 +668,20 @@ def flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dt_flow, sample
     mixing_kernel(mp, u, l, dz, sp[SP_NU], sp[SP_USTAR], False)
 
 
-@numba.njit(cache=CACHE, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def kick(G, nm, h):
     """Eq. 1–2 as a kick: ``v += h F/m`` [m/s], ``w += h T/I`` [rad/s] for the mobile grains (``h`` in s)."""
-    for i in range(nm):
+    for i in prange(nm):
         G[VX, i] += h * G[FX, i] * G[INV_M, i]
         G[VZ, i] += h * G[FZ, i] * G[INV_M, i]
         if HAS_ROTATION:
             G[OM, i] += h * G[TQ, i] * G[INV_I, i]
 
 
-@numba.njit(cache=CACHE, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def drift(G, nm, h, Lx):
     """Eq. 1 as a drift: ``x += h v`` [m] for the mobile grains (``h`` in s), x wrapped into ``[0, Lx)`` (periodic)."""
-    for i in range(nm):
+    for i in prange(nm):
         x = G[X, i] + h * G[VX, i]
         if x >= Lx or x < 0.0:
             x -= Lx * math.floor(x / Lx)
@@ -572,7 +698,7 @@ def grain_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats):
     if needs_rebuild(G, nm, Lx, 0.5 * sp[SP_SKIN], sp[SP_MAXSPEED], stats):
         if stats[ST_STATUS] != OK:
             return False
-        build_neighbours(G, n, nm, Lx, sp[SP_SKIN], start, nbl, stats, sp[SP_HORIZON])
+        build_neighbours(G, n, nm, Lx, sp[SP_SKIN], start, nbl, stats, sp[SP_HORIZON], sp[SP_SORT] != 0.0)
     body_and_fluid_forces(G, n, nm, sp[SP_G], u, sp[SP_DZ], int(sp[SP_NZ]), sp[SP_ZTOP], dp)
     contact_forces(G, n, start, nbl[0], Lx, cp, sp[SP_MAXOVERLAP], sp[SP_DMIN], stats, sp[SP_OVERLAPSTOP] != 0.0)
     if HAS_FLOOR:
@@ -697,7 +823,7 @@ def flow_residual(G, n, nm, u, l, Fx, Phi, Fd, sp, fp, mp, dp):
     return worst, total
 
 
-@numba.njit(cache=CACHE, error_model="numpy")
+@numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def accumulate(G, nm, t, weight, windows, wtime, Qg, Qz, sp):
     """Eq. 14 per grain and its slab-resolved profile, for every window containing ``t``.
 
@@ -705,7 +831,8 @@ def accumulate(G, nm, t, weight, windows, wtime, Qg, Qz, sp):
     ``Qz[w, i, j] += V_ij / (Lx d_i dz) u_x,i weight`` [m]; ``wtime[w]`` sums
     the weights, so dividing by it (the sampled length of the window) gives
     Q_i [m^2/s] and q(z) [m/s]. Parts of a grain above or below the grid are
-    not counted in the profile.
+    not counted in the profile. ``Qg`` and ``Qz`` are indexed by the grain's index in the user's
+    order (row ID), whatever order the engine keeps the grains in.
     """
     Lx = sp[SP_LX]
     dz = sp[SP_DZ]
@@ -714,13 +841,14 @@ def accumulate(G, nm, t, weight, windows, wtime, Qg, Qz, sp):
         if t < windows[w, 0] or t >= windows[w, 1]:
             continue
         wtime[w] += weight
-        for i in range(nm):
+        for i in prange(nm):  # each grain writes its own entries only
+            k = int(G[ID, i])  # the accumulators are in the user's order
             vx = G[VX, i]
             di = G[D, i]
-            Qg[w, i] += G[VOL, i] / di * vx * weight / Lx
+            Qg[w, k] += G[VOL, i] / di * vx * weight / Lx
             zi = G[Z, i]
             r = 0.5 * di
             jlo, jhi = slab_range(zi, r, dz, nz)
             c = vx * weight / (Lx * di * dz)
             for j in range(jlo, jhi + 1):
-                Qz[w, i, j] += c * slab_volume(r, (j - 0.5) * dz - zi, (j + 0.5) * dz - zi)
+                Qz[w, k, j] += c * slab_volume(r, (j - 0.5) * dz - zi, (j + 0.5) * dz - zi)

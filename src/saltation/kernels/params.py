@@ -50,6 +50,7 @@ class SimParams:
     newton: bool = _field(True, "1", "the steady spin-up linearises the eddy stress (the flow's stress_form is "
                                      "mixing-length)")
     topfree: bool = _field(False, "1", "the flow holds u at the top node (its equation is not in the residual)")
+    sort: bool = _field(True, "1", "renumber the grains in cell order at each neighbour-list build")
 
     def pack(self) -> np.ndarray:
         """The ``sp`` array of the compiled step (booleans as 0/1)."""
@@ -85,3 +86,4 @@ SP_HORIZON: int
 SP_OVERLAPSTOP: int
 SP_NEWTON: int
 SP_TOPFREE: int
+SP_SORT: int

@@ -20,7 +20,7 @@ Example
 ...            np.zeros(2), np.array([False, True]))
 >>> st = RunState.allocate(g.pack(2650.0), nm=1, nz=4, windows=np.array([[0.0, 1.0]]))
 >>> st.G.shape, st.u.shape, st.Qz.shape
-((18, 2), (5,), (1, 1, 5))
+((19, 2), (5,), (1, 1, 5))
 >>> [a.name for a in ARRAYS][:3]
 ['G', 'n', 'nm']
 """
@@ -69,6 +69,8 @@ class Grains:
 
     @classmethod
     def from_G(cls, G, nm):
+        """The grains of an engine array, in the user's order (row ID)."""
+        G = in_user_order(G)
         n = G.shape[1]
         fixed = np.arange(n) >= nm
         return cls(G[layout.X].copy(), G[layout.Z].copy(), G[layout.D].copy(), G[layout.VX].copy(),
@@ -94,9 +96,25 @@ class Grains:
         G[layout.INV_I] = np.where(g.fixed, 0.0, 10.0 / (m * g.d**2))
         G[layout.XREF] = g.x
         G[layout.ZREF] = g.z + 1e6  # a displacement that forces a list build before the first force evaluation
+        G[layout.ID] = np.arange(n)
         for row, value in lay.initial_values().items():
             G[row] = value
         return G
+
+
+def in_user_order(G: np.ndarray) -> np.ndarray:
+    """A copy of the engine's grain array ``G`` (or of some of its rows, the ID row last given as ``G``)
+    with its columns in the user's order: column ``G[ID, k]`` of the result is column ``k`` of ``G``."""
+    G = np.asarray(G)
+    order = G[layout.ID].astype(np.int64)
+    out = np.empty_like(G)
+    out[:, order] = G
+    return out
+
+
+def user_index(G: np.ndarray) -> np.ndarray:
+    """For every engine column, the grain's index in the user's order (row ID as integers)."""
+    return np.asarray(G[layout.ID]).astype(np.int64)
 
 
 @attrs.frozen

@@ -88,7 +88,7 @@ class FluxAverages(Observer):
 
 
         nm, n = sim.nm, sim.n
-        fl = flux_outputs(sim.Qg, sim.Qz, sim.G[D, :nm], sim.wtime)
+        fl = flux_outputs(sim.Qg, sim.Qz, sim.user_rows([D])[0, :nm], sim.wtime)  # Qg, Qz: the user's order
         grain_flux = np.zeros(fl["grain_flux"].shape[:-1] + (n,))
         grain_flux[..., :nm] = fl["grain_flux"]
         return {"grain_flux": grain_flux, "total_flux": fl["total_flux"], "flux_profile": fl["flux_profile"],

@@ -167,9 +167,8 @@ class SnapshotRecorder(Observer):
             self.fire(sim)
 
     def fire(self, sim):
-        G = sim.G
         self.t.append(sim.time)
-        self.rows.append(G[[getattr(layout, row) for _, row, _, _ in SNAPSHOT_ROWS]].copy())
+        self.rows.append(sim.user_rows([getattr(layout, row) for _, row, _, _ in SNAPSHOT_ROWS]))
 
     def variables(self, sim):
         a = np.array(self.rows).reshape(len(self.t), len(SNAPSHOT_ROWS), -1)  # (snapshot, 5, grain)

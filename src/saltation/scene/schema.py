@@ -101,7 +101,13 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "skin": Q("100 um", "[length]", "Verlet-list skin", 0.0, True),
         "skin_steps": Spec("int", 128, "a moving grain's own skin grows by the distance it covers in this many "
                            "steps (capped at the largest diameter); 0 = the same skin for all", minimum=0),
-        "threads": Spec("int", 1, "numba threads (0 = all cores)", minimum=0),
+        "threads": Spec("int", 1, "numba threads (0 = all cores); the parallel step only for a scene of at least "
+                        "run.parallel_min_grains grains", minimum=0),
+        "parallel_min_grains": Spec("int", 10000, "fewest grains for which more than one thread is used: below it the "
+                                    "serial step is faster on two cores (docs/performance.md, Threads)", minimum=0),
+        "sort_grains": Spec("bool", True, "renumber the grains in cell order at each neighbour-list build, so that "
+                            "the contact loop reads memory in order (outputs stay in the user's grain order; "
+                            "results differ from an unsorted run in round-off only)"),
         "max_overlap": Spec("float", 0.9, "stop when an overlap exceeds this fraction of the contact distance "
                             "(d_i + d_j)/2: the centres are about to cross",
                             minimum=0.0, exclusive_minimum=True),
