@@ -1048,3 +1048,33 @@ def test_the_longest_members_are_given_to_the_executor_first(tmp_path):
     runner.run_campaign(study, tmp_path / "out", executor=rec, summary=False, stream=open(os.devnull, "w"))
     members = [k for k in rec.order if k in costs]
     assert members == sorted(costs, key=costs.get, reverse=True)
+
+
+def test_sensitivity_compares_each_variant_with_the_reference_in_se_units():
+    """campaign.sensitivity: the flux difference and its two-sample SE computed here by hand; Fisher's exact test
+    of the onset fractions; equal values without spread are 'equal', one seed a side gives no verdict."""
+    from scipy.stats import fisher_exact
+
+    from saltation.campaign.sensitivity import compare, sensitivity_table
+
+    q = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],          # reference: no seed moves
+                  [0.02, 0.03, 0.025, 0.028, 0.031]])  # variant: every seed moves
+    ds = xr.Dataset({"scaled_flux": (("variant", "seed", "window"), q[..., None]),
+                     "mass_flux": (("variant", "seed", "window"), q[..., None]),
+                     "d50_transport": (("variant", "seed", "window"), np.where(q > 0, 2.5e-4, np.nan)[..., None]),
+                     "run_complete": (("variant", "seed"), np.ones((2, 5)))},
+                    coords={"variant": ["ref", "var"], "seed": [1, 2, 3, 4, 5], "window": ["steady"]})
+    (row,) = compare(ds)
+    assert row["onset_ref"] == (0, 5) and row["onset_var"] == (5, 5)
+    assert row["onset_p"] == pytest.approx(fisher_exact([[0, 5], [5, 0]]).pvalue) and row["onset_moves"]
+    se = q[1].std(ddof=1) / np.sqrt(5)
+    assert row["flux_diff"] == pytest.approx(q[1].mean()) and row["flux_se"] == pytest.approx(se)
+    assert row["flux_z"] == pytest.approx(q[1].mean() / se) and row["flux_moves"]
+    assert row["d50_moves"] is None  # no moving seed in the reference: no d50,t there
+    table = sensitivity_table(ds)
+    assert "**moves**" in table and "var" in table
+    same = ds.copy()
+    same["mass_flux"][:] = 0.0
+    same["scaled_flux"][:] = 0.0
+    (row,) = compare(same)
+    assert row["flux_moves"] is False and row["onset_p"] == 1.0 and not row["onset_moves"]
