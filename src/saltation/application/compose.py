@@ -37,7 +37,8 @@ def coupler_for(scene, threads: int | None = None) -> Coupler:
     threads = threads_of(scene) if threads is None else threads
     tree = scene.tree
     return Coupler(scene.laws["contact"], scene.laws["drag"], scene.laws["flow"], scene.laws["mixing_length"],
-                   scene.integrator, tree["grains"]["rotation"], tree["contact"]["floor"], threads > 1)
+                   scene.integrator, tree["grains"]["rotation"], tree["contact"]["floor"], threads > 1,
+                   scene.laws.get("turbulence"))
 
 
 def checked_time_step(scene, contact, d_min: float) -> tuple[float, float, float]:
@@ -76,7 +77,7 @@ def settings_for(scene, d_min: float, contact=None) -> RunSettings:
         windows=windows,
         initial=InitialFlow(init["mode"], si["flow.initial.bed_fraction"], int(si["flow.initial.spinup_steps"]),
                             si["flow.initial.time_step"], si["flow.initial.tolerance"], si["flow.initial.max_time"]),
-        t_c=tc, dt_limit=limit)
+        t_c=tc, dt_limit=limit, seed=int(si["grains.seed"]))
 
 
 def scene_observers(scene, progress: bool | None = None) -> list:

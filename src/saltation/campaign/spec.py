@@ -54,6 +54,9 @@ from ..scene.loader import Scene, load_scene
 MEMBER_FIXED = (("run.progress", False),)
 #: Tree keys left out of a member's digest: they change where and how a run reports, not its results.
 DIGEST_IGNORED = ("output.path", "run.progress")
+#: Sections a later version added, left out of the digest while they hold what the scene meant before they
+#: existed, so that the members of a campaign run before keep their digests (and their files).
+DIGEST_OMITTED_AT_DEFAULT = {"flow.turbulence": {"model": "none"}}
 DIGEST_LENGTH = 20
 
 #: Names and descriptions of the dimensions the paper's figures use.
@@ -79,15 +82,25 @@ def shipped_campaigns() -> list[str]:
 
 def member_digest(scene: Scene) -> str:
     """The hash that names a member's output: :meth:`Scene.digest` of the resolved tree without
-    ``output.path`` and ``run.progress`` (first 20 hex digits)."""
+    ``output.path`` and ``run.progress``, and without the sections of :data:`DIGEST_OMITTED_AT_DEFAULT` that
+    hold their defaults (first 20 hex digits)."""
     tree = scene.to_dict()
-    for key in DIGEST_IGNORED:
+    for key in list(DIGEST_IGNORED) + [k for k, v in DIGEST_OMITTED_AT_DEFAULT.items() if _lookup(tree, k) == v]:
         sec, _, name = key.rpartition(".")
         node = tree
         for part in sec.split("."):
             node = node.get(part, {})
         node.pop(name, None)
     return Scene(tree, scene.si, scene.laws, scene.base_dir).digest()[:DIGEST_LENGTH]
+
+
+def _lookup(tree: dict, dotted: str):
+    node = tree
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
 
 
 @dataclass(frozen=True)

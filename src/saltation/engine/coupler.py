@@ -35,8 +35,11 @@ class Coupler:
 
     Swapping a law means building a new Coupler: the compiled step is
     immutable. Laws a run does not use (a drag law named ``none``, a flow
-    model of kind ``none``, ``rotation=False``, ``floor=False``) are left out
-    of the compiled code. ``parallel`` compiles the threaded step.
+    model of kind ``none``, ``rotation=False``, ``floor=False``, no
+    turbulence model or the one named ``none``) are left out of the compiled
+    code. ``parallel`` compiles the threaded step. ``turbulence`` (a
+    :class:`~saltation.laws.turbulence.TurbulenceModel`, optional) fills the
+    optional kernel slot of the same name (``kernels.codegen.OPTIONAL_SLOTS``).
     """
 
     contact: object
@@ -47,6 +50,7 @@ class Coupler:
     rotation: bool = True
     floor: bool = True
     parallel: bool = False
+    turbulence: object = None
 
     @property
     def flow_kind(self) -> int:
@@ -56,9 +60,17 @@ class Coupler:
     def has_drag(self) -> bool:
         return type(self.drag).name != "none"
 
+    @property
+    def has_turbulence(self) -> bool:
+        """A turbulence model with a kernel is named (``none`` has none): the optional slot is filled."""
+        return self.turbulence is not None and getattr(type(self.turbulence), "kernel", None) is not None
+
     def laws(self) -> dict:
-        """Kernel slot -> law object."""
-        return {"contact": self.contact, "drag": self.drag, "flow": self.flow, "mixing": self.mixing}
+        """Kernel slot -> law object (the optional turbulence slot only when filled)."""
+        out = {"contact": self.contact, "drag": self.drag, "flow": self.flow, "mixing": self.mixing}
+        if self.has_turbulence:
+            out["turbulence"] = self.turbulence
+        return out
 
     @property
     def layout(self) -> GrainLayout:
@@ -69,14 +81,23 @@ class Coupler:
         flow_kernel = type(self.flow).kernel if self.flow_kind == 2 else semi_implicit_kernel
         kernels = (("contact", type(self.contact).kernel), ("drag", type(self.drag).kernel),
                    ("flow", flow_kernel), ("mixing", type(self.mixing).kernel))
+        if self.has_turbulence:
+            kernels += (("turbulence", type(self.turbulence).kernel),)
         flags = (("HAS_DRAG", self.has_drag), ("FLOW_KIND", self.flow_kind), ("HAS_ROTATION", bool(self.rotation)),
                  ("HAS_FLOOR", bool(self.floor)), ("PARALLEL", bool(self.parallel)))
         return codegen.Composition(kernels, tuple(self.integrator.stages), flags, self.layout)
 
-    def law_parameters(self, rho_f: float, nu: float, u_star: float, dz: float) -> tuple:
-        """(cp, dp, fp, mp): the kernel parameter arrays of the contact, drag, flow and mixing laws."""
-        return (self.contact.parameters(), self.drag.kernel_parameters(rho_f, nu),
-                self.flow.kernel_parameters(rho_f, nu, u_star, dz), self.mixing.parameters())
+    def law_parameters(self, rho_f: float, nu: float, u_star: float, dz: float, seed: int = 0) -> tuple:
+        """(cp, dp, fp, mp): the kernel parameter arrays of the contact, drag, flow and mixing laws.
+
+        With a turbulence model, its parameters ``tp = turbulence.kernel_parameters(seed)`` (``seed``: the
+        scene's ``grains.seed``) and their number follow the flow model's in ``fp``.
+        """
+        fp = self.flow.kernel_parameters(rho_f, nu, u_star, dz)
+        if self.has_turbulence:
+            tp = self.turbulence.kernel_parameters(seed)
+            fp = np.concatenate((fp, tp, [float(tp.size)]))
+        return (self.contact.parameters(), self.drag.kernel_parameters(rho_f, nu), fp, self.mixing.parameters())
 
     def build(self):
         """The compiled module (``run_chunk``, ``forces``, ``spinup_flow`` ...)."""

@@ -83,6 +83,7 @@ class RunSettings:
     initial: InitialFlow = InitialFlow()
     t_c: float = math.nan
     dt_limit: float = math.nan
+    seed: int = 0  # the scene's grains.seed: keys the random stream of a stochastic law (kernels.rng)
 
     def params(self, d_min: float, flow=None) -> SimParams:
         """The compiled step's parameters (reduced gravity ``g (1 - rho_f/rho_p)``, Eq. 1 with Eq. 4)."""
@@ -146,7 +147,7 @@ class Simulation:
         self.params = settings.params(d_min, coupler.flow)
         self.sp = self.params.pack()
         self.cp, self.dp, self.fp, self.mp = coupler.law_parameters(settings.fluid_density, settings.viscosity,
-                                                                     self.u_star, self.dz)
+                                                                     self.u_star, self.dz, seed=settings.seed)
         self.window_names = [w[0] for w in settings.windows]
         windows = np.array([[w[1], w[2]] for w in settings.windows], dtype=float).reshape(-1, 2)
         self.state = RunState.allocate(G, grains.mobile_count, self.nz, windows)

@@ -51,8 +51,8 @@ from ..core.atomic import write_atomic
 from ..core.imports import path_of
 from ..core.paths import cache_dir
 from ..core.version import __version__
-from . import loops
-from .integrators import stage_code
+from . import loops, turbulence_loops
+from .integrators import STAGE_KINDS, stage_code
 from .layout import GrainLayout
 from .state import argument_list
 
@@ -71,12 +71,21 @@ KERNEL_SLOTS = ("contact", "drag", "flow", "mixing")
 FLAGS_BEGIN = "# <flags>\n"
 FLAGS_END = "# </flags>\n"
 
+#: optional kernel slots, each with the module of loops it brings: a composition that fills the slot gets that
+#: module's source appended to the template's (without its ``# <template>`` block), its ``STAGE_KINDS``
+#: replacing the template stages of the same kind, and the module's source in its key; a composition that
+#: does not fill it is generated exactly as if the slot did not exist
+OPTIONAL_SLOTS = {"turbulence": turbulence_loops}
+
+TEMPLATE_BEGIN = "# <template>\n"
+TEMPLATE_END = "# </template>\n"
+
 
 @attrs.frozen
 class Composition:
     """What decides the compiled code: kernels by slot, integrator stages, flags, the grain layout."""
 
-    kernels: tuple  # ((slot, kernel), ...) in KERNEL_SLOTS order
+    kernels: tuple  # ((slot, kernel), ...) in KERNEL_SLOTS order, then any OPTIONAL_SLOTS filled
     stages: tuple
     flags: tuple  # ((NAME, value), ...): HAS_DRAG, FLOW_KIND, HAS_ROTATION, HAS_FLOOR, PARALLEL
     layout: GrainLayout = GrainLayout()
@@ -98,6 +107,22 @@ def set_flags(source: str, flags: dict) -> str:
             raise ValueError(f"flag {name} appears {len(found)} times in the template's flag block; expected once")
         block = pattern.sub(f"{name} = {value!r}", block)
     return head + FLAGS_BEGIN + block + FLAGS_END + tail
+
+
+def extension_source(module) -> str:
+    """The source of an optional slot's module without its ``# <template>`` block (the names the generated
+    module defines already, imported there only so that the module also compiles on its own)."""
+    src = inspect.getsource(module)
+    if src.count(TEMPLATE_BEGIN) != 1 or src.count(TEMPLATE_END) != 1:
+        raise ValueError(f"{module.__name__} must hold exactly one '# <template>' ... '# </template>' block")
+    head, rest = src.split(TEMPLATE_BEGIN)
+    return head + rest.split(TEMPLATE_END)[1]
+
+
+def extensions(comp) -> list:
+    """The modules of the optional slots ``comp`` fills, in :data:`OPTIONAL_SLOTS` order."""
+    filled = {slot for slot, kernel in comp.kernels if kernel is not None}
+    return [module for slot, module in OPTIONAL_SLOTS.items() if slot in filled]
 
 
 def _package_imports(module) -> list:
@@ -190,7 +215,10 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
         "    for s in range(nsteps):",
         "        step = step0 + s",
     ]
-    footer += ["        " + line for line in stage_code(comp.stages)]
+    kinds = dict(STAGE_KINDS)
+    for module in extensions(comp):
+        kinds.update(getattr(module, "STAGE_KINDS", {}))
+    footer += ["        " + line for line in stage_code(comp.stages, kinds)]
     footer += [
         "        if (step + 1) % sample == 0:",
         "            accumulate(G, nm, (step + 1) * dt, sample * dt, windows, wtime, Qg, Qz, sp)",
@@ -219,6 +247,8 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
     flags = dict(comp.flags)
     flags["CACHE"] = cacheable
     body = set_flags(inspect.getsource(loops), flags)
+    for module in extensions(comp):
+        body += f"\n\n# ---- {module.__name__} (optional slot) ----\n" + extension_source(module)
     return body + "\n".join(footer), inject, cacheable
 
 
@@ -232,7 +262,7 @@ def composition_key(comp: Composition, src: str | None = None) -> str:
     """The hash that names the generated module (everything its compiled code depends on)."""
     if src is None:
         src = generate_source(comp)[0]
-    mods = [loops] + [m for m in (_kernel_module(k) for _, k in comp.kernels if k is not None) if m is not None]
+    mods = [loops] + extensions(comp) + [m for m in (_kernel_module(k) for _, k in comp.kernels if k is not None) if m is not None]
     closure = source_closure(*mods)
     digest = src + "".join(f"\0{name}\0{text}" for name, text in sorted(closure.items()))
     digest += __version__ + numba.__version__ + sys.version + " ".join(LLVM_OPTIONS)

@@ -41,11 +41,13 @@ STAGE_KINDS = {
 }
 
 
-def stage_code(stages) -> list[str]:
-    """The straight-line code of one step from a stage sequence (templates of :data:`STAGE_KINDS`)."""
+def stage_code(stages, kinds=None) -> list[str]:
+    """The straight-line code of one step from a stage sequence (templates of :data:`STAGE_KINDS`, or of
+    ``kinds``: an optional slot's loops replace the force stage, see ``kernels.codegen.OPTIONAL_SLOTS``)."""
+    kinds = STAGE_KINDS if kinds is None else kinds
     lines = []
     for st in stages:
-        template = STAGE_KINDS[st[0]]
+        template = kinds[st[0]]
         h = float(st[1]) if len(st) > 1 else 1.0
         lines.extend(line.format(h=h) for line in template)
     return lines

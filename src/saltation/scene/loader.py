@@ -32,7 +32,7 @@ import tomli_w
 from ..core.errors import SceneError
 from ..core.spec import Spec, check
 from . import registry
-from .schema import LAW_SECTIONS, OPEN_SECTIONS, SCHEMA
+from .schema import LAW_SECTIONS, OPEN_SECTIONS, SCHEMA, SHORTHAND_SECTIONS
 
 ALL_SECTIONS = list(dict.fromkeys(list(SCHEMA) + list(LAW_SECTIONS)))
 EXCLUSIVE = ("flow.shields", "flow.shear_velocity")
@@ -75,6 +75,25 @@ def parse_override(item: str) -> tuple[str, Any]:
     except tomllib.TOMLDecodeError:
         value = text
     return key, value
+
+
+def _expand_shorthands(tree: dict) -> dict:
+    """``flow.turbulence = "langevin"`` -> ``[flow.turbulence] model = "langevin"`` (SHORTHAND_SECTIONS), in place."""
+    for section in SHORTHAND_SECTIONS:
+        *parents, last = section.split(".")
+        node = tree
+        for part in parents:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and last in node and isinstance(node[last], str):
+            node[last] = {LAW_SECTIONS[section][0]: node[last]}
+    return tree
+
+
+def _shorthand_key(key: str, value) -> str:
+    """An override of a shorthand section by a plain name sets its name key (``flow.turbulence.model``)."""
+    if key in SHORTHAND_SECTIONS and not isinstance(value, dict):
+        return f"{key}.{LAW_SECTIONS[key][0]}"
+    return key
 
 
 def _set_path(tree: dict, key: str, value, origin: str):
@@ -131,7 +150,7 @@ class Scene:
     """A checked scene: ``tree`` (every default filled, values as written) and ``si`` (SI floats).
 
     ``laws`` holds the law objects the scene names: ``contact``, ``drag``,
-    ``flow``, ``mixing_length``, ``size``; ``integrator`` the Integrator
+    ``flow``, ``mixing_length``, ``turbulence``, ``size``; ``integrator`` the Integrator
     class of ``run.integrator``; ``observers`` the ``[[observers]]`` entries
     (:class:`NamedObserver`).
     """
@@ -182,6 +201,7 @@ def load_scene(source: str | Path | dict | None = None, overrides=(), *, text: s
     pairs; an override of ``flow.shields`` replaces ``flow.shear_velocity``
     and vice versa, and an override that switches a law (``contact.law``,
     ``drag.law``, ``flow.model``, ``flow.mixing_length.law``,
+    ``flow.turbulence.model`` or its shorthand ``flow.turbulence``,
     ``grains.size.distribution``) drops the old law's parameters of the scene,
     so the new law starts from its own defaults plus what the overrides set.
     """
@@ -204,11 +224,13 @@ def load_scene(source: str | Path | dict | None = None, overrides=(), *, text: s
         except tomllib.TOMLDecodeError as exc:
             raise SceneError("<scene>", str(source or "<text>"), f"not valid TOML ({exc})") from None
 
+    _expand_shorthands(tree)
     user = _split_sections(tree)
     if all(k in user.get("flow", {}) for k in ("shields", "shear_velocity")):
         raise SceneError("flow.shear_velocity", user["flow"]["shear_velocity"],
                          "give either flow.shields or flow.shear_velocity, not both")
     parsed = [parse_override(item) if isinstance(item, str) else tuple(item) for item in overrides]
+    parsed = [(_shorthand_key(key, value), value) for key, value in parsed]
     switched = {LAW_NAME_KEYS[key] for key, value in parsed
                 if key in LAW_NAME_KEYS and value != user.get(LAW_NAME_KEYS[key], {}).get(key.rpartition(".")[2])}
     for section in switched:  # a law switch: the old law's parameters go; fixed keys and sub-tables stay
@@ -252,7 +274,7 @@ def _resolve(user: dict[str, dict], base_dir: Path, observer_entries=None) -> Sc
     si: dict[str, Any] = {}
     laws: dict[str, Any] = {}
     law_keys = {"contact": "contact", "drag": "drag", "flow": "flow", "flow.mixing_length": "mixing_length",
-                "grains.size": "size"}
+                "flow.turbulence": "turbulence", "grains.size": "size"}
     for section in ALL_SECTIONS:
         given = dict(user.get(section, {}))
         fixed = SCHEMA.get(section, {})

@@ -10,6 +10,7 @@ group (entry-point group      interface                                   named 
 ``drag_laws``                 :class:`~saltation.laws.drag.DragLaw`            ``drag.law``
 ``flow_models``               :class:`~saltation.laws.flow.FlowModel`          ``flow.model``
 ``mixing_lengths``            :class:`~saltation.laws.mixing.MixingLength`     ``flow.mixing_length.law``
+``turbulence_models``         :class:`~saltation.laws.turbulence.TurbulenceModel`  ``flow.turbulence``
 ``size_distributions``        :class:`~saltation.laws.sizes.SizeDistribution`  ``grains.size.distribution``
 ``integrators``               :class:`~saltation.kernels.integrators.Integrator`   ``run.integrator``
 ``observers``                 :class:`~saltation.observe.observers.Observer`   ``[[observers]] name``
@@ -54,16 +55,17 @@ from ..core.units import si_unit
 from ..core.version import __version__
 from ..kernels import integrators
 from ..kernels.integrators import Integrator
-from ..laws import contact, drag, flow, mixing, sizes
+from ..laws import contact, drag, flow, mixing, sizes, turbulence
 from ..observe import observers
 from ..observe.observers import Observer
 
-#: The five law groups (each interface a subclass of ``laws.base.Law``).
+#: The six law groups (each interface a subclass of ``laws.base.Law``).
 GROUPS = {
     "contact_laws": contact.ContactLaw,
     "drag_laws": drag.DragLaw,
     "flow_models": flow.FlowModel,
     "mixing_lengths": mixing.MixingLength,
+    "turbulence_models": turbulence.TurbulenceModel,
     "size_distributions": sizes.SizeDistribution,
 }
 
@@ -76,6 +78,7 @@ SCENE_KEYS = {
     "drag_laws": "drag.law",
     "flow_models": "flow.model",
     "mixing_lengths": "flow.mixing_length.law",
+    "turbulence_models": "flow.turbulence",
     "size_distributions": "grains.size.distribution",
     "integrators": "run.integrator",
     "observers": "observers[].name",
@@ -86,6 +89,7 @@ BUILTIN = {
     "drag_laws": [drag.Duran2012Drag, drag.NoDrag],
     "flow_models": [flow.MixingLengthFlow, flow.FrozenFlow, flow.NoFlow],
     "mixing_lengths": [mixing.Duran2012MixingLength],
+    "turbulence_models": [turbulence.NoTurbulence, turbulence.LangevinTurbulence],
     "size_distributions": [sizes.LogNormalPhi, sizes.Monodisperse],
 }
 

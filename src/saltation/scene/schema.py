@@ -1,8 +1,8 @@
 """The scene schema: every key, its default, its unit and its bounds (one :class:`~saltation.core.spec.Spec` each).
 
 Sections whose keys belong to a law (``contact``, ``drag``,
-``flow.mixing_length``, ``grains.size``, and the model parameters in
-``flow``) take their keys from the law class the section names, so a
+``flow.mixing_length``, ``flow.turbulence``, ``grains.size``, and the model
+parameters in ``flow``) take their keys from the law class the section names, so a
 plugin's parameters are checked exactly like the built-in ones. Everything
 else is declared here. ``docs/scene.md`` documents the same table.
 """
@@ -77,6 +77,10 @@ SCHEMA: dict[str, dict[str, Spec]] = {
     "flow.mixing_length": {
         "law": Spec("str", "duran2012", "mixing-length law (registered name or module:Class)"),
     },
+    "flow.turbulence": {
+        "model": Spec("str", "none", "turbulent fluctuations of the wind seen by the grains (beyond the paper): "
+                      "none | langevin (or module:Class); flow.turbulence = \"langevin\" is short for this key"),
+    },
     "flow.initial": {
         "mode": Spec("choice", "steady", "steady: integrate with the grains held until the wind is the steady state of "
                      "the discrete flow equations (paper); published: spinup_steps DEM steps of the explicit coupled "
@@ -140,8 +144,13 @@ LAW_SECTIONS = {
     "drag": ("law", "drag_laws"),
     "flow": ("model", "flow_models"),
     "flow.mixing_length": ("law", "mixing_lengths"),
+    "flow.turbulence": ("model", "turbulence_models"),
     "grains.size": ("distribution", "size_distributions"),
 }
+
+#: Law sections a scene may also give as a plain name: ``flow.turbulence = "langevin"`` is
+#: ``[flow.turbulence] model = "langevin"`` (in a file, a dict and an override alike).
+SHORTHAND_SECTIONS = ("flow.turbulence",)
 
 #: Sections that accept extra user-named entries (windows).
 OPEN_SECTIONS = {"output.windows"}

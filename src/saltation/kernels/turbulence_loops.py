@@ -1,0 +1,168 @@
+"""The loops a turbulence model adds to the compiled step (docs/physics.md, section 26; docs/architecture.md).
+
+A composition that names a turbulence model (``flow.turbulence``, a law of
+:mod:`saltation.laws.turbulence`) fills the optional kernel slot
+``turbulence``. The code generator then appends this module's source, without
+its ``# <template>`` block, to the source of :mod:`saltation.kernels.loops`,
+before the footer; the definitions here replace those of the template in the
+generated module before numba compiles anything:
+
+- :func:`body_and_fluid_forces` is the template's loop with the grain's
+  fluctuation ``(u', w')`` (rows ``TURBULENCE_U``, ``TURBULENCE_W``) added
+  to the mean wind in the drag: ``f = drag(u(z) + u' - v_x, w' - v_z)``.
+  Its ``FDX`` and ``FDA`` are that drag, so Eq. 9-12 take from the wind, as
+  its mean over the flow step, exactly the momentum the fluctuating drag
+  gives the grains;
+- :func:`turbulence_update`, every ``flow.update_interval`` DEM steps (right
+  after the flow update with a dynamic flow; also with a frozen one), gives
+  every mobile grain its fluctuation for the next interval (the law's kernel,
+  fed by :func:`fluctuation`);
+- :data:`STAGE_KINDS` replaces the force stage of
+  :mod:`saltation.kernels.integrators` by one that also calls
+  :func:`turbulence_update`.
+
+A composition without the slot never sees this module: its generated
+source, and so its key, are what they were before the option existed.
+
+The parameters of the turbulence model travel at the end of the flow
+parameters ``fp``: ``fp = (flow model's ..., tp..., len(tp))``, ``tp =
+law.kernel_parameters(grains.seed)`` (``Coupler.law_parameters``).
+"""
+
+import math
+
+import numba
+import numpy as np  # noqa: F401
+from numba import prange
+
+from saltation.kernels.integrators import STAGE_KINDS as _BASE_STAGES
+from saltation.kernels.layout import D, FDA, FDX, FX, FZ, ID, M, TQ, VX, VZ, Z  # noqa: F401
+from saltation.kernels.params import SP_DZ, SP_NZ, SP_USTAR, SP_ZTOP
+from saltation.kernels.rng import gaussian_pair, stream_key
+
+# <template>
+# Names the generated module defines before this source (the template kernels/loops.py with its flags set,
+# and the rows of the composition's layout in the footer). Imported here only so that this module compiles
+# on its own, with the template's flags and the built-in laws; the code generator leaves these lines out.
+from saltation.kernels.layout import GrainLayout
+from saltation.kernels.loops import CACHE, FLOW_KIND, HAS_DRAG, PARALLEL, _wind_at, drag_kernel  # noqa: F401
+from saltation.laws.turbulence import LangevinTurbulence
+from saltation.laws.turbulence import langevin_kernel as turbulence_kernel
+
+_ROWS = GrainLayout.of_laws({"turbulence": LangevinTurbulence}).extra_rows()
+TURBULENCE_U = _ROWS["TURBULENCE_U"]
+TURBULENCE_W = _ROWS["TURBULENCE_W"]
+TURBULENCE_UN = _ROWS["TURBULENCE_UN"]
+TURBULENCE_WN = _ROWS["TURBULENCE_WN"]
+# </template>
+
+#: the smallest slip [m/s] of the drag response time tau_p = m |s| / |f(|s|)| (a grain moving with the wind)
+SLIP_MIN = 1e-6
+
+#: the force stage of a composition with a turbulence model: the template's, then the update of the
+#: fluctuations every flow.update_interval steps (after the flow update, from the new wind)
+STAGE_KINDS = {
+    "force": _BASE_STAGES["force"] + (
+        "if FLOW_KIND != 0 and step % every == 0:",
+        "    turbulence_update(G, nm, u, l, sp, dp, fp, step, every * dt)",
+    ),
+}
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _velocity_scale(u, l, z, dz, nz):
+    """``(ul, dul/dz, l)`` at height ``z``: ``ul = l |du/dz|`` [m/s], the friction velocity of the eddy stress
+    of Eq. 7, on the half nodes ``z_{j+1/2}`` (``l_{j+1/2} |u_{j+1} - u_j| / dz``), linear between them and
+    to zero at z = 0, held above the top half node; its derivative [1/s] and the mixing length [m] alike."""
+    s = z / dz - 0.5
+    if s < 0.0:
+        f = z / (0.5 * dz)
+        c = l[0] * abs(u[1] - u[0]) / dz
+        return c * f, c / (0.5 * dz), l[0] * f
+    j = int(s)
+    if j >= nz - 1:
+        return l[nz - 1] * abs(u[nz] - u[nz - 1]) / dz, 0.0, l[nz - 1]
+    w = s - j
+    a = l[j] * abs(u[j + 1] - u[j]) / dz
+    b = l[j + 1] * abs(u[j + 2] - u[j + 1]) / dz
+    return (1.0 - w) * a + w * b, (b - a) / dz, (1.0 - w) * l[j] + w * l[j + 1]
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, z, vx, vz, d, m, gid, uf, wf, un, wn):
+    """One grain's update over ``h`` [s]: ``(un, wn, u', w')``, the law's state and the fluctuation [m/s].
+
+    ``tp`` the turbulence parameters, ``dp`` the drag law's, ``key`` the step's random key
+    (:func:`saltation.kernels.rng.stream_key`), ``u, l`` the wind and mixing length on the grid, ``floor``
+    the cutoff [m/s]; then the grain: height, velocity, diameter, mass, index in the user's order ``gid``,
+    its last fluctuation ``uf, wf`` and state ``un, wn``. A grain outside ``0 < z <= ztop`` or where
+    ``l |du/dz| <= floor`` (inside the bed) gets zeros and draws no number.
+    """
+    if not (z > 0.0 and z <= ztop):
+        return 0.0, 0.0, 0.0, 0.0
+    ul, dul, lm = _velocity_scale(u, l, z, dz, nz)
+    if not ul > floor:
+        return 0.0, 0.0, 0.0, 0.0
+    sx = _wind_at(u, z, dz, nz, ztop) + uf - vx
+    sz = wf - vz
+    s = math.sqrt(sx * sx + sz * sz)
+    if s < SLIP_MIN:
+        s = SLIP_MIN
+    fd, _ = drag_kernel(dp, s, 0.0, d)
+    tau = m * s / fd if fd > 0.0 else math.inf
+    xi_u, xi_w = gaussian_pair(key, gid)
+    return turbulence_kernel(tp, h, ul, dul, lm, sx, sz, tau, un, wn, xi_u, xi_w)
+
+
+@numba.njit(cache=CACHE, error_model="numpy")
+def turbulence_parameters(fp):
+    """The turbulence model's parameters ``tp`` at the end of ``fp`` (``fp[-1]`` is their number)."""
+    k = int(fp[fp.shape[0] - 1])
+    b = fp.shape[0] - 1 - k
+    return fp[b:b + k]
+
+
+@numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
+def turbulence_update(G, nm, u, l, sp, dp, fp, step, h):
+    """The fluctuation of every mobile grain for the next ``h`` [s] (rows TURBULENCE_*), random numbers keyed
+    by (grains.seed, the law's seed, ``step``, row ID): the same for a grain whatever the grain order and the
+    thread count."""
+    tp = turbulence_parameters(fp)
+    key = stream_key(tp[0], tp[1], step)
+    dz = sp[SP_DZ]
+    nz = int(sp[SP_NZ])
+    ztop = sp[SP_ZTOP]
+    floor = tp[2] * sp[SP_USTAR]
+    for i in prange(nm):
+        un, wn, uf, wf = fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, G[Z, i], G[VX, i], G[VZ, i],
+                                     G[D, i], G[M, i], G[ID, i], G[TURBULENCE_U, i], G[TURBULENCE_W, i],
+                                     G[TURBULENCE_UN, i], G[TURBULENCE_WN, i])
+        G[TURBULENCE_UN, i] = un
+        G[TURBULENCE_WN, i] = wn
+        G[TURBULENCE_U, i] = uf
+        G[TURBULENCE_W, i] = wf
+
+
+@numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
+def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
+    """The template's loop (reset, reduced gravity, Eq. 3-5) with the grain's fluctuation in the wind of the drag.
+
+    ``f = drag(u(z) + u' - v_x, w' - v_z)``: ``FDX``/``FDA`` record it, so the wind loses (Eq. 9-12) what
+    the grains gain. Fixed grains have no fluctuation (their rows stay zero).
+    """
+    for i in prange(n):
+        G[FX, i] = 0.0
+        G[FZ, i] = -G[M, i] * g_eff if i < nm else 0.0
+        G[TQ, i] = 0.0
+        G[FDX, i] = 0.0
+        if HAS_DRAG:
+            zi = G[Z, i]
+            ui = _wind_at(u, zi, dz, nz, ztop)
+            if FLOW_KIND == 0 or zi <= ztop:
+                fdx, fdz = drag_kernel(dp, ui + G[TURBULENCE_U, i] - G[VX, i], G[TURBULENCE_W, i] - G[VZ, i],
+                                       G[D, i])
+                G[FDX, i] = fdx
+                G[FDA, i] += fdx
+                if i < nm:
+                    G[FX, i] += fdx
+                    G[FZ, i] += fdz
