@@ -54,6 +54,8 @@ TURBULENCE_U = _ROWS["TURBULENCE_U"]
 TURBULENCE_W = _ROWS["TURBULENCE_W"]
 TURBULENCE_UN = _ROWS["TURBULENCE_UN"]
 TURBULENCE_WN = _ROWS["TURBULENCE_WN"]
+TURBULENCE_UG = _ROWS["TURBULENCE_UG"]
+TURBULENCE_WG = _ROWS["TURBULENCE_WG"]
 # </template>
 
 #: the smallest slip [m/s] of the drag response time tau_p = m |s| / |f(|s|)| (a grain moving with the wind)
@@ -89,29 +91,41 @@ def _velocity_scale(u, l, z, dz, nz):
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
-def fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, z, vx, vz, d, m, gid, uf, wf, un, wn):
-    """One grain's update over ``h`` [s]: ``(un, wn, u', w')``, the law's state and the fluctuation [m/s].
+def fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, z, vx, vz, d, m, gid, uf, wf, ug, wg, un, wn):
+    """One grain's update over ``h`` [s]: ``(un, wn, u', w', ug, wg)``.
 
     ``tp`` the turbulence parameters, ``dp`` the drag law's, ``key`` the step's random key
     (:func:`saltation.kernels.rng.stream_key`), ``u, l`` the wind and mixing length on the grid, ``floor``
     the cutoff [m/s]; then the grain: height, velocity, diameter, mass, index in the user's order ``gid``,
-    its last fluctuation ``uf, wf`` and state ``un, wn``. A grain outside ``0 < z <= ztop`` or where
-    ``l |du/dz| <= floor`` (inside the bed) gets zeros and draws no number.
+    the fluctuation ``uf, wf`` its drag saw over the last ``h``, the part of it the grain follows ``ug, wg``
+    and the law's state ``un, wn``.
+
+    The drag response time is the secant ``tau_p = m |s| / |f(|s|)|`` at the slip ``s`` of the drag;
+    ``(ug, wg)`` is ``(uf, wf)`` filtered by it over ``h`` (exact for the held fluctuation), and the drift
+    through the eddies that the crossing-trajectories effect sees is ``(u(z) + ug - v_x, wg - v_z)``: the
+    settling velocity of a grain that follows the wind, the slip of one that does not, and not the lag of
+    a grain behind the eddies it follows. A grain outside ``0 < z <= ztop`` or where ``l |du/dz| <= floor``
+    (inside the bed) gets zeros and draws no number.
     """
     if not (z > 0.0 and z <= ztop):
-        return 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     ul, dul, lm = _velocity_scale(u, l, z, dz, nz)
     if not ul > floor:
-        return 0.0, 0.0, 0.0, 0.0
-    sx = _wind_at(u, z, dz, nz, ztop) + uf - vx
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    U = _wind_at(u, z, dz, nz, ztop)
+    sx = U + uf - vx
     sz = wf - vz
     s = math.sqrt(sx * sx + sz * sz)
     if s < SLIP_MIN:
         s = SLIP_MIN
     fd, _ = drag_kernel(dp, s, 0.0, d)
     tau = m * s / fd if fd > 0.0 else math.inf
+    r = math.exp(-h / tau)
+    ug = uf + (ug - uf) * r
+    wg = wf + (wg - wf) * r
     xi_u, xi_w = gaussian_pair(key, gid)
-    return turbulence_kernel(tp, h, ul, dul, lm, sx, sz, tau, un, wn, xi_u, xi_w)
+    un, wn, uf, wf = turbulence_kernel(tp, h, ul, dul, lm, U + ug - vx, wg - vz, tau, un, wn, xi_u, xi_w)
+    return un, wn, uf, wf, ug, wg
 
 
 @numba.njit(cache=CACHE, error_model="numpy")
@@ -134,13 +148,16 @@ def turbulence_update(G, nm, u, l, sp, dp, fp, step, h):
     ztop = sp[SP_ZTOP]
     floor = tp[2] * sp[SP_USTAR]
     for i in prange(nm):
-        un, wn, uf, wf = fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, G[Z, i], G[VX, i], G[VZ, i],
-                                     G[D, i], G[M, i], G[ID, i], G[TURBULENCE_U, i], G[TURBULENCE_W, i],
-                                     G[TURBULENCE_UN, i], G[TURBULENCE_WN, i])
+        un, wn, uf, wf, ug, wg = fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, G[Z, i], G[VX, i],
+                                             G[VZ, i], G[D, i], G[M, i], G[ID, i], G[TURBULENCE_U, i],
+                                             G[TURBULENCE_W, i], G[TURBULENCE_UG, i], G[TURBULENCE_WG, i],
+                                             G[TURBULENCE_UN, i], G[TURBULENCE_WN, i])
         G[TURBULENCE_UN, i] = un
         G[TURBULENCE_WN, i] = wn
         G[TURBULENCE_U, i] = uf
         G[TURBULENCE_W, i] = wf
+        G[TURBULENCE_UG, i] = ug
+        G[TURBULENCE_WG, i] = wg
 
 
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)

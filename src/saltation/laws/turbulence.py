@@ -18,10 +18,12 @@ advances the grain's state over one update of ``h`` [s] and returns it:
 drag sees until the next update. The engine passes the local flow at the
 grain's centre, ``ul = l |du/dz|`` [m/s] (the friction velocity of the
 eddy stress of Eq. 7, ``u_*`` in the log layer), its height derivative
-``dul`` [1/s] and the mixing length ``lm`` [m]; the slip ``(sx, sz)``
-[m/s] of the wind (fluctuation included) over the grain; the grain's drag
-response time ``tau_p`` [s] (``m |s| / |f_drag(|s|)|``, from the scene's
-drag law); and two independent standard normal numbers ``xi_u, xi_w``
+``dul`` [1/s] and the mixing length ``lm`` [m]; the grain's drift through
+the eddies ``(sx, sz)`` [m/s] (the mean wind plus the part of the
+fluctuation the grain follows, minus its velocity: the settling velocity of
+a small grain, the slip of a saltating one); the grain's drag response time
+``tau_p`` [s] (``m |s| / |f_drag(|s|)|`` at the slip ``s`` the drag sees,
+from the scene's drag law); and two independent standard normal numbers ``xi_u, xi_w``
 (``kernels.rng``: keyed by seed, step and grain, so the same scene gives
 the same numbers whatever the grain order and the thread count). ``p =
 law.kernel_parameters(scene_seed)``: (scene seed, law seed, cutoff, then
@@ -60,6 +62,8 @@ GRAIN_STATE = (
     GrainField("w", "m/s", "vertical fluctuation w' of the wind the drag sees (until the next update)"),
     GrainField("un", "1", "u' in units of sigma_u: the state of the stochastic model"),
     GrainField("wn", "1", "w' in units of sigma_w: the state of the stochastic model"),
+    GrainField("ug", "m/s", "the part of u' the grain follows: u' filtered by the grain's drag response time"),
+    GrainField("wg", "m/s", "the part of w' the grain follows: w' filtered by the grain's drag response time"),
 )
 
 
@@ -104,7 +108,7 @@ def langevin_kernel(p, h, ul, dul, lm, sx, sz, tau_p, un, wn, xi_u, xi_w):
 
     ``sigma_u = c_u ul``, ``sigma_w = c_w ul`` (T1); ``T_w = lm / (c_w^2 Sc ul)`` so that
     ``sigma_w^2 T_w = l ul / Sc`` is the eddy viscosity of Eq. 7 over Sc (T2), ``T_u = (c_u/c_w)^2 T_w``
-    (one C0 eps for both components, T3); crossing trajectories (Csanady 1963) reduce them with the slip
+    (one C0 eps for both components, T3); crossing trajectories (Csanady 1963) reduce them with the drift
     ``s`` (T4): ``T_pw = T_w / sqrt(1 + beta^2 (s_z^2 + 4 s_x^2)/sigma_w^2)``, and the same for u with the
     components exchanged. Then, with ``a = exp(-h/T)`` (T5, T6),
 
