@@ -85,8 +85,8 @@ def well_mixed_run(u_star, law, height_plus, n, seed, duration):
     tp = law.kernel_parameters(seed)
     out = []
     for half in range(2):
-        advance(P, tp, drag_parameters(), u, l, dz, nz, nz * dz, 0.0, 0.0, H, h, 0.0, 0.0, TRACER_D, TRACER_M,
-                True, half * nupd, nupd)
+        advance(P, tp, drag_parameters(), u, l, dz, nz, nz * dz, 0.0, law.ceiling * u_star, 0.0, H, h, 0.0, 0.0,
+                TRACER_D, TRACER_M, True, half * nupd, nupd)
         out.append(P[0] / lv)
     return out
 
@@ -156,13 +156,13 @@ def test_settling_grains_reach_the_rouse_profile(d):
     tp, dp = law.kernel_parameters(2), drag_parameters()
     g_eff = g * (1.0 - RHO_F / rho_p)
     step = int(round(burn / h))
-    advance(P, tp, dp, u, l, dz, nz, zhi, 0.0, zlo, zhi, h, g_eff, 0.0, d, m, False, 0, step)
+    advance(P, tp, dp, u, l, dz, nz, zhi, 0.0, u_star, zlo, zhi, h, g_eff, 0.0, d, m, False, 0, step)
     edges = np.geomspace(3 * zlo, 0.5 * zhi, 9)
     hist = np.zeros((GROUPS, edges.size - 1))
     group = np.arange(n) % GROUPS
     per = int(round(every / h))
     while step * h < total:
-        advance(P, tp, dp, u, l, dz, nz, zhi, 0.0, zlo, zhi, h, g_eff, 0.0, d, m, False, step, per)
+        advance(P, tp, dp, u, l, dz, nz, zhi, 0.0, u_star, zlo, zhi, h, g_eff, 0.0, d, m, False, step, per)
         step += per
         for k in range(GROUPS):
             hist[k] += np.histogram(P[0, group == k], edges)[0]
@@ -197,8 +197,8 @@ def test_the_spread_of_tracers_from_one_height_grows_as_diffusion_with_k_kappa_u
     group = np.arange(n) % GROUPS
     times, means, variances = [], [], []
     for r in range(records):
-        advance(P, law.kernel_parameters(4), drag_parameters(), u, l, dz, nz, nz * dz, 0.0, 1e-3, nz * dz, h, 0.0,
-                0.0, TRACER_D, TRACER_M, True, r * per, per)
+        advance(P, law.kernel_parameters(4), drag_parameters(), u, l, dz, nz, nz * dz, 0.0, u_star, 1e-3, nz * dz, h,
+                0.0, 0.0, TRACER_D, TRACER_M, True, r * per, per)
         times.append((r + 1) * per * h)
         means.append([P[0, group == g].mean() for g in range(GROUPS)])
         variances.append([P[0, group == g].var() for g in range(GROUPS)])

@@ -26,14 +26,15 @@ from saltation.kernels.turbulence_loops import fluctuation
 
 
 @numba.njit(cache=True, error_model="numpy")
-def advance(P, tp, dp, u, l, dz, nz, ztop, floor, zlo, zhi, h, g_eff, w_fall, d, m, tracer, step0, nupd):
-    """``nupd`` updates from update number ``step0``; ``P`` (9 x n) holds z, vx, vz, u', w', ug, wg, un, wn."""
+def advance(P, tp, dp, u, l, dz, nz, ztop, floor, ceiling, zlo, zhi, h, g_eff, w_fall, d, m, tracer, step0, nupd):
+    """``nupd`` updates from update number ``step0``; ``P`` (9 x n) holds z, vx, vz, u', w', ug, wg, un, wn;
+    ``floor`` and ``ceiling`` [m/s] as the engine passes them (the law's cutoff and ceiling times u_*)."""
     n = P.shape[1]
     for k in range(nupd):
         key = stream_key(tp[0], tp[1], step0 + k)
         for i in range(n):
             z = P[0, i]
-            un, wn, uf, wf, ug, wg = fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, z, P[1, i], P[2, i], d,
+            un, wn, uf, wf, ug, wg = fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, ceiling, z, P[1, i], P[2, i], d,
                                                  m, float(i), P[3, i], P[4, i], P[5, i], P[6, i], P[7, i], P[8, i])
             P[3, i] = uf
             P[4, i] = wf

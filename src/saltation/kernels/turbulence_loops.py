@@ -72,31 +72,62 @@ STAGE_KINDS = {
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _wind_on_grid(u, z, dz, nz):
+    """The wind [m/s] at height ``z``, linear between the nodes, zero at and below z = 0, the top node's above."""
+    if z <= 0.0:
+        return 0.0
+    s = z / dz
+    j = int(s)
+    if j >= nz:
+        return u[nz]
+    w = s - j
+    return (1.0 - w) * u[j] + w * u[j + 1]
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _eddy_velocity(u, l, j, dz, nz):
+    """``ul`` [m/s] at the half node ``z_{j+1/2}`` (Eq. T1): ``|u(z + l/2) - u(z - l/2)|``, the wind's difference
+    across an eddy of the mixing length's size (Prandtl's velocity scale), over ``l`` scaled from what lies
+    above z = 0. It is ``l |du/dz|`` where the wind is straight over ``l`` (the viscous sublayer, any ``l``
+    below dz), ``u_*`` to 1.4 % in the log layer, and it does not see the kinks of one or two grid cells that
+    the drag of a layer of grains puts in the resolved wind."""
+    lj = l[j]
+    if not lj > 0.0:
+        return 0.0
+    zh = (j + 0.5) * dz
+    a = zh - 0.5 * lj
+    if a < 0.0:
+        a = 0.0
+    b = zh + 0.5 * lj
+    return abs(_wind_on_grid(u, b, dz, nz) - _wind_on_grid(u, a, dz, nz)) * lj / (b - a)
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
 def _velocity_scale(u, l, z, dz, nz):
-    """``(ul, dul/dz, l)`` at height ``z``: ``ul = l |du/dz|`` [m/s], the friction velocity of the eddy stress
-    of Eq. 7, on the half nodes ``z_{j+1/2}`` (``l_{j+1/2} |u_{j+1} - u_j| / dz``), linear between them and
-    to zero at z = 0, held above the top half node; its derivative [1/s] and the mixing length [m] alike."""
+    """``(ul, dul/dz, l)`` at height ``z``: the eddy velocity of :func:`_eddy_velocity` on the half nodes,
+    linear between them and to zero at z = 0, held above the top half node; its derivative [1/s] and the
+    mixing length [m] alike."""
     s = z / dz - 0.5
     if s < 0.0:
         f = z / (0.5 * dz)
-        c = l[0] * abs(u[1] - u[0]) / dz
+        c = _eddy_velocity(u, l, 0, dz, nz)
         return c * f, c / (0.5 * dz), l[0] * f
     j = int(s)
     if j >= nz - 1:
-        return l[nz - 1] * abs(u[nz] - u[nz - 1]) / dz, 0.0, l[nz - 1]
+        return _eddy_velocity(u, l, nz - 1, dz, nz), 0.0, l[nz - 1]
     w = s - j
-    a = l[j] * abs(u[j + 1] - u[j]) / dz
-    b = l[j + 1] * abs(u[j + 2] - u[j + 1]) / dz
+    a = _eddy_velocity(u, l, j, dz, nz)
+    b = _eddy_velocity(u, l, j + 1, dz, nz)
     return (1.0 - w) * a + w * b, (b - a) / dz, (1.0 - w) * l[j] + w * l[j + 1]
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
-def fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, z, vx, vz, d, m, gid, uf, wf, ug, wg, un, wn):
+def fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, ceiling, z, vx, vz, d, m, gid, uf, wf, ug, wg, un, wn):
     """One grain's update over ``h`` [s]: ``(un, wn, u', w', ug, wg)``.
 
     ``tp`` the turbulence parameters, ``dp`` the drag law's, ``key`` the step's random key
     (:func:`saltation.kernels.rng.stream_key`), ``u, l`` the wind and mixing length on the grid, ``floor``
-    the cutoff [m/s]; then the grain: height, velocity, diameter, mass, index in the user's order ``gid``,
+    the cutoff and ``ceiling`` the cap of ``l |du/dz|`` [m/s]; then the grain: height, velocity, diameter, mass, index in the user's order ``gid``,
     the fluctuation ``uf, wf`` its drag saw over the last ``h``, the part of it the grain follows ``ug, wg``
     and the law's state ``un, wn``.
 
@@ -112,6 +143,9 @@ def fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, z, vx, vz, d, m, gid,
     ul, dul, lm = _velocity_scale(u, l, z, dz, nz)
     if not ul > floor:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    if ul > ceiling:
+        ul = ceiling
+        dul = 0.0
     U = _wind_at(u, z, dz, nz, ztop)
     sx = U + uf - vx
     sz = wf - vz
@@ -147,8 +181,9 @@ def turbulence_update(G, nm, u, l, sp, dp, fp, step, h):
     nz = int(sp[SP_NZ])
     ztop = sp[SP_ZTOP]
     floor = tp[2] * sp[SP_USTAR]
+    ceiling = tp[3] * sp[SP_USTAR]
     for i in prange(nm):
-        un, wn, uf, wf, ug, wg = fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, G[Z, i], G[VX, i],
+        un, wn, uf, wf, ug, wg = fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, ceiling, G[Z, i], G[VX, i],
                                              G[VZ, i], G[D, i], G[M, i], G[ID, i], G[TURBULENCE_U, i],
                                              G[TURBULENCE_W, i], G[TURBULENCE_UG, i], G[TURBULENCE_WG, i],
                                              G[TURBULENCE_UN, i], G[TURBULENCE_WN, i])

@@ -18,7 +18,8 @@ advances the grain's state over one update of ``h`` [s] and returns it:
 drag sees until the next update. The engine passes the local flow at the
 grain's centre, ``ul = l |du/dz|`` [m/s] (the friction velocity of the
 eddy stress of Eq. 7, ``u_*`` in the log layer), its height derivative
-``dul`` [1/s] and the mixing length ``lm`` [m]; the grain's drift through
+``dul`` [1/s] and the mixing length ``lm`` [m] (``ul`` capped at
+``ceiling u_*``, with ``dul = 0`` where capped); the grain's drift through
 the eddies ``(sx, sz)`` [m/s] (the mean wind plus the part of the
 fluctuation the grain follows, minus its velocity: the settling velocity of
 a small grain, the slip of a saltating one); the grain's drag response time
@@ -26,8 +27,8 @@ a small grain, the slip of a saltating one); the grain's drag response time
 from the scene's drag law); and two independent standard normal numbers ``xi_u, xi_w``
 (``kernels.rng``: keyed by seed, step and grain, so the same scene gives
 the same numbers whatever the grain order and the thread count). ``p =
-law.kernel_parameters(scene_seed)``: (scene seed, law seed, cutoff, then
-the law's own parameters). The engine calls the kernel only where ``ul >
+law.kernel_parameters(scene_seed)``: (scene seed, law seed, cutoff,
+ceiling, then the law's own parameters). The engine calls the kernel only where ``ul >
 cutoff u_*``: grains buried in the bed (no wind, no mixing length) and
 grains above the flow grid see no fluctuation.
 
@@ -40,8 +41,8 @@ compiles nothing in.
 Example
 -------
 >>> law = LangevinTurbulence()
->>> [round(float(x), 3) for x in law.kernel_parameters(7)[:3]], law.lagrangian_time(0.05, 0.4) > 0.0
-([7.0, 0.0, 0.01], True)
+>>> [round(float(x), 3) for x in law.kernel_parameters(7)[:4]], law.lagrangian_time(0.05, 0.4) > 0.0
+([7.0, 0.0, 0.01, 1.0], True)
 """
 
 from __future__ import annotations
@@ -67,14 +68,18 @@ GRAIN_STATE = (
 )
 
 
+#: parameters the engine reads (through kernel_parameters' head), not the kernel
+ENGINE_PARAMETERS = ("seed", "cutoff", "ceiling")
+
+
 @attrs.frozen
 class TurbulenceModel(Law, abc.ABC):
     """Interface: the turbulent fluctuation of the wind seen by each grain (added to the mean wind in the drag).
 
     An implementation sets ``name`` and a top-level numba ``kernel`` of the
     signature in the module docstring; it may declare the parameters
-    ``seed`` (int) and ``cutoff`` (a fraction of u_*), which the engine reads
-    through :meth:`kernel_parameters`. ``kernel = None`` (``NoTurbulence``)
+    ``seed`` (int), ``cutoff`` and ``ceiling`` (fractions of u_*), which the
+    engine reads through :meth:`kernel_parameters`. ``kernel = None`` (``NoTurbulence``)
     compiles nothing in.
     """
 
@@ -82,9 +87,10 @@ class TurbulenceModel(Law, abc.ABC):
     grain_state: ClassVar[tuple] = GRAIN_STATE
 
     def kernel_parameters(self, scene_seed: int = 0) -> np.ndarray:
-        """``(scene seed, law seed, cutoff, *own parameters)``: the array the kernel and the engine read."""
-        head = [float(scene_seed), float(getattr(self, "seed", 0)), float(getattr(self, "cutoff", 0.0))]
-        own = [float(getattr(self, f.name)) for f in self.parameter_fields() if f.name not in ("seed", "cutoff")]
+        """``(scene seed, law seed, cutoff, ceiling, *own parameters)``: the array the kernel and the engine read."""
+        head = [float(scene_seed), float(getattr(self, "seed", 0)), float(getattr(self, "cutoff", 0.0)),
+                float(getattr(self, "ceiling", math.inf))]
+        own = [float(getattr(self, f.name)) for f in self.parameter_fields() if f.name not in ENGINE_PARAMETERS]
         return np.array(head + own, dtype=np.float64)
 
     def evaluate(self, h, ul, dul, lm, sx, sz, tau_p, un, wn, xi_u, xi_w, scene_seed=0):
@@ -117,14 +123,16 @@ def langevin_kernel(p, h, ul, dul, lm, sx, sz, tau_p, un, wn, xi_u, xi_w):
 
     the middle term Thomson's (1987) drift correction in normalised form, ``d sigma_w/dz``, weighted by
     ``alpha = T_pw / (T_pw + tau_p)``, the regression of the grain's vertical velocity on the velocity it
-    sees (T7: 1 for a tracer, 0 for a grain that does not follow the wind). Returns
-    ``(un, wn, sigma_u un, sigma_w wn)``. p = (scene seed, seed, cutoff, c_u, c_w, Sc, beta, drift).
+    sees (T7: 1 for a tracer, 0 for a grain that does not follow the wind). A grain whose state is zero
+    (the start of a run, or a grain just out of the bed, where the engine zeroes it) starts from the
+    stationary distribution, ``un = xi_u``, ``wn = alpha c_w dul T_pw + xi_w`` (T8). Returns
+    ``(un, wn, sigma_u un, sigma_w wn)``. p = (scene seed, seed, cutoff, ceiling, c_u, c_w, Sc, beta, drift).
     """
-    cu = p[3]
-    cw = p[4]
-    sc = p[5]
-    beta = p[6]
-    drift = p[7]
+    cu = p[4]
+    cw = p[5]
+    sc = p[6]
+    beta = p[7]
+    drift = p[8]
     su = cu * ul
     sw = cw * ul
     tw = lm / (cw * cw * sc * ul)
@@ -133,11 +141,16 @@ def langevin_kernel(p, h, ul, dul, lm, sx, sz, tau_p, un, wn, xi_u, xi_w):
     tpw = tw / math.sqrt(1.0 + b2 * (sz * sz + 4.0 * sx * sx) / (sw * sw))
     tpu = tu / math.sqrt(1.0 + b2 * (sx * sx + 4.0 * sz * sz) / (su * su))
     alpha = tpw / (tpw + tau_p)
-    xu = h / tpu
-    xw = h / tpw
-    un = math.exp(-xu) * un + math.sqrt(-math.expm1(-2.0 * xu)) * xi_u
-    wn = (math.exp(-xw) * wn + drift * alpha * cw * dul * tpw * (-math.expm1(-xw))
-          + math.sqrt(-math.expm1(-2.0 * xw)) * xi_w)
+    mean_w = drift * alpha * cw * dul * tpw  # the stationary mean of wn (Thomson's term times T_pw)
+    if un == 0.0 and wn == 0.0:
+        # a grain entering the turbulence (the start, or leaving the bed): the stationary distribution
+        un = xi_u
+        wn = mean_w + xi_w
+    else:
+        xu = h / tpu
+        xw = h / tpw
+        un = math.exp(-xu) * un + math.sqrt(-math.expm1(-2.0 * xu)) * xi_u
+        wn = math.exp(-xw) * (wn - mean_w) + mean_w + math.sqrt(-math.expm1(-2.0 * xw)) * xi_w
     return un, wn, su * un, sw * wn
 
 
@@ -161,6 +174,8 @@ class LangevinTurbulence(TurbulenceModel):
                       minimum=0, integer=True)
     cutoff: float = param(0.01, None, "grains where l |du/dz| is below this fraction of u_* see no fluctuation "
                           "(the bed); 0: every grain below the top of the flow grid", minimum=0.0)
+    ceiling: float = param(1.0, None, "l |du/dz| is capped at this multiple of u_* (the eddy stress of the steady "
+                           "boundary layer is at most rho_f u_*^2); inf: no cap", minimum=0.0, exclusive_minimum=True)
     sigma_u: float = param(2.4, None, "sigma_u / (l |du/dz|): sigma_u/u_* of the neutral surface layer "
                            "(Panofsky & Dutton 1984)", minimum=0.0, exclusive_minimum=True)
     sigma_w: float = param(1.25, None, "sigma_w / (l |du/dz|): sigma_w/u_* of the neutral surface layer "
