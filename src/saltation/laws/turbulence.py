@@ -125,7 +125,7 @@ def langevin_kernel(p, h, ul, dul, lm, sx, sz, tau_p, un, wn, xi_u, xi_w):
     ``alpha = T_pw / (T_pw + tau_p)``, the regression of the grain's vertical velocity on the velocity it
     sees (T7: 1 for a tracer, 0 for a grain that does not follow the wind). A grain whose state is zero
     (the start of a run, or a grain just out of the bed, where the engine zeroes it) starts from the
-    stationary distribution, ``un = xi_u``, ``wn = alpha c_w dul T_pw + xi_w`` (T8). Returns
+    Eulerian distribution, ``un = xi_u``, ``wn = xi_w`` (T8). Returns
     ``(un, wn, sigma_u un, sigma_w wn)``. p = (scene seed, seed, cutoff, ceiling, c_u, c_w, Sc, beta, drift).
     """
     cu = p[4]
@@ -141,11 +141,12 @@ def langevin_kernel(p, h, ul, dul, lm, sx, sz, tau_p, un, wn, xi_u, xi_w):
     tpw = tw / math.sqrt(1.0 + b2 * (sz * sz + 4.0 * sx * sx) / (sw * sw))
     tpu = tu / math.sqrt(1.0 + b2 * (sx * sx + 4.0 * sz * sz) / (su * su))
     alpha = tpw / (tpw + tau_p)
-    mean_w = drift * alpha * cw * dul * tpw  # the stationary mean of wn (Thomson's term times T_pw)
+    mean_w = drift * alpha * cw * dul * tpw  # what wn relaxes to at fixed height (Thomson's term times T_pw)
     if un == 0.0 and wn == 0.0:
-        # a grain entering the turbulence (the start, or leaving the bed): the stationary distribution
+        # a grain entering the turbulence (the start, or leaving the bed): the fluid velocity at a point,
+        # Gaussian with the local variances (for a tracer this is also the well-mixed state's distribution)
         un = xi_u
-        wn = mean_w + xi_w
+        wn = xi_w
     else:
         xu = h / tpu
         xw = h / tpw
