@@ -170,11 +170,22 @@ def turbulence_parameters(fp):
     return fp[b:b + k]
 
 
+@numba.njit(cache=CACHE, error_model="numpy")
+def active_from(u, l, dz, nz, floor):
+    """The height [m] below which no grain sees a fluctuation: ``(j - 1/2) dz`` for the lowest half node ``j``
+    whose eddy velocity exceeds ``floor`` (below it both neighbouring half nodes are at most ``floor``, so
+    :func:`fluctuation` would give zeros). A few cells of work: the bed's depth."""
+    for j in range(nz):
+        if _eddy_velocity(u, l, j, dz, nz) > floor:
+            return (j - 0.5) * dz
+    return math.inf
+
+
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def turbulence_update(G, nm, u, l, sp, dp, fp, step, h):
     """The fluctuation of every mobile grain for the next ``h`` [s] (rows TURBULENCE_*), random numbers keyed
     by (grains.seed, the law's seed, ``step``, row ID): the same for a grain whatever the grain order and the
-    thread count."""
+    thread count. Grains in the bed (below :func:`active_from`) cost one comparison."""
     tp = turbulence_parameters(fp)
     key = stream_key(tp[0], tp[1], step)
     dz = sp[SP_DZ]
@@ -182,7 +193,17 @@ def turbulence_update(G, nm, u, l, sp, dp, fp, step, h):
     ztop = sp[SP_ZTOP]
     floor = tp[2] * sp[SP_USTAR]
     ceiling = tp[3] * sp[SP_USTAR]
+    zlow = active_from(u, l, dz, nz, floor)
     for i in prange(nm):
+        if G[Z, i] < zlow:
+            if G[TURBULENCE_UN, i] != 0.0 or G[TURBULENCE_WN, i] != 0.0:  # zero already, unless just buried
+                G[TURBULENCE_UN, i] = 0.0
+                G[TURBULENCE_WN, i] = 0.0
+                G[TURBULENCE_U, i] = 0.0
+                G[TURBULENCE_W, i] = 0.0
+                G[TURBULENCE_UG, i] = 0.0
+                G[TURBULENCE_WG, i] = 0.0
+            continue
         un, wn, uf, wf, ug, wg = fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, ceiling, G[Z, i], G[VX, i],
                                              G[VZ, i], G[D, i], G[M, i], G[ID, i], G[TURBULENCE_U, i],
                                              G[TURBULENCE_W, i], G[TURBULENCE_UG, i], G[TURBULENCE_WG, i],
