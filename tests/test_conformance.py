@@ -38,6 +38,7 @@ CONTACT = [c for g, n, c in LAWS if g == "contact_laws"]
 DRAG = [c for g, n, c in LAWS if g == "drag_laws"]
 MIXING = [c for g, n, c in LAWS if g == "mixing_lengths"]
 FLOW = [c for g, n, c in LAWS if g == "flow_models" and c.kind == "dynamic"]
+TURBULENCE = [c for g, n, c in LAWS if g == "turbulence_models" and c.kernel is not None]
 
 
 @pytest.mark.parametrize("cls", CONTACT, ids=lambda c: c.name)
@@ -85,6 +86,19 @@ def test_flow_kernel_compiled_equals_python(cls, rng):
     cls.kernel(p, a, l, Fd, beta, 1e-4, np.zeros((4, n + 1)))
     cls.kernel.py_func(p, b, l, Fd, beta, 1e-4, np.zeros((4, n + 1)))
     assert np.allclose(a, b, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("cls", TURBULENCE, ids=lambda c: c.name)
+def test_turbulence_kernel_compiled_equals_python(cls, rng):
+    law = cls()
+    p = law.kernel_parameters(3)
+    for k in range(200):
+        state = (0.0, 0.0) if k % 10 == 0 else tuple(rng.normal(0, 1, 2))  # also a grain entering the turbulence
+        args = (rng.uniform(1e-6, 1e-3), rng.uniform(1e-3, 1.0), rng.normal(0, 300), rng.uniform(1e-5, 0.05),
+                rng.normal(0, 2), rng.normal(0, 1), rng.uniform(1e-4, 1.0), *state, *rng.normal(0, 1, 2))
+        out = cls.kernel(p, *args)
+        assert np.allclose(out, law.evaluate(*args, scene_seed=3), rtol=1e-12, atol=0)
+        assert np.all(np.isfinite(out))
 
 
 @pytest.mark.parametrize("name", list(registry.registered("size_distributions")))

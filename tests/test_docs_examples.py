@@ -10,7 +10,7 @@ MODULES = ["saltation", "saltation.scene.loader", "saltation.laws.base", "saltat
            "saltation.campaign", "saltation.core.spec", "saltation.kernels.layout", "saltation.kernels.params",
            "saltation.kernels.state", "saltation.engine.coupler", "saltation.application.compose",
            "saltation.application.build", "saltation.application.runs", "saltation.observe.variables",
-           "saltation.observe.observers"]
+           "saltation.observe.observers", "saltation.laws.turbulence", "saltation.kernels.rng"]
 
 
 @pytest.mark.parametrize("name", MODULES)
