@@ -26,9 +26,10 @@ from .laws.drag import DragLaw
 from .laws.flow import FlowModel
 from .laws.mixing import MixingLength
 from .laws.sizes import SizeDistribution
+from .laws.turbulence import TurbulenceModel
 from .observe.observers import Observer
 from .application.build import build_simulation, run_scene
 
 __all__ = ["__version__", "load_scene", "Scene", "build_simulation", "run_scene", "Simulation", "RunSettings",
            "Coupler", "Grains", "Observer", "ContactLaw", "DragLaw", "FlowModel", "MixingLength",
-           "SizeDistribution", "SaltationError", "SceneError", "SimulationError"]
+           "SizeDistribution", "TurbulenceModel", "SaltationError", "SceneError", "SimulationError"]
