@@ -15,7 +15,6 @@ from saltation.campaign.spec import member_digest
 from saltation.core.errors import SceneError
 from saltation.kernels import codegen, layout, turbulence_loops
 from saltation.kernels.params import SimParams
-from saltation.kernels.state import Grains
 from saltation.laws.flow import steady_profile
 from saltation.laws.mixing import Duran2012MixingLength
 from saltation.laws.turbulence import LangevinTurbulence, NoTurbulence
@@ -218,8 +217,8 @@ def test_a_grain_gets_the_same_fluctuation_whatever_the_grain_order_and_the_thre
 def test_the_fluctuations_the_drag_sees_have_the_model_variances():
     """Grains in the log layer of the engine's wind, started with the wind (so that their drag disturbs it little),
     no gravity: the fluctuations in their rows have the variances (c_u ul)^2 and (c_w ul)^2 of Eq. T1, ul the engine's
-    wind's difference across the mixing length at each grain (at most u_*), from the first update on (Eq. T8), within 4 standard errors
-    (samples one horizontal Lagrangian time apart, so nearly independent)."""
+    wind's difference across the mixing length at each grain (at most u_*), from the first update on (Eq. T8),
+    within 4 standard errors (samples one horizontal Lagrangian time apart, so nearly independent)."""
     sim = simulation(ON, "domain.gravity=0 m/s^2", "flow.shear_velocity=0.5 m/s", g=airborne(600, 3))
     m = sim.module
     z = sim.G[layout.Z, :sim.nm]
@@ -255,7 +254,8 @@ def test_the_wind_loses_what_the_fluctuating_drag_gives_the_grains():
     g.d[:] = 200e-6  # one size: a contact, should one happen, cancels in the sum below
     sims = {}
     for label, extra in (("on", [ON]), ("off", [])):
-        sim = simulation("domain.gravity=0 m/s^2", "flow.shear_velocity=0.5 m/s", "flow.update_interval=10", *extra, g=g.copy())
+        sim = simulation("domain.gravity=0 m/s^2", "flow.shear_velocity=0.5 m/s", "flow.update_interval=10", *extra,
+                         g=g.copy())
         sim.advance(201)  # steps 0 .. 200: the flow update of step 200 has deposited and reset the drag record
         v0 = sim.G[layout.VX, :sim.nm].copy()
         sim.advance(10)  # steps 201 .. 210: the update of step 210 deposits their drag

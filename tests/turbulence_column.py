@@ -34,8 +34,9 @@ def advance(P, tp, dp, u, l, dz, nz, ztop, floor, ceiling, zlo, zhi, h, g_eff, w
         key = stream_key(tp[0], tp[1], step0 + k)
         for i in range(n):
             z = P[0, i]
-            un, wn, uf, wf, ug, wg = fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, ceiling, z, P[1, i], P[2, i], d,
-                                                 m, float(i), P[3, i], P[4, i], P[5, i], P[6, i], P[7, i], P[8, i])
+            un, wn, uf, wf, ug, wg = fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, ceiling, z, P[1, i],
+                                                 P[2, i], d, m, float(i), P[3, i], P[4, i], P[5, i], P[6, i],
+                                                 P[7, i], P[8, i])
             P[3, i] = uf
             P[4, i] = wf
             P[5, i] = ug

@@ -13,6 +13,13 @@ the rows of the grain state the laws declare and defines the entry points:
 - ``steady_residual(<state>, <params>)``: the momentum residual of the
   discrete steady flow and the bed drag (the steady start's test).
 
+A composition that fills an optional kernel slot (:data:`OPTIONAL_SLOTS`: the
+turbulence model) also gets that slot's module of loops, appended after the
+template without its ``# <template>`` block; its definitions replace the
+template's of the same name and its ``STAGE_KINDS`` the template stages of the
+same kind. A composition that fills none is generated as if the slots did not
+exist.
+
 ``<state>, <params>`` is the argument list of
 :data:`saltation.kernels.state.ARRAYS` and :data:`~saltation.kernels.state.PARAMS`,
 the same for every entry point, so callers pass ``*state.args(), *params``.
@@ -262,7 +269,8 @@ def composition_key(comp: Composition, src: str | None = None) -> str:
     """The hash that names the generated module (everything its compiled code depends on)."""
     if src is None:
         src = generate_source(comp)[0]
-    mods = [loops] + extensions(comp) + [m for m in (_kernel_module(k) for _, k in comp.kernels if k is not None) if m is not None]
+    kernel_modules = (_kernel_module(k) for _, k in comp.kernels if k is not None)
+    mods = [loops] + extensions(comp) + [m for m in kernel_modules if m is not None]
     closure = source_closure(*mods)
     digest = src + "".join(f"\0{name}\0{text}" for name, text in sorted(closure.items()))
     digest += __version__ + numba.__version__ + sys.version + " ".join(LLVM_OPTIONS)

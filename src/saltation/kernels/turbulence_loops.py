@@ -32,11 +32,10 @@ law.kernel_parameters(grains.seed)`` (``Coupler.law_parameters``).
 import math
 
 import numba
-import numpy as np  # noqa: F401
 from numba import prange
 
 from saltation.kernels.integrators import STAGE_KINDS as _BASE_STAGES
-from saltation.kernels.layout import D, FDA, FDX, FX, FZ, ID, M, TQ, VX, VZ, Z  # noqa: F401
+from saltation.kernels.layout import D, FDA, FDX, FX, FZ, ID, M, TQ, VX, VZ, Z
 from saltation.kernels.params import SP_DZ, SP_NZ, SP_USTAR, SP_ZTOP
 from saltation.kernels.rng import gaussian_pair, stream_key
 
@@ -127,8 +126,8 @@ def fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, ceiling, z, vx, vz, d
 
     ``tp`` the turbulence parameters, ``dp`` the drag law's, ``key`` the step's random key
     (:func:`saltation.kernels.rng.stream_key`), ``u, l`` the wind and mixing length on the grid, ``floor``
-    the cutoff and ``ceiling`` the cap of ``l |du/dz|`` [m/s]; then the grain: height, velocity, diameter, mass, index in the user's order ``gid``,
-    the fluctuation ``uf, wf`` its drag saw over the last ``h``, the part of it the grain follows ``ug, wg``
+    the cutoff and ``ceiling`` the cap of the eddy velocity [m/s]; then the grain: height, velocity,
+    diameter, mass, index in the user's order ``gid``, the fluctuation ``uf, wf`` its drag saw over the last ``h``, the part of it the grain follows ``ug, wg``
     and the law's state ``un, wn``.
 
     The drag response time is the secant ``tau_p = m |s| / |f(|s|)|`` at the slip ``s`` of the drag;

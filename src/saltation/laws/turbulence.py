@@ -101,7 +101,7 @@ class TurbulenceModel(Law, abc.ABC):
 
 @attrs.frozen
 class NoTurbulence(TurbulenceModel):
-    """No fluctuations: the grains feel the mean wind of the flow model only (the paper's model; nothing compiled in)."""
+    """No fluctuations: the grains feel the mean wind of the flow model only (the paper's model; compiles nothing)."""
 
     name = "none"
     kernel = None
