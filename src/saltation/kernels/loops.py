@@ -155,6 +155,48 @@ def needs_rebuild(G, nm, Lx, half_skin, vmax, stats):
     return m1 + m2 > 0.0
 
 
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _cell_grid(G, n, Lx, skin, min_columns):
+    """The cells of the list build: ``(dmax, cut, ncx, cw, zmin, ncz)``. Cells are ``cut = max d + skin``
+    high and at least as wide, ``ncx = floor(Lx / cut)`` columns of width ``Lx / ncx`` (one column when
+    that is fewer than ``min_columns``), rows from the lowest grain, at most 4096 (higher grains share the
+    top row)."""
+    d = G[D]
+    z = G[Z]
+    dmax = 0.0
+    zmin = np.inf
+    zmax = -np.inf
+    for i in range(n):
+        if d[i] > dmax:
+            dmax = d[i]
+        if z[i] < zmin:
+            zmin = z[i]
+        if z[i] > zmax:
+            zmax = z[i]
+    cut = dmax + skin
+    ncx = int(Lx // cut)
+    if ncx < min_columns:
+        ncx = 1
+    ncz = int((zmax - zmin) // cut) + 1
+    if ncz > 4096:
+        ncz = 4096
+    return dmax, cut, ncx, Lx / ncx, zmin, ncz
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _cell_of(xi, zi, cw, cut, ncx, zmin, ncz):
+    """The index ``row * ncx + column`` of the cell holding a centre at (xi, zi) (see :func:`_cell_grid`)."""
+    cx = int(xi / cw)
+    if cx >= ncx:
+        cx = ncx - 1
+    if cx < 0:
+        cx = 0
+    cz = int((zi - zmin) / cut)
+    if cz >= ncz:
+        cz = ncz - 1
+    return cz * ncx + cx
+
+
 @numba.njit(cache=CACHE, error_model="numpy")
 def _build_into(G, n, nm, Lx, skin, start, nbr, horizon=0.0):
     """Verlet list from a cell list: pairs closer than (d_i + d_j)/2 + s_i + s_j, in CSR form by owner.
@@ -181,16 +223,7 @@ def _build_into(G, n, nm, Lx, skin, start, nbr, horizon=0.0):
     d = G[D]
     sk = G[SKN]
     s0 = 0.5 * skin
-    dmax = 0.0
-    zmin = np.inf
-    zmax = -np.inf
-    for i in range(n):
-        if d[i] > dmax:
-            dmax = d[i]
-        if z[i] < zmin:
-            zmin = z[i]
-        if z[i] > zmax:
-            zmax = z[i]
+    dmax, cut, ncx, cw, zmin, ncz = _cell_grid(G, n, Lx, skin, 3)
     smax = s0
     nwide = 0
     for i in range(n):
@@ -206,27 +239,11 @@ def _build_into(G, n, nm, Lx, skin, start, nbr, horizon=0.0):
             nwide += 1
             if sk[i] > smax:
                 smax = sk[i]
-    cut = dmax + skin
-    ncx = int(Lx // cut)
-    if ncx < 3:
-        ncx = 1
-    cw = Lx / ncx
-    ncz = int((zmax - zmin) // cut) + 1
-    if ncz > 4096:
-        ncz = 4096
     ncell = ncx * ncz
     count = np.zeros(ncell + 1, np.int64)
     cell = np.empty(n, np.int64)
     for i in range(n):
-        cx = int(x[i] / cw)
-        if cx >= ncx:
-            cx = ncx - 1
-        if cx < 0:
-            cx = 0
-        cz = int((z[i] - zmin) / cut)
-        if cz >= ncz:
-            cz = ncz - 1
-        c = cz * ncx + cx
+        c = _cell_of(x[i], z[i], cw, cut, ncx, zmin, ncz)
         cell[i] = c
         count[c + 1] += 1
     for c in range(ncell):
@@ -380,37 +397,11 @@ def sort_by_cell(G, n, nm, Lx, skin):
     (the Verlet list must then be rebuilt before it is used)."""
     x = G[X]
     z = G[Z]
-    d = G[D]
-    dmax = 0.0
-    zmin = np.inf
-    zmax = -np.inf
-    for i in range(n):
-        if d[i] > dmax:
-            dmax = d[i]
-        if z[i] < zmin:
-            zmin = z[i]
-        if z[i] > zmax:
-            zmax = z[i]
-    cut = dmax + skin
-    ncx = int(Lx // cut)
-    if ncx < 1:
-        ncx = 1
-    cw = Lx / ncx
-    ncz = int((zmax - zmin) // cut) + 1
-    if ncz > 4096:
-        ncz = 4096
+    dmax, cut, ncx, cw, zmin, ncz = _cell_grid(G, n, Lx, skin, 1)
     ncell = ncx * ncz
     cell = np.empty(n, np.int64)
     for i in range(n):
-        cx = int(x[i] / cw)
-        if cx >= ncx:
-            cx = ncx - 1
-        if cx < 0:
-            cx = 0
-        cz = int((z[i] - zmin) / cut)
-        if cz >= ncz:
-            cz = ncz - 1
-        cell[i] = cz * ncx + cx
+        cell[i] = _cell_of(x[i], z[i], cw, cut, ncx, zmin, ncz)
     order = np.empty(n, np.int64)
     count = np.empty(ncell + 1, np.int64)
     changed = False
