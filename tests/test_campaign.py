@@ -1078,3 +1078,79 @@ def test_sensitivity_compares_each_variant_with_the_reference_in_se_units():
     same["scaled_flux"][:] = 0.0
     (row,) = compare(same)
     assert row["flux_moves"] is False and row["onset_p"] == 1.0 and not row["onset_moves"]
+
+
+# ---- the flux level against the wind tunnel (campaign/flux_level.py) ----
+
+def test_straight_line_fit_recovers_slope_and_threshold():
+    """Points on Q* = a (Theta - Theta_t) give a and Theta_t back; their SEs are those of an independent
+    weighted least-squares computation (numpy's polyfit with the unscaled covariance, propagated to
+    Theta_t = -b / a by the delta method)."""
+    from saltation.campaign.flux_level import fit_line
+
+    theta = np.array([0.02, 0.03, 0.04, 0.05, 0.06, 0.07])
+    a, t0 = 0.62, 0.0045
+    se = np.array([1.0, 0.8, 1.2, 1.5, 0.9, 2.0]) * 1e-3
+    res = fit_line(theta, a * (theta - t0), se)
+    assert res["slope"] == pytest.approx(a, rel=1e-9)
+    assert res["threshold"] == pytest.approx(t0, rel=1e-7)
+    assert res["chi2_dof"] == pytest.approx(0.0, abs=1e-12)
+    (p1, p0), cov = np.polyfit(theta, a * (theta - t0), 1, w=1.0 / se, cov="unscaled")
+    grad = np.array([p0 / p1**2, -1.0 / p1])  # d(-p0/p1)/d(p1, p0)
+    assert res["slope_se"] == pytest.approx(np.sqrt(cov[0, 0]), rel=1e-6)
+    assert res["threshold_se"] == pytest.approx(np.sqrt(grad @ cov @ grad), rel=1e-6)
+    assert np.isnan(fit_line(theta[:2], theta[:2], se[:2])["slope"])  # two points do not make a fit with SEs
+
+
+def test_the_wind_tunnel_data_scaled_by_hand():
+    """Theta and Q* of one data point (u* = 0.4928 m/s, 31.62 g/m/s, d = 242 um), computed here from
+    Eq. 16 and the Fig. 4 scaling, for the two densities in use for the data."""
+    from saltation.campaign.flux_level import reference_scaled
+
+    d, g, rho_f = 242e-6, 9.81, 1.225
+    for rho_p in (2650.0, 2500.0):
+        theta, q, se = reference_scaled(rho_p)
+        i = int(np.argmin(np.abs(theta - rho_f * 0.4928**2 / ((rho_p - rho_f) * g * d))))
+        assert theta[i] == pytest.approx(rho_f * 0.4928**2 / ((rho_p - rho_f) * g * d), rel=1e-12)
+        assert q[i] == pytest.approx(31.62e-3 / rho_p / (d * np.sqrt((rho_p / rho_f - 1) * g * d)), rel=1e-12)
+        assert 0.05 * q[i] < se[i] < 0.5 * q[i]  # 5 % on Q plus the shift of a 10 % error in Theta
+
+
+def test_flux_level_pools_the_moving_runs_and_measures_the_near_bed_share(tmp_path, capsys):
+    """On the synthetic 3-seed summary: the pooled Q* per Theta is the mean over every (sigma_phi, seed) that
+    transports, the data are interpolated to that Theta, and the share of Q within 1 mm of the bed surface is
+    that of the tent of :func:`_synthetic_dataset` (q rises linearly from the node 0.75 mm above the bed
+    surface to its peak 9 nodes higher: the integral from 0.75 to 1 mm is peak * 0.25^2 / 18 mm)."""
+    from saltation.campaign.flux_level import flux_level, reference_scaled
+    from saltation.cli import main
+
+    per_seed = [dict(factor=(0.9, 1.0, 1.1, 1.0)), dict(factor=(0.8, 1.0, 1.2, 1.1)),
+                dict(factor=(1.0, 0.9, 1.0, 1.2), off=((0.0, 0.02),))]
+    folder = _ensemble_summary(tmp_path / "ens", per_seed)
+    res = flux_level(folder)
+    rows = {r["shields"]: r for r in res["rows"]}
+    th, qd, _ = reference_scaled()
+    for j, t in enumerate(THETAS[1:]):
+        f = [k["factor"][i] for k in per_seed for i in range(len(SIGMAS))]
+        if t == 0.02:
+            f = f[:8] + f[9:]  # sigma_phi = 0 of seed 3 does not transport
+        expect = np.array(f) * Q_OF_THETA[j] / SCALE
+        r = rows[t]
+        assert r["n"] == expect.size and r["runs"] == 12
+        assert r["model"] == pytest.approx(expect.mean(), rel=1e-9)
+        assert r["model_se"] == pytest.approx(expect.std(ddof=1) / np.sqrt(expect.size), rel=1e-9)
+        if th[0] <= t <= th[-1]:
+            assert r["data"] == pytest.approx(np.interp(t, th, qd), rel=1e-12)
+            assert r["ratio"] == pytest.approx(r["model"] / r["data"], rel=1e-12)
+        else:
+            assert np.isnan(r["data"]) and np.isnan(r["z"])
+        peak = 1.0 / (0.5 * 19e-3)
+        tent = peak * (0.25e-3) ** 2 / (2 * 9e-3)
+        low = [0.60, 0.62, 0.64, 0.66] * 3
+        share = np.mean(low[:8] + low[9:] if t == 0.02 else low) * tent
+        assert r["near_bed_share"] == pytest.approx(share, rel=1e-9)
+    assert rows[0.01]["n"] == 3  # only sigma_phi = 0.5 moves at Theta = 0.01, in every seed
+    assert res["model_fit"]["n"] == 3  # Theta = 0.01: three equal values, no usable SE
+    assert main(["campaign", "flux-level", str(folder)]) == 0
+    out = capsys.readouterr().out
+    assert "| 0.04 | 12/12 |" in out and "| model - data |" in out

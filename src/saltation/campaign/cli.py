@@ -7,6 +7,7 @@
     saltation campaign figures DIR [DIR ...] -o FIGDIR [--format png pdf]
     saltation campaign findings DIR [DIR ...]
     saltation campaign tables DIR [DIR ...]
+    saltation campaign flux-level DIR [DIR ...] [--grain-density KG_M3]
     saltation campaign sensitivity DIR [--reference VARIANT]
 
 CAMPAIGN is a campaign TOML file or the name of a shipped one (``paper``). Several DIRs
@@ -111,6 +112,13 @@ def cmd_tables(args):
     return 0
 
 
+def cmd_flux_level(args):
+    from .flux_level import flux_level_table
+
+    print(flux_level_table(args.dir, rho_p_ref=args.grain_density))
+    return 0
+
+
 def cmd_sensitivity(args):
     from .ensemble import open_summaries
     from .sensitivity import sensitivity_table
@@ -155,6 +163,12 @@ def add_parser(sub):
                                      "over the seeds, as Markdown tables")
     s.add_argument("dir", nargs="+", help=several)
     s.set_defaults(func=cmd_tables)
+    s = cs.add_parser("flux-level", help="the steady Q* per Theta of the runs that transport against the wind-tunnel "
+                                         "data of Creyssels et al. (2009), mean +- 1 SE, and straight-line fits")
+    s.add_argument("dir", nargs="+", help=several)
+    s.add_argument("--grain-density", type=float, default=2650.0, metavar="KG_M3",
+                   help="grain density assumed for the data's scaling (not in the data; default 2650)")
+    s.set_defaults(func=cmd_flux_level)
     s = cs.add_parser("sensitivity", help="a campaign with [variants]: each variant against the reference (the "
                                           "first), per cell, in units of the seed noise, as a Markdown table")
     s.add_argument("dir", nargs="+", help=several)
