@@ -1154,3 +1154,76 @@ def test_flux_level_pools_the_moving_runs_and_measures_the_near_bed_share(tmp_pa
     assert main(["campaign", "flux-level", str(folder)]) == 0
     out = capsys.readouterr().out
     assert "| 0.04 | 12/12 |" in out and "| model - data |" in out
+
+
+# ---- d50,t(z) binned above the bed and the minimum test (campaign/height_profiles.py) ----
+
+def test_height_bins_weight_the_node_medians_by_the_flux():
+    """Nodes every 1 mm from 0.5 mm below the bed: a 2.5 mm bin holds the nodes inside it, its d50,t is the
+    q-weighted mean of theirs (a node without flux or without a median does not count), its q their mean."""
+    from saltation.campaign.height_profiles import bin_profile
+
+    zb = 0.0105
+    z = zb - 0.0005 + np.arange(60) * 1e-3
+    q = np.ones(60)
+    q[1] = 3.0  # h = 0.5 mm
+    d = np.full(60, 200e-6)
+    d[1], d[2] = 300e-6, np.nan  # h = 0.5 mm (weight 3), 1.5 mm (no median); 2.5 mm falls in the next bin
+    h, qb, db = bin_profile(z, zb, q, d)
+    assert h[0] == pytest.approx(1.25e-3) and h.size == 20
+    assert qb[0] == pytest.approx((3.0 + 1.0) / 2)  # nodes at 0.5 and 1.5 mm
+    assert db[0] == pytest.approx(300e-6)  # the node at 1.5 mm has no median: only the 0.5 mm one counts
+    assert db[1] == pytest.approx(200e-6) and qb[1] == pytest.approx(1.0)
+
+
+def _seeded_profiles(shape, n=6, noise=2e-6, seed=3):
+    from saltation.campaign.height_profiles import BIN, TOP
+
+    h = np.arange(BIN / 2, TOP, BIN)
+    rng = np.random.default_rng(seed)
+    return h, np.array([shape(h) + rng.normal(0.0, noise, h.size) for _ in range(n)])
+
+
+def test_minimum_found_where_the_profile_has_one():
+    """d50,t falling to a minimum at 2 cm and rising again (a parabola above an exponential near-bed drop),
+    with seed noise of 2 um: the test puts the minimum within 3 mm of 2 cm, with curvature and rise beyond 2 SE."""
+    from saltation.campaign.height_profiles import minimum_test
+
+    h, p = _seeded_profiles(lambda h: 130e-6 + 60e-6 * np.exp(-h / 2e-3) + 0.05 * (h - 0.02) ** 2)
+    t = minimum_test(h, p)
+    assert t["minimum"], t["why"]
+    assert t["vertex"] == pytest.approx(0.02, abs=3e-3)
+    assert t["z_rise"] >= 2 and t["z_curvature"] >= 2 and t["z_slope"] >= 2
+
+
+def test_no_minimum_for_a_profile_that_only_flattens():
+    """d50,t falling exponentially to a constant (the paper's Fig. 7): curved, and a quadratic fit has a vertex,
+    but nothing rises above it: no minimum, and the slope over 2.5-5 cm is not a rise."""
+    from saltation.campaign.height_profiles import minimum_test
+
+    h, p = _seeded_profiles(lambda h: 130e-6 + 60e-6 * np.exp(-h / 8e-3))
+    t = minimum_test(h, p)
+    assert not t["minimum"]
+    assert t["z_slope"] < 2
+    h, p = _seeded_profiles(lambda h: 130e-6 + 60e-6 * np.exp(-h / 8e-3), noise=0.0)
+    assert not minimum_test(h, p)["minimum"]
+
+
+def test_d50_profile_cli_on_an_ensemble(tmp_path, capsys):
+    """The synthetic summary's d50,t(z) is 300, 250 and 230 um flat around 0, 1 and 3 cm above the bed: per cell
+    a row, the bins' d50,t within the steps it was made with, no minimum (it only falls), and a figure."""
+    from saltation.campaign.height_profiles import cell_profiles
+    from saltation.cli import main
+
+    folder = _ensemble_summary(tmp_path / "ens", [{}, {}, {}])
+    rows = cell_profiles(folder)
+    assert len(rows) == len(SIGMAS) * len(THETAS)
+    r = next(r for r in rows if r["cell"] == {"sigma_phi": 0.5, "shields": 0.04})
+    assert r["n"] == 3
+    assert np.nanmax(r["d50"]) <= 300e-6 + 1e-12 and np.nanmin(r["d50"]) >= 230e-6 - 1e-12
+    assert r["d50"][-1] == pytest.approx(230e-6)
+    assert not r["test"]["minimum"]
+    fig = tmp_path / "profiles.png"
+    assert main(["campaign", "d50-profile", str(folder), "--figure", str(fig)]) == 0
+    out = capsys.readouterr().out
+    assert "| sigma_phi = 0.5, shields = 0.04 | 3/3 |" in out and fig.stat().st_size > 10_000

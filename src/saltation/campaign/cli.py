@@ -8,6 +8,7 @@
     saltation campaign findings DIR [DIR ...]
     saltation campaign tables DIR [DIR ...]
     saltation campaign flux-level DIR [DIR ...] [--grain-density KG_M3]
+    saltation campaign d50-profile DIR [DIR ...] [--figure PATH]
     saltation campaign sensitivity DIR [--reference VARIANT]
 
 CAMPAIGN is a campaign TOML file or the name of a shipped one (``paper``). Several DIRs
@@ -119,6 +120,15 @@ def cmd_flux_level(args):
     return 0
 
 
+def cmd_d50_profile(args):
+    from .height_profiles import minimum_table, profile_figure
+
+    print(minimum_table(args.dir))
+    if args.figure:
+        print(profile_figure(args.dir, args.figure))
+    return 0
+
+
 def cmd_sensitivity(args):
     from .ensemble import open_summaries
     from .sensitivity import sensitivity_table
@@ -169,6 +179,11 @@ def add_parser(sub):
     s.add_argument("--grain-density", type=float, default=2650.0, metavar="KG_M3",
                    help="grain density assumed for the data's scaling (not in the data; default 2650)")
     s.set_defaults(func=cmd_flux_level)
+    s = cs.add_parser("d50-profile", help="steady d50,t(z) and q(z) per cell, binned above the bed, mean +- 1 SE over "
+                                          "the seeds, and the test for a minimum of d50,t(z) up to 5 cm")
+    s.add_argument("dir", nargs="+", help=several)
+    s.add_argument("--figure", default=None, metavar="PATH", help="also draw the profiles (PNG or PDF)")
+    s.set_defaults(func=cmd_d50_profile)
     s = cs.add_parser("sensitivity", help="a campaign with [variants]: each variant against the reference (the "
                                           "first), per cell, in units of the seed noise, as a Markdown table")
     s.add_argument("dir", nargs="+", help=several)
