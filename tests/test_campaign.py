@@ -202,6 +202,8 @@ def test_dask_local_cluster_gives_identical_summary(proc_dir, dask_dir):
 
 
 def test_rerun_does_no_work_and_redoes_a_deleted_member(proc_dir, proc_reference, mini, capsys):
+    from saltation.campaign.records import record_path
+
     folder, _ = proc_dir
     runs_before = len(_events(folder, "run"))
     mtimes = {m.digest: (folder / m.file).stat().st_mtime_ns for m in mini.members}
@@ -222,6 +224,9 @@ def test_rerun_does_no_work_and_redoes_a_deleted_member(proc_dir, proc_reference
 
     gone = mini.members[1]
     (folder / gone.file).unlink()
+    report = run_campaign(mini, folder, executor=NoWork())  # its record still stands for it (campaign/records.py)
+    assert report["done"] == [] and len(report["skipped"]) == 4
+    record_path(folder, gone.digest).unlink()  # without output and record it is run again
     with ProcessExecutor(1) as ex:
         report = run_campaign(mini, folder, executor=ex)
     assert [m.digest for m in report["done"]] == [gone.digest] and len(report["skipped"]) == 3
@@ -248,10 +253,13 @@ def test_interrupted_member_resumes_from_its_checkpoints(proc_dir, proc_referenc
     from saltation.io.bedfile import read_bed
     from saltation.io.netcdf import NetCDFWriter, write_dataset
 
+    from saltation.campaign.records import record_path
+
     folder, _ = proc_dir
     m = mini.members[2]
     out = folder / m.file
     out.unlink()
+    record_path(folder, m.digest).unlink(missing_ok=True)  # a record would stand for the member
     run_folder = out.with_name(out.name + ".checkpoints")
     # a run that stopped at 2.5 ms: checkpoints every 1 ms, its output so far marked incomplete
     sim = build_simulation(m.scene, grains=read_bed(folder / "beds" / f"{m.sample}.nc"), progress=False)
@@ -1227,3 +1235,76 @@ def test_d50_profile_cli_on_an_ensemble(tmp_path, capsys):
     assert main(["campaign", "d50-profile", str(folder), "--figure", str(fig)]) == 0
     out = capsys.readouterr().out
     assert "| sigma_phi = 0.5, shields = 0.04 | 3/3 |" in out and fig.stat().st_size > 10_000
+
+
+# ---- member records (campaign/records.py) ----
+
+def _same_summary(a, b, rtol):
+    """Every data variable of ``a`` equals that of ``b``: the same NaN pattern, values within ``rtol``."""
+    assert set(a.data_vars) == set(b.data_vars)
+    for name in a.data_vars:
+        x, y = a[name], b[name].transpose(*a[name].dims)
+        if x.dtype.kind in "fc":
+            assert np.array_equal(np.isnan(x.values), np.isnan(y.values)), name
+            np.testing.assert_allclose(x.values, y.values, rtol=rtol, atol=0, equal_nan=True, err_msg=name)
+        else:
+            assert np.array_equal(x.values, y.values), name
+
+
+def test_records_stand_in_for_the_outputs(cache, proc_dir, proc_reference, mini, tmp_path):
+    """A summary writes one record per member, each a small fraction of its output. Without the outputs, the
+    records make the same summary within their 32-bit rounding (6e-8; 1e-6 allowed for values that are sums or
+    differences of rounded ones); half outputs, half records, the same again; and the campaign counts a member
+    with a record as complete: nothing is run again, status says done."""
+    from saltation.campaign.records import has_record, record_path
+    from saltation.campaign.runner import status
+    from saltation.campaign.summary import build_summary
+
+    folder = tmp_path / "study"  # the campaign's index and its first outputs (other tests change proc_dir's)
+    shutil.copytree(proc_reference, folder)
+    shutil.copy2(proc_dir[0] / "campaign.json", folder / "campaign.json")
+    full = build_summary(folder)
+    for m in mini.members:
+        rec = record_path(folder, m.digest)
+        assert has_record(folder, m.digest)
+        assert rec.stat().st_size < (folder / m.file).stat().st_size  # paper members: ~3 % (docs/campaigns.md)
+    first = mini.members[0]
+    shutil.rmtree(folder / "runs" / f"{first.digest}.nc.checkpoints", ignore_errors=True)
+    (folder / first.file).unlink()
+    _same_summary(full, build_summary(folder), rtol=1e-6)  # one member from its record
+    shutil.rmtree(folder / "runs")
+    _same_summary(full, build_summary(folder), rtol=1e-6)  # every member from its record
+    report = run_campaign(mini, folder, workers=1)
+    assert report["done"] == [] and len(report["skipped"]) == len(mini.members)
+    assert {r["state"] for r in status(folder)} == {"done"}
+    assert not (folder / first.file).exists()
+
+
+def test_light_records_leave_out_the_grains_and_the_wind_series(proc_dir, tmp_path):
+    """A member of another seed than 1 keeps everything but the variables over grains and wind records (NaN in a
+    summary made from it); its diameter bins join those of the others with zero fractions outside its grains."""
+    import xarray as xr
+
+    from saltation.campaign.records import is_light, read_record, write_record
+    from saltation.campaign.summary import _on_bins, diameter_bins, reduce_run
+
+    assert is_light({"seed": 2}) and not is_light({"seed": 1}) and not is_light({"sigma_phi": 0.5})
+    folder, _ = proc_dir
+    index = json.loads((folder / "campaign.json").read_text())
+    m = index["members"][0]
+    with xr.open_dataset(folder / m["file"], engine="netcdf4") as run:
+        d = run["grain_diameter"].values[run["grain_fixed"].values == 0]
+        own = diameter_bins(d.min(), d.max())
+        part = reduce_run(run, own)
+    write_record(part, tmp_path / "light.nc", {"scene": "x", "shields": 0.03}, light=True)
+    rec = read_record(tmp_path / "light.nc")
+    assert "grain" not in rec.dims and "wind_record" not in rec.dims
+    assert "bed_x" not in rec and "wind_speed" not in rec and "wind_speed_mean" not in rec
+    assert "flux_profile" in rec and "d50_transport_profile" in rec and "transport_fraction" in rec
+    np.testing.assert_allclose(rec["flux_profile"].values, part["flux_profile"].values, rtol=6e-8)
+    assert rec["total_flux"].dtype == np.float64
+    wide = diameter_bins(0.5 * d.min(), 2.0 * d.max())
+    on = _on_bins(rec, np.sqrt(wide[:-1] * wide[1:]))
+    assert on.sizes["diameter"] == wide.size - 1 > rec.sizes["diameter"]
+    assert float(on["bed_volume_fraction"].sum()) == pytest.approx(1.0, rel=1e-6)
+    assert np.all(np.isfinite(on["bed_grain_count"].values))

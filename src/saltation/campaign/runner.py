@@ -23,6 +23,7 @@ from pathlib import Path
 
 from ..io.bedfile import read_bed
 from ..io.runfile import output_complete, output_progress
+from .records import has_record, member_complete
 from . import tasks
 from .executors import make_executor
 from .spec import Campaign, read_index, write_index
@@ -105,7 +106,7 @@ def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = N
 
     todo, skipped = [], []
     for m in campaign.members:
-        (skipped if output_complete(folder / m.file) else todo).append(m)
+        (skipped if member_complete(folder, m) else todo).append(m)
     for m in skipped:
         log.write("skipped", digest=m.digest, params=m.params, reason="complete")
     report = {"done": [], "skipped": skipped, "failed": [], "beds": []}
@@ -130,7 +131,7 @@ def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = N
             executor.close()
     if summary:
 
-        if any(output_complete(folder / m.file) for m in campaign.members):
+        if any(member_complete(folder, m) for m in campaign.members):
             path = write_summary(folder)
             stream.write(f"campaign {campaign.name}: summary {path}\n")
     return report
@@ -233,6 +234,8 @@ def status(folder) -> list[dict]:
         ckpt = path.with_name(path.name + ".checkpoints")
         if output_complete(path):
             state = "done"
+        elif has_record(folder, m["digest"]):
+            state = "done"  # its record: the output itself is not in this folder (campaign/records.py)
         elif last.get(m["digest"], {}).get("event") == "failed":
             state = "failed"
         elif path.is_file() or ckpt.is_dir():

@@ -28,6 +28,7 @@ from ..core.units import to_si
 from ..core.version import __version__
 from ..io.runfile import output_complete
 from .ensemble import add_statistics
+from .records import has_record, is_light, read_record, record_path, write_record
 from .spec import read_index
 
 #: Width of the diameter bins of the size distributions, in phi units.
@@ -220,6 +221,29 @@ def reduce_run(run: xr.Dataset, edges: np.ndarray, wind_records: int = WIND_RECO
     return xr.Dataset(data, coords=coords)
 
 
+#: Variables over the diameter bins that are 0 (not missing) in a bin outside a member's grains.
+SIZE_COUNTS = ("bed_volume_fraction", "bed_area_fraction", "bed_grain_count", "transport_fraction")
+
+
+def _on_bins(part: xr.Dataset, centres: np.ndarray) -> xr.Dataset:
+    """A record's reduction on the summary's diameter bins: the bins of the common lattice (equal centres up to
+    rounding) matched, the size fractions and counts 0 in the bins it does not have, anything else NaN."""
+    own = part["diameter"].values
+    pos = np.searchsorted(centres, own)
+    pos = np.clip(pos, 0, centres.size - 1)
+    near = np.where(np.abs(centres[np.maximum(pos - 1, 0)] - own) < np.abs(centres[pos] - own), np.maximum(pos - 1, 0),
+                    pos)
+    if np.any(np.abs(centres[near] - own) > 1e-6 * own):
+        raise ValueError("a record's diameter bins are not on the summary's lattice")
+    part = part.assign_coords(diameter=centres[near])
+    out = part.reindex(diameter=centres)
+    for name in SIZE_COUNTS:
+        if name in out:
+            filled = part[name].reindex(diameter=centres, fill_value=0.0)
+            out[name] = filled
+    return out
+
+
 def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = WIND_RECORDS) -> xr.Dataset:
     """The summary Dataset of a campaign folder (members in the order of the index).
 
@@ -233,21 +257,48 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
     index = read_index(folder)
     dims = [d["name"] for d in index["dims"]]
     members = index["members"]
-    complete = [m for m in members if output_complete(folder / m["file"])]
+    # each member from its output when that is complete, else from its record (campaign/records.py)
+    outputs = [m for m in members if output_complete(folder / m["file"])]
+    in_output = {m["digest"] for m in outputs}
+    recorded = [m for m in members if m["digest"] not in in_output and has_record(folder, m["digest"])]
+    complete = [m for m in members if m["digest"] in in_output or m in recorded]
     if not complete:
 
-        raise SceneError("DIR", str(folder), "expected at least one complete member output in runs/ to summarise")
-    runs = [xr.open_dataset(folder / m["file"], engine="netcdf4") for m in complete]
+        raise SceneError("DIR", str(folder), "expected at least one complete member output in runs/ (or a record in "
+                                             "records/) to summarise")
+    records = {m["digest"]: read_record(record_path(folder, m["digest"])) for m in recorded}
+    runs = {m["digest"]: xr.open_dataset(folder / m["file"], engine="netcdf4") for m in outputs}
     try:
-        d_all = np.concatenate([r["grain_diameter"].values[r["grain_fixed"].values == 0] for r in runs])
-        if d_all.size == 0:
-            d_all = np.concatenate([r["grain_diameter"].values for r in runs])
-        edges = diameter_bins(float(d_all.min()), float(d_all.max()), width_phi)
-        parts = [reduce_run(r, edges, wind_records) for r in runs]
-        scalars = [_scene_values(r.attrs["scene"]) for r in runs]
-        shields = [float(r.attrs["shields"]) for r in runs]
+        ranges = [(float(r.attrs["d_min"]), float(r.attrs["d_max"])) for r in records.values()]
+        for r in runs.values():
+            d = r["grain_diameter"].values[r["grain_fixed"].values == 0]
+            d = d if d.size else r["grain_diameter"].values
+            ranges.append((float(d.min()), float(d.max())))
+        edges = diameter_bins(min(a for a, _ in ranges), max(b for _, b in ranges), width_phi)
+        centres = np.sqrt(edges[:-1] * edges[1:])
+        parts, scalars, shields = [], [], []
+        for m in complete:
+            r = runs.get(m["digest"])
+            if r is not None:
+                part = reduce_run(r, edges, wind_records)
+                attrs = {"scene": r.attrs["scene"], "shields": float(r.attrs["shields"])}
+                if not has_record(folder, m["digest"]):
+                    d = r["grain_diameter"].values[r["grain_fixed"].values == 0]
+                    d = d if d.size else r["grain_diameter"].values
+                    write_record(part, record_path(folder, m["digest"]),
+                                 {**attrs, "digest": m["digest"], "d_min": float(d.min()), "d_max": float(d.max()),
+                                  "saltation_version": __version__}, light=is_light(m["coords"]))
+            else:
+                rec = records[m["digest"]]
+                attrs = {"scene": rec.attrs["scene"], "shields": float(rec.attrs["shields"])}
+                part = rec.copy()
+                part.attrs = {}
+                part = _on_bins(part, centres)
+            parts.append(part)
+            scalars.append(_scene_values(attrs["scene"]))
+            shields.append(attrs["shields"])
     finally:
-        for r in runs:
+        for r in runs.values():
             r.close()
     stacked = xr.concat(parts, dim="member", join="outer", coords="minimal", compat="override",
                         combine_attrs="drop", fill_value=np.nan)
