@@ -1308,3 +1308,24 @@ def test_light_records_leave_out_the_grains_and_the_wind_series(proc_dir, tmp_pa
     assert on.sizes["diameter"] == wide.size - 1 > rec.sizes["diameter"]
     assert float(on["bed_volume_fraction"].sum()) == pytest.approx(1.0, rel=1e-6)
     assert np.all(np.isfinite(on["bed_grain_count"].values))
+
+
+def test_records_command_writes_only_the_missing_records(proc_dir, proc_reference, tmp_path, capsys):
+    """``saltation campaign records DIR``: one record per complete member without one (on its own diameter bins),
+    none for a member that has one; a summary made from those records alone equals the one from the outputs
+    within the 32-bit rounding."""
+    from saltation.campaign.records import has_record
+    from saltation.campaign.summary import build_summary
+    from saltation.cli import main
+
+    folder = tmp_path / "study"
+    shutil.copytree(proc_reference, folder)
+    shutil.copy2(proc_dir[0] / "campaign.json", folder / "campaign.json")
+    index = json.loads((folder / "campaign.json").read_text())
+    assert main(["campaign", "records", str(folder)]) == 0
+    assert len(capsys.readouterr().out.split()) == len(index["members"])
+    assert all(has_record(folder, m["digest"]) for m in index["members"])
+    assert main(["campaign", "records", str(folder)]) == 0 and capsys.readouterr().out == ""
+    full = build_summary(folder)  # from the outputs
+    shutil.rmtree(folder / "runs")
+    _same_summary(full, build_summary(folder), rtol=1e-6)

@@ -4,6 +4,7 @@
     saltation campaign show CAMPAIGN
     saltation campaign status DIR
     saltation campaign summary DIR
+    saltation campaign records DIR
     saltation campaign figures DIR [DIR ...] -o FIGDIR [--format png pdf]
     saltation campaign findings DIR [DIR ...]
     saltation campaign tables DIR [DIR ...]
@@ -90,6 +91,16 @@ def cmd_summary(args):
     return 0
 
 
+def cmd_records(args):
+    from .summary import write_records
+
+    paths = write_records(args.dir)
+    for p in paths:
+        print(p)
+    print(f"{args.dir}: {len(paths)} record(s) written", file=sys.stderr)
+    return 0
+
+
 def cmd_figures(args):
     from .figures import make_figures
 
@@ -160,6 +171,10 @@ def add_parser(sub):
     s = cs.add_parser("summary", help="(re)build DIR/summary.nc from the complete member outputs")
     s.add_argument("dir")
     s.set_defaults(func=cmd_summary)
+    s = cs.add_parser("records", help="write DIR/records/<digest>.nc for every complete member that has none (the "
+                                      "small reduction that stands for the member: docs/campaigns.md)")
+    s.add_argument("dir")
+    s.set_defaults(func=cmd_records)
     several = "campaign folder or summary.nc; several: summaries of one study with other seeds, combined along seed"
     s = cs.add_parser("figures", help="Figures 1-8 of the paper from DIR/summary.nc (PNG and PDF)")
     s.add_argument("dir", nargs="+", help=several)

@@ -227,7 +227,8 @@ SIZE_COUNTS = ("bed_volume_fraction", "bed_area_fraction", "bed_grain_count", "t
 
 def _on_bins(part: xr.Dataset, centres: np.ndarray) -> xr.Dataset:
     """A record's reduction on the summary's diameter bins: the bins of the common lattice (equal centres up to
-    rounding) matched, the size fractions and counts 0 in the bins it does not have, anything else NaN."""
+    rounding) matched, the size fractions and counts 0 in the bins it does not have (NaN where the record has NaN in
+    every bin: a fraction of no flux), anything else NaN."""
     own = part["diameter"].values
     pos = np.searchsorted(centres, own)
     pos = np.clip(pos, 0, centres.size - 1)
@@ -240,7 +241,8 @@ def _on_bins(part: xr.Dataset, centres: np.ndarray) -> xr.Dataset:
     for name in SIZE_COUNTS:
         if name in out:
             filled = part[name].reindex(diameter=centres, fill_value=0.0)
-            out[name] = filled
+            # a fraction of nothing (no flux: NaN in every bin) stays NaN in the bins added
+            out[name] = filled.where(~part[name].isnull().all("diameter"))
     return out
 
 
@@ -354,6 +356,24 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
         "conventions": "units are SI; see docs/campaigns.md",
     })
     return ds
+
+
+def write_records(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = WIND_RECORDS) -> list[Path]:
+    """Write the record (campaign/records.py) of every member of ``folder`` with a complete output and no record,
+    on the diameter bins of its own grains; returns the records written. No summary is built."""
+    folder = Path(folder)
+    written = []
+    for m in read_index(folder)["members"]:
+        if has_record(folder, m["digest"]) or not output_complete(folder / m["file"]):
+            continue
+        with xr.open_dataset(folder / m["file"], engine="netcdf4") as run:
+            d = run["grain_diameter"].values[run["grain_fixed"].values == 0]
+            d = d if d.size else run["grain_diameter"].values
+            part = reduce_run(run, diameter_bins(float(d.min()), float(d.max()), width_phi), wind_records)
+            attrs = {"scene": run.attrs["scene"], "shields": float(run.attrs["shields"]), "digest": m["digest"],
+                     "d_min": float(d.min()), "d_max": float(d.max()), "saltation_version": __version__}
+        written.append(write_record(part, record_path(folder, m["digest"]), attrs, light=is_light(m["coords"])))
+    return written
 
 
 def write_summary(folder, path=None, **kwargs) -> Path:
