@@ -203,6 +203,7 @@ def test_dask_local_cluster_gives_identical_summary(proc_dir, dask_dir):
 
 def test_rerun_does_no_work_and_redoes_a_deleted_member(proc_dir, proc_reference, mini, capsys):
     from saltation.campaign.records import record_path
+    from saltation.campaign.summary import write_summary
 
     folder, _ = proc_dir
     runs_before = len(_events(folder, "run"))
@@ -228,7 +229,9 @@ def test_rerun_does_no_work_and_redoes_a_deleted_member(proc_dir, proc_reference
     assert report["done"] == [] and len(report["skipped"]) == 4
     record_path(folder, gone.digest).unlink()  # without output and record it is run again
     with ProcessExecutor(1) as ex:
-        report = run_campaign(mini, folder, executor=ex)
+        report = run_campaign(mini, folder, executor=ex, summary=False)
+    assert record_path(folder, gone.digest).is_file()  # written as the member finished, not by the summary
+    write_summary(folder)
     assert [m.digest for m in report["done"]] == [gone.digest] and len(report["skipped"]) == 3
     new = _events(folder, "run")[runs_before:]
     assert [r["digest"] for r in new] == [gone.digest]

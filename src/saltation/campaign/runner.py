@@ -190,6 +190,7 @@ def _run(campaign, folder, todo, executor, log, report, progress):
             log.write("run", digest=m.digest, params=m.params, wall_s=res["wall_s"], steps=res["steps"],
                       resumed_from_s=res["resumed_from_s"], where=res["where"])
             report["done"].append(m)
+            _keep_record(folder, m, log, progress)
             note = f"{m.label}: {res['wall_s']:.1f} s" + (
                 f", resumed from t = {res['resumed_from_s']:.4g} s" if res["resumed_from_s"] is not None else "")
             progress.line(len(runs), note)
@@ -200,6 +201,20 @@ def _run(campaign, folder, todo, executor, log, report, progress):
             report["failed"].append((m, res["error"]))
             progress.stream.write(f"campaign {campaign.name}: FAILED {m.label}: {res['error']}\n")
             progress.line(len(runs))
+
+
+def _keep_record(folder, m, log, progress):
+    """The record of a member that has just finished (campaign/records.py): what the campaign keeps of it if its
+    output is lost. A record that cannot be written is reported and does not stop the campaign (the summary at the
+    end writes it again)."""
+    from .summary import write_member_record
+
+    entry = {"file": m.file, "digest": m.digest, "coords": m.coords}
+    try:
+        write_member_record(folder, entry)
+    except Exception as exc:  # a full disk, say: the output itself is complete
+        log.write("record_failed", digest=m.digest, error=f"{type(exc).__name__}: {exc}")
+        progress.stream.write(f"campaign: no record for {m.label}: {type(exc).__name__}: {exc}\n")
 
 
 def _cost(member) -> float:

@@ -285,11 +285,7 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
                 part = reduce_run(r, edges, wind_records)
                 attrs = {"scene": r.attrs["scene"], "shields": float(r.attrs["shields"])}
                 if not has_record(folder, m["digest"]):
-                    d = r["grain_diameter"].values[r["grain_fixed"].values == 0]
-                    d = d if d.size else r["grain_diameter"].values
-                    write_record(part, record_path(folder, m["digest"]),
-                                 {**attrs, "digest": m["digest"], "d_min": float(d.min()), "d_max": float(d.max()),
-                                  "saltation_version": __version__}, light=is_light(m["coords"]))
+                    write_member_record(folder, m, width_phi, wind_records)
             else:
                 rec = records[m["digest"]]
                 attrs = {"scene": rec.attrs["scene"], "shields": float(rec.attrs["shields"])}
@@ -358,22 +354,26 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
     return ds
 
 
-def write_records(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = WIND_RECORDS) -> list[Path]:
-    """Write the record (campaign/records.py) of every member of ``folder`` with a complete output and no record,
-    on the diameter bins of its own grains; returns the records written. No summary is built."""
+def write_member_record(folder, member: dict, width_phi: float = BIN_WIDTH_PHI,
+                        wind_records: int = WIND_RECORDS) -> Path:
+    """Write the record (campaign/records.py) of one member of ``folder`` (its index entry) from its complete output,
+    on the diameter bins of its own grains."""
     folder = Path(folder)
-    written = []
-    for m in read_index(folder)["members"]:
-        if has_record(folder, m["digest"]) or not output_complete(folder / m["file"]):
-            continue
-        with xr.open_dataset(folder / m["file"], engine="netcdf4") as run:
-            d = run["grain_diameter"].values[run["grain_fixed"].values == 0]
-            d = d if d.size else run["grain_diameter"].values
-            part = reduce_run(run, diameter_bins(float(d.min()), float(d.max()), width_phi), wind_records)
-            attrs = {"scene": run.attrs["scene"], "shields": float(run.attrs["shields"]), "digest": m["digest"],
-                     "d_min": float(d.min()), "d_max": float(d.max()), "saltation_version": __version__}
-        written.append(write_record(part, record_path(folder, m["digest"]), attrs, light=is_light(m["coords"])))
-    return written
+    with xr.open_dataset(folder / member["file"], engine="netcdf4") as run:
+        d = run["grain_diameter"].values[run["grain_fixed"].values == 0]
+        d = d if d.size else run["grain_diameter"].values
+        part = reduce_run(run, diameter_bins(float(d.min()), float(d.max()), width_phi), wind_records)
+        attrs = {"scene": run.attrs["scene"], "shields": float(run.attrs["shields"]), "digest": member["digest"],
+                 "d_min": float(d.min()), "d_max": float(d.max()), "saltation_version": __version__}
+    return write_record(part, record_path(folder, member["digest"]), attrs, light=is_light(member["coords"]))
+
+
+def write_records(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = WIND_RECORDS) -> list[Path]:
+    """Write the record of every member of ``folder`` with a complete output and no record; returns the records
+    written. No summary is built."""
+    folder = Path(folder)
+    return [write_member_record(folder, m, width_phi, wind_records) for m in read_index(folder)["members"]
+            if not has_record(folder, m["digest"]) and output_complete(folder / m["file"])]
 
 
 def write_summary(folder, path=None, **kwargs) -> Path:
