@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -96,7 +97,9 @@ def minimum_test(h, profiles) -> dict:
     rises = []
     if math.isfinite(vertex):
         near = np.abs(h - vertex) <= 5e-3
-        rises = [np.nanmean(row[top]) - np.nanmean(row[near]) for row in p] if near.any() else []
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a seed without flux in a range: NaN, left out below
+            rises = [np.nanmean(row[top]) - np.nanmean(row[near]) for row in p] if near.any() else []
     s, s_se, _ = mean_se(slopes)
     r, r_se, _ = mean_se(rises)
 
