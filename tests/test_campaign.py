@@ -1328,6 +1328,11 @@ def test_records_command_writes_only_the_missing_records(proc_dir, proc_referenc
     assert main(["campaign", "records", str(folder)]) == 0
     assert len(capsys.readouterr().out.split()) == len(index["members"])
     assert all(has_record(folder, m["digest"]) for m in index["members"])
+    from saltation.campaign.records import read_record, record_path
+
+    m = index["members"][0]
+    with xr.open_dataset(folder / m["file"]) as run:  # the record names the compiled step that made the member
+        assert read_record(record_path(folder, m["digest"])).attrs["compiled_step"] == run.attrs["compiled_step"] != ""
     assert main(["campaign", "records", str(folder)]) == 0 and capsys.readouterr().out == ""
     full = build_summary(folder)  # from the outputs
     shutil.rmtree(folder / "runs")

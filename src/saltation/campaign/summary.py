@@ -364,7 +364,10 @@ def write_member_record(folder, member: dict, width_phi: float = BIN_WIDTH_PHI,
         d = d if d.size else run["grain_diameter"].values
         part = reduce_run(run, diameter_bins(float(d.min()), float(d.max()), width_phi), wind_records)
         attrs = {"scene": run.attrs["scene"], "shields": float(run.attrs["shields"]), "digest": member["digest"],
-                 "d_min": float(d.min()), "d_max": float(d.max()), "saltation_version": __version__}
+                 "d_min": float(d.min()), "d_max": float(d.max()), "saltation_version": __version__,
+                 # the member's own provenance: the package that ran it and its compiled step (composition key)
+                 "run_saltation_version": run.attrs.get("saltation_version"),
+                 "compiled_step": run.attrs.get("compiled_step")}
     return write_record(part, record_path(folder, member["digest"]), attrs, light=is_light(member["coords"]))
 
 
