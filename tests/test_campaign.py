@@ -1196,28 +1196,39 @@ def _seeded_profiles(shape, n=6, noise=2e-6, seed=3):
 
 
 def test_minimum_found_where_the_profile_has_one():
-    """d50,t falling to a minimum at 2 cm and rising again (a parabola above an exponential near-bed drop),
-    with seed noise of 2 um: the test puts the minimum within 3 mm of 2 cm, with curvature and rise beyond 2 SE."""
-    from saltation.campaign.height_profiles import minimum_test
+    """d50,t falling to a minimum at 2 cm and rising again (a parabola above an exponential near-bed drop), and a
+    V-shaped minimum at 1 cm, with seed noise of 2 um: the test finds each within one bin, rise and fall beyond
+    Student's critical value."""
+    from saltation.campaign.height_profiles import BIN, minimum_test
 
     h, p = _seeded_profiles(lambda h: 130e-6 + 60e-6 * np.exp(-h / 2e-3) + 0.05 * (h - 0.02) ** 2)
     t = minimum_test(h, p)
     assert t["minimum"], t["why"]
-    assert t["vertex"] == pytest.approx(0.02, abs=3e-3)
-    assert t["z_rise"] >= 2 and t["z_curvature"] >= 2 and t["z_slope"] >= 2
+    assert t["h_min"] == pytest.approx(0.02, abs=BIN * 1.01)
+    assert t["t_rise"] >= t["critical_t"] and t["t_fall"] >= t["critical_t"] and t["t_slope"] >= 2
+    h, p = _seeded_profiles(lambda h: 130e-6 + 2e-3 * np.abs(h - 0.01), n=5)
+    t = minimum_test(h, p)
+    assert t["minimum"], t["why"]
+    assert t["h_min"] == pytest.approx(0.01, abs=BIN * 1.01)
+    assert t["critical_t"] == pytest.approx(2.776, abs=1e-3)  # Student's t_0.975 with 4 degrees of freedom
 
 
 def test_no_minimum_for_a_profile_that_only_flattens():
-    """d50,t falling exponentially to a constant (the paper's Fig. 7): curved, and a quadratic fit has a vertex,
-    but nothing rises above it: no minimum, and the slope over 2.5-5 cm is not a rise."""
+    """d50,t falling exponentially to a constant (the paper's Fig. 7): no minimum, with or without noise; and over
+    400 ensembles of 3 seeds with 2 um noise on a steep near-bed drop that then goes flat, a minimum is called in
+    at most 6 % of them (the test is one-sided at 2.5 %, its height chosen leaving the tested seed out; the
+    binomial spread of the rate at 2.5 % over 400 trials is 0.8 %)."""
     from saltation.campaign.height_profiles import minimum_test
 
     h, p = _seeded_profiles(lambda h: 130e-6 + 60e-6 * np.exp(-h / 8e-3))
     t = minimum_test(h, p)
     assert not t["minimum"]
-    assert t["z_slope"] < 2
+    assert t["t_slope"] < 2
     h, p = _seeded_profiles(lambda h: 130e-6 + 60e-6 * np.exp(-h / 8e-3), noise=0.0)
     assert not minimum_test(h, p)["minimum"]
+    calls = [minimum_test(*_seeded_profiles(lambda h: 130e-6 + 60e-6 * np.exp(-h / 2e-3), n=3, seed=k))["minimum"]
+             for k in range(400)]
+    assert np.mean(calls) <= 0.06
 
 
 def test_d50_profile_cli_on_an_ensemble(tmp_path, capsys):
@@ -1337,3 +1348,20 @@ def test_records_command_writes_only_the_missing_records(proc_dir, proc_referenc
     full = build_summary(folder)  # from the outputs
     shutil.rmtree(folder / "runs")
     _same_summary(full, build_summary(folder), rtol=1e-6)
+
+
+def test_combining_a_summary_of_light_records_keeps_the_variables_it_lacks():
+    """A summary made from light records has no variables over grains; combined with one that has them, in either
+    order, the variable is kept, with its values for the seeds that had it and NaN for the others."""
+    from saltation.campaign.ensemble import combine
+
+    full = _ensemble_dataset([{}, {}], seeds=[1, 2])
+    x = np.arange(full.sizes["sigma_phi"] * full.sizes["shields"] * 2 * 5, dtype=float).reshape(
+        full.sizes["sigma_phi"], full.sizes["shields"], 2, 5)
+    full["bed_x"] = (("sigma_phi", "shields", "seed", "grain"), x)
+    light = _ensemble_dataset([{}, {}], seeds=[4, 5])
+    for parts in ([full, light], [light, full]):
+        both = combine(parts)
+        assert both["seed"].values.tolist() == [1, 2, 4, 5]
+        bx = both["bed_x"].transpose("sigma_phi", "shields", "seed", "grain").values
+        assert np.array_equal(bx[:, :, :2], x) and np.isnan(bx[:, :, 2:]).all()

@@ -275,7 +275,7 @@ def combine(datasets) -> xr.Dataset:
             fixed = [name in q.coords and name not in q.dims for q in (first, p)]
             if any(fixed) and not (all(fixed) and float(first[name]) == float(p[name])):
                 raise SceneError("summary", _name(p), f"expected the same fixed {name} as {_name(first)}")
-    parts = _common_bins(parts)
+    parts = _union_variables(_common_bins(parts))
     aligned = xr.align(*parts, join="outer")
     out = aligned[0]
     for p in aligned[1:]:
@@ -302,6 +302,30 @@ def combine(datasets) -> xr.Dataset:
     for name in member_dims:
         out[name].attrs.update(first[name].attrs)
     return add_statistics(out)
+
+
+def _union_variables(parts):
+    """Every summary with the data variables of all of them: a variable a summary lacks (a summary made from light
+    records has no variables over grains or wind records, campaign/records.py) is added to it as missing values,
+    over its own member dimensions and the other dimensions of the first summary that has it."""
+    source = {}
+    for p in parts:
+        for name in p.data_vars:
+            source.setdefault(name, p)
+    out = []
+    for p in parts:
+        add = {}
+        for name, src in source.items():
+            if name in p.data_vars:
+                continue
+            t = src[name]
+            coords = {d: (p[d].values if d in p.dims else src[d].values) for d in t.dims}
+            text = t.dtype.kind in "OUS"
+            data = np.full(tuple(len(c) for c in coords.values()), "" if text else np.nan,
+                           dtype=object if text else float)
+            add[name] = xr.DataArray(data, dims=t.dims, coords=coords, attrs=t.attrs)
+        out.append(p.assign(add) if add else p)
+    return out
 
 
 def _common_bins(parts):

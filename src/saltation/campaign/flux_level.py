@@ -12,11 +12,12 @@ ensemble's standard errors:
   :func:`.figures.fig4_flux`) and interpolated linearly in Theta to the model's Theta. Its stated
   uncertainty (5 % on u*, hence 10 % on Theta = rho_f u*^2 / ((rho_p - rho_f) g d), and 5 % on Q) enters
   as a standard error of the interpolated Q*: sqrt((0.05 Q*)^2 + (dQ*/dTheta 0.10 Theta)^2);
-- the ratio model / data and the difference in units of the combined SE (z);
+- the ratio model / data and the difference in units of the combined SE (z; none from a single run);
 - a straight line Q* = a (Theta - Theta_t) fitted to each (weighted least squares, 1/SE^2), as the
   transport laws of the Bagnold-Owen type that the data follow near threshold: the slope ``a`` and the
   intercept Theta_t with their SEs. A difference in level then splits into one of slope (the flux per
-  unit excess stress) and one of threshold (where transport starts);
+  unit excess stress) and one of threshold (where transport starts); a Theta enters the model's fit with
+  at least :data:`MIN_FIT_RUNS` runs that transport;
 - the share of Q carried within :data:`NEAR_BED` = 1 mm of the initial bed surface (about 4 d50:
   rolling and reptating grains), per run, mean ± SE per Theta.
 
@@ -31,12 +32,16 @@ import math
 import numpy as np
 from scipy import optimize
 
-from .ensemble import TRANSPORT_THRESHOLD, mean_se, open_summaries, steady_window, transports, with_seed
+from ..core.errors import SceneError
+from .ensemble import SEED, TRANSPORT_THRESHOLD, mean_se, open_summaries, steady_window, transports, with_seed
 from .figures import REFERENCE_AIR_DENSITY, REFERENCE_GRAIN_DENSITY, REFERENCE_GRAVITY, reference_flux_data
 from .findings import layer_integral
 
 #: Thickness of the near-bed layer whose share of Q is reported [m].
 NEAR_BED = 1e-3
+#: A Theta enters the model's fit with at least this many runs that transport (an SE from fewer is itself too
+#: uncertain to weight by).
+MIN_FIT_RUNS = 3
 #: The data's stated relative uncertainties on u* and on Q (Creyssels et al. 2009, the data file's header).
 U_STAR_REL = 0.05
 FLUX_REL = 0.05
@@ -89,6 +94,12 @@ def flux_level(source, threshold: float = TRANSPORT_THRESHOLD, rho_p_ref: float 
     w = steady_window(ds)
     moving = transports(ds, threshold)
     dims = [d for d in moving.dims if d != "shields"]
+    other = [d for d in dims if d not in ("sigma_phi", SEED)]
+    if "shields" not in moving.dims or other:
+        raise SceneError("summary", ds.attrs.get("campaign", "?"),
+                         "expected a study over shields (and sigma_phi, seed) only; "
+                         + (f"this one also sweeps {', '.join(other)}: other physics are not pooled"
+                            if other else "it has no dimension shields"))
     th_data, q_data, se_data = reference_scaled(rho_p_ref)
     z = ds["z"].values
     rows = []
@@ -108,9 +119,9 @@ def flux_level(source, threshold: float = TRANSPORT_THRESHOLD, rho_p_ref: float 
         rows.append({"shields": t, "model": m, "model_se": se, "n": n, "runs": int(mov.size),
                      "data": dq, "data_se": dse, "ratio": m / dq if inside and n else math.nan,
                      "ratio_se": (m / dq) * math.hypot(se / m, dse / dq) if inside and n >= 2 else math.nan,
-                     "z": (m - dq) / comb if inside and n and comb > 0 else math.nan,
+                     "z": (m - dq) / comb if inside and n >= 2 and comb > 0 else math.nan,
                      "near_bed_share": sh, "near_bed_share_se": sh_se})
-    fit_rows = [r for r in rows if r["n"] >= 2]
+    fit_rows = [r for r in rows if r["n"] >= MIN_FIT_RUNS]
     model_fit = fit_line([r["shields"] for r in fit_rows], [r["model"] for r in fit_rows],
                          [r["model_se"] for r in fit_rows])
     data_fit = fit_line(th_data, q_data, se_data)

@@ -11,19 +11,14 @@ module measures it on the steady window of every run that transports:
   ``d50_transport_profile`` inside it (weights ``flux_profile``), and q of the bin is the mean flux density;
 - per cell (every dimension but ``seed``), mean ± 1 SE over the seeds that transport, and the largest
   relative SE of d50,t over the bins (the resolution the ensemble reaches);
-- the minimum test, decided by stated statistics on the per-seed profiles:
-
-  * ``slope_upper``: the least-squares slope of d50,t over the bins from :data:`UPPER` = 2.5 cm to 5 cm,
-    per seed, mean ± SE; a rise above 2.5 cm shows as a slope >= 2 SE above zero;
-  * a quadratic a + b h + c h^2 fitted per seed to the bins from :data:`LOW` = 5 mm to 5 cm (above the
-    steep near-bed drop), its coefficients averaged over the seeds: the curvature c ± SE and the vertex
-    h* = -b / (2 c);
-  * ``rise``: per seed, d50,t of the top 1 cm (4-5 cm) minus that of the bins within 5 mm of h*,
-    mean ± SE.
-
-  A cell has **a minimum at h*** when c > 2 SE, h* lies inside (LOW, TOP - 1 cm) and the rise is >= 2 SE;
-  otherwise **no minimum up to 5 cm**, with the statistic that fails. h* is chosen on the same data as the
-  rise (a selection that favours a rise); the curvature and the upper slope do not have that bias.
+- the minimum test (:func:`minimum_test`), decided on the per-seed profiles: h_min is the bin between
+  :data:`LOW` = 5 mm and 4 cm where the seeds' mean d50,t is lowest; seed by seed, with the height chosen
+  on the other seeds (leave one out: no seed picks its own noise), the *rise* (d50,t of the top cm,
+  4-5 cm, minus that within one bin of h_min) and the *fall* (d50,t below 5 mm minus the same); a
+  **minimum at h_min** when both exceed Student's one-sided 2.5 % critical value over the seeds
+  (4.30 for 3 seeds, 2.78 for 5), otherwise **no minimum up to 5 cm**, with the statistic that fails.
+  Beside it, ``slope_upper``: the least-squares slope of d50,t over :data:`UPPER` = 2.5 cm to 5 cm, per
+  seed, mean ± SE.
 
     >>> from saltation.campaign.height_profiles import minimum_table  # doctest: +SKIP
     >>> print(minimum_table(["runs/turbulence"]))  # doctest: +SKIP
@@ -38,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from scipy import stats
+
 from .ensemble import SEED, TRANSPORT_THRESHOLD, mean_se, open_summaries, steady_window, transports, with_seed
 
 #: Width of the height bins [m].
@@ -48,8 +45,8 @@ TOP = 0.05
 LOW = 5e-3
 #: Bottom of the upper-slope fit [m].
 UPPER = 0.025
-#: A statistic counts when it exceeds this many standard errors.
-Z_MIN = 2.0
+#: One-sided significance level of the minimum test (Student's t over the seeds).
+ALPHA = 0.025
 
 
 def bin_profile(z, zb, q, d50, bin_width=BIN, top=TOP) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -81,44 +78,68 @@ def _slope(h, y, lo, hi):
     return float(np.polyfit(h[sel], y[sel], 1)[0]) if sel.sum() >= 3 else math.nan
 
 
-def _quadratic(h, y, lo, hi):
-    sel = (h >= lo) & (h <= hi) & np.isfinite(y)
-    return np.polyfit(h[sel], y[sel], 2) if sel.sum() >= 4 else np.full(3, np.nan)
+def _argmin_height(h, rows, search):
+    """The bin of ``search`` where the mean of ``rows`` (seeds x bins) is smallest; NaN when none is finite."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # bins without flux in every seed: NaN, skipped
+        mean = np.nanmean(rows[:, search], axis=0)
+    if not np.isfinite(mean).any():
+        return math.nan
+    return float(h[search][int(np.nanargmin(mean))])
+
+
+def _mean_in(row, sel):
+    vals = row[sel]
+    vals = vals[np.isfinite(vals)]
+    return float(vals.mean()) if vals.size else math.nan
 
 
 def minimum_test(h, profiles) -> dict:
-    """The minimum test on per-seed binned profiles ``profiles`` (seeds x bins, d50,t in m) at bin centres ``h``."""
-    p = np.atleast_2d(np.asarray(profiles, float))
-    slopes = [_slope(h, row, UPPER, TOP) for row in p]
-    coef = np.array([_quadratic(h, row, LOW, TOP) for row in p]).reshape(-1, 3)  # c, b, a per seed
-    (c, c_se, n), (b, _, _) = mean_se(coef[:, 0]), mean_se(coef[:, 1])
-    vertex = -b / (2.0 * c) if math.isfinite(c) and c != 0 else math.nan
-    top = (h >= TOP - 0.01) & (h <= TOP)
-    rises = []
-    if math.isfinite(vertex):
-        near = np.abs(h - vertex) <= 5e-3
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # a seed without flux in a range: NaN, left out below
-            rises = [np.nanmean(row[top]) - np.nanmean(row[near]) for row in p] if near.any() else []
-    s, s_se, _ = mean_se(slopes)
-    r, r_se, _ = mean_se(rises)
+    """The minimum test on per-seed binned profiles ``profiles`` (seeds x bins, d50,t in m) at bin centres ``h``.
 
-    def z(m, se):
+    The minimum's height h_min is the bin from :data:`LOW` to :data:`TOP` - 1 cm where the seeds' mean profile is
+    lowest. Seed by seed, with the height chosen on the *other* seeds (leave one out, so that a seed's noise does
+    not pick its own minimum), the rise is d50,t over the top centimetre (4-5 cm) minus d50,t within one bin of that
+    height, and the fall is d50,t below LOW minus the same. Both are tested with Student's t over the seeds,
+    one-sided at 2.5 % (the critical value t_0.975 with n - 1 degrees of freedom: 4.30 for 3 seeds, 2.78 for 5): a
+    minimum when both exceed it. ``slope_upper`` (d50,t over 2.5-5 cm, per seed, mean ± SE) is reported beside it.
+    """
+    p = np.atleast_2d(np.asarray(profiles, float))
+    p = p[np.isfinite(p).any(axis=1)]
+    n = p.shape[0]
+    search = (h >= LOW) & (h <= TOP - 0.01)
+    top = h >= TOP - 0.01
+    below = h < LOW
+    h_min = _argmin_height(h, p, search) if n else math.nan
+    rises, falls = [], []
+    if n >= 2:
+        for k in range(n):
+            hk = _argmin_height(h, np.delete(p, k, axis=0), search)
+            if not math.isfinite(hk):
+                continue
+            near = np.abs(h - hk) <= BIN * 1.01
+            rises.append(_mean_in(p[k], top) - _mean_in(p[k], near))
+            falls.append(_mean_in(p[k], below) - _mean_in(p[k], near))
+    s, s_se, _ = mean_se([_slope(h, row, UPPER, TOP) for row in p])
+    r, r_se, nr = mean_se(rises)
+    f, f_se, nf = mean_se(falls)
+
+    def t(m, se):
         return m / se if math.isfinite(m) and math.isfinite(se) and se > 0 else math.nan
 
-    zc, zr, zs = z(c, c_se), z(r, r_se), z(s, s_se)
-    inside = math.isfinite(vertex) and LOW < vertex < TOP - 0.01
-    minimum = bool(zc >= Z_MIN and inside and zr >= Z_MIN)
-    if minimum:
-        why = f"curvature {zc:.1f} SE, vertex inside, rise above it {zr:.1f} SE"
-    elif not (zc >= Z_MIN):
-        why = f"curvature {zc:.1f} SE < {Z_MIN:g}"
-    elif not inside:
-        why = f"vertex at {vertex * 100:.1f} cm, outside {LOW * 100:g}-{(TOP - 0.01) * 100:g} cm"
+    tr, tf, ts = t(r, r_se), t(f, f_se), t(s, s_se)
+    crit = float(stats.t.ppf(1.0 - ALPHA, max(nr, 2) - 1))
+    minimum = bool(nr >= 3 and tr >= crit and tf >= crit)
+    if nr < 3:
+        why = f"{nr} seeds with flux in the range: at least 3 are needed"
+    elif minimum:
+        why = f"rise above h_min t = {tr:.1f}, fall below it t = {tf:.1f}, both >= {crit:.2f}"
+    elif not tr >= crit:
+        why = f"rise above h_min t = {tr:.1f} < {crit:.2f}"
     else:
-        why = f"rise above the vertex {zr:.1f} SE < {Z_MIN:g}"
-    return {"n": n, "slope_upper": s, "slope_upper_se": s_se, "z_slope": zs, "curvature": c,
-            "curvature_se": c_se, "z_curvature": zc, "vertex": vertex, "rise": r, "rise_se": r_se, "z_rise": zr,
+        why = f"fall from the bed to h_min t = {tf:.1f} < {crit:.2f}"
+    return {"n": n, "h_min": h_min, "rise": r, "rise_se": r_se, "t_rise": tr, "fall": f, "fall_se": f_se,
+            "t_fall": tf, "critical_t": crit, "slope_upper": s, "slope_upper_se": s_se, "t_slope": ts,
             "minimum": minimum, "why": why}
 
 
@@ -168,8 +189,9 @@ def _label(cell):
 def minimum_table(source, threshold: float = TRANSPORT_THRESHOLD) -> str:
     """:func:`cell_profiles` as a Markdown table: per cell the seeds, the resolution, the three statistics and
     the verdict."""
-    lines = ["| cell | seeds moving | largest SE of d50,t (0-5 cm) | slope 2.5-5 cm [um/cm] | curvature (z) | "
-             "vertex h* [cm] | rise 4-5 cm over h* [um] | d50,t(z) |", "|---|---|---|---|---|---|---|---|"]
+    lines = ["| cell | seeds moving | largest SE of d50,t (0-5 cm) | slope 2.5-5 cm [um/cm] | h_min [cm] | "
+             "rise 4-5 cm over h_min [um] (t) | fall from below 5 mm to h_min [um] (t) | d50,t(z) |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in cell_profiles(source, threshold):
         if not r["n"]:
             lines.append(f"| {_label(r['cell'])} | 0/{r['runs']} | — | — | — | — | — | no transport |")
@@ -181,13 +203,16 @@ def minimum_table(source, threshold: float = TRANSPORT_THRESHOLD) -> str:
                 return "—"
             return f"{m * scale:+.{digits}f}" + (f" ± {se * scale:.{digits}f}" if math.isfinite(se) else "")
 
-        zc = f"{t['z_curvature']:+.1f}" if math.isfinite(t["z_curvature"]) else "n/a"
-        verdict = (f"**minimum at {t['vertex'] * 100:.1f} cm** ({t['why']})" if t["minimum"]
+        def tt(x):
+            return f" (t = {x:.1f})" if math.isfinite(x) else ""
+
+        verdict = (f"**minimum at {t['h_min'] * 100:.1f} cm** ({t['why']})" if t["minimum"]
                    else f"no minimum up to {TOP * 100:g} cm ({t['why']})")
         lines.append(f"| {_label(r['cell'])} | {r['n']}/{r['runs']} | {r['largest_relative_se'] * 100:.1f} % | "
-                     f"{pm(t['slope_upper'], t['slope_upper_se'], 1e6 / 100)} | {zc} | "
-                     + (f"{t['vertex'] * 100:.1f}" if math.isfinite(t["vertex"]) else "—") + " | "
-                     f"{pm(t['rise'], t['rise_se'], 1e6)} | {verdict} |")
+                     f"{pm(t['slope_upper'], t['slope_upper_se'], 1e6 / 100)} | "
+                     + (f"{t['h_min'] * 100:.2f}" if math.isfinite(t["h_min"]) else "—") + " | "
+                     f"{pm(t['rise'], t['rise_se'], 1e6)}{tt(t['t_rise'])} | "
+                     f"{pm(t['fall'], t['fall_se'], 1e6)}{tt(t['t_fall'])} | {verdict} |")
     return "\n".join(lines)
 
 
@@ -216,7 +241,7 @@ def profile_figure(source, path, threshold: float = TRANSPORT_THRESHOLD, group: 
             qq = np.where(r["q"] > 0, r["q"], np.nan)
             bottom.errorbar(qq, hh, xerr=r["q_se"], fmt="o-", ms=3, capsize=2, label=name)
             if r["test"]["minimum"]:
-                top.axhline(r["test"]["vertex"] * 100, ls=":", lw=1)
+                top.axhline(r["test"]["h_min"] * 100, ls=":", lw=1)
         title = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in key)
         top.set_title(title, fontsize="small")
         top.set_xlabel("d$_{50,t}$ of the flux at height h [µm]")

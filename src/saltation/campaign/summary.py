@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -268,7 +269,9 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
 
         raise SceneError("DIR", str(folder), "expected at least one complete member output in runs/ (or a record in "
                                              "records/) to summarise")
-    records = {m["digest"]: read_record(record_path(folder, m["digest"])) for m in recorded}
+    records = {m["digest"]: _usable_record(read_record(record_path(folder, m["digest"])),
+                                           record_path(folder, m["digest"]), width_phi, wind_records)
+               for m in recorded}
     runs = {m["digest"]: xr.open_dataset(folder / m["file"], engine="netcdf4") for m in outputs}
     try:
         ranges = [(float(r.attrs["d_min"]), float(r.attrs["d_max"])) for r in records.values()]
@@ -284,8 +287,12 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
             if r is not None:
                 part = reduce_run(r, edges, wind_records)
                 attrs = {"scene": r.attrs["scene"], "shields": float(r.attrs["shields"])}
-                if not has_record(folder, m["digest"]):
-                    write_member_record(folder, m, width_phi, wind_records)
+                if not has_record(folder, m["digest"]) and width_phi == BIN_WIDTH_PHI and wind_records == WIND_RECORDS:
+                    try:  # the record of an output that has none (a campaign run by a version without records)
+                        write_member_record(folder, m, width_phi, wind_records, part=part, run=r)
+                    except Exception as exc:  # a full disk, say: the summary itself does not need it
+                        warnings.warn(f"no record for member {m['digest']}: {type(exc).__name__}: {exc}",
+                                      stacklevel=2)
             else:
                 rec = records[m["digest"]]
                 attrs = {"scene": rec.attrs["scene"], "shields": float(rec.attrs["shields"])}
@@ -354,21 +361,46 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
     return ds
 
 
+def _record_attrs(run, member: dict, width_phi: float, wind_records: int) -> dict:
+    d = run["grain_diameter"].values[run["grain_fixed"].values == 0]
+    d = d if d.size else run["grain_diameter"].values
+    return {"scene": run.attrs["scene"], "shields": float(run.attrs["shields"]), "digest": member["digest"],
+            "d_min": float(d.min()), "d_max": float(d.max()), "saltation_version": __version__,
+            # how the reduction was made: a summary uses a record only when it asks for the same
+            "diameter_bin_width_phi": float(width_phi), "wind_records": int(wind_records),
+            # the member's own provenance: the package that ran it and its compiled step (composition key)
+            "run_saltation_version": run.attrs.get("saltation_version"),
+            "compiled_step": run.attrs.get("compiled_step")}
+
+
 def write_member_record(folder, member: dict, width_phi: float = BIN_WIDTH_PHI,
-                        wind_records: int = WIND_RECORDS) -> Path:
-    """Write the record (campaign/records.py) of one member of ``folder`` (its index entry) from its complete output,
-    on the diameter bins of its own grains."""
+                        wind_records: int = WIND_RECORDS, part: xr.Dataset | None = None,
+                        run: xr.Dataset | None = None) -> Path:
+    """Write the record (campaign/records.py) of one member of ``folder`` (its index entry) from its complete output:
+    its reduction ``part`` when given (on any bins of the lattice, with ``run`` its open output), else reduced here on
+    the diameter bins of its own grains."""
     folder = Path(folder)
-    with xr.open_dataset(folder / member["file"], engine="netcdf4") as run:
-        d = run["grain_diameter"].values[run["grain_fixed"].values == 0]
-        d = d if d.size else run["grain_diameter"].values
-        part = reduce_run(run, diameter_bins(float(d.min()), float(d.max()), width_phi), wind_records)
-        attrs = {"scene": run.attrs["scene"], "shields": float(run.attrs["shields"]), "digest": member["digest"],
-                 "d_min": float(d.min()), "d_max": float(d.max()), "saltation_version": __version__,
-                 # the member's own provenance: the package that ran it and its compiled step (composition key)
-                 "run_saltation_version": run.attrs.get("saltation_version"),
-                 "compiled_step": run.attrs.get("compiled_step")}
+    if part is not None and run is not None:
+        attrs = _record_attrs(run, member, width_phi, wind_records)
+        own = diameter_bins(attrs["d_min"], attrs["d_max"], width_phi)  # the bins of its own grains only
+        centres = np.sqrt(own[:-1] * own[1:])
+        part = part.sel(diameter=centres, method="nearest").assign_coords(diameter=centres)
+    else:
+        with xr.open_dataset(folder / member["file"], engine="netcdf4") as run:
+            attrs = _record_attrs(run, member, width_phi, wind_records)
+            part = reduce_run(run, diameter_bins(attrs["d_min"], attrs["d_max"], width_phi), wind_records)
     return write_record(part, record_path(folder, member["digest"]), attrs, light=is_light(member["coords"]))
+
+
+def _usable_record(rec: xr.Dataset, path, width_phi: float, wind_records: int) -> xr.Dataset:
+    """``rec`` when it was reduced as this summary asks (bin width, wind records), else a SceneError naming both."""
+    made = (float(rec.attrs.get("diameter_bin_width_phi", BIN_WIDTH_PHI)),
+            int(rec.attrs.get("wind_records", WIND_RECORDS)))
+    if not (math.isclose(made[0], width_phi, rel_tol=1e-12) and made[1] == int(wind_records)):
+        raise SceneError("record", str(path), f"made with diameter bins of {made[0]:g} phi and {made[1]} wind records; "
+                                              f"this summary asks for {width_phi:g} phi and {wind_records}: build it "
+                                              "with the record's settings, or from the member's output")
+    return rec
 
 
 def write_records(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = WIND_RECORDS) -> list[Path]:
