@@ -130,7 +130,9 @@ def minimum_test(h, profiles) -> dict:
     tr, tf, ts = t(r, r_se), t(f, f_se), t(s, s_se)
     crit = float(stats.t.ppf(1.0 - ALPHA, max(nr, 2) - 1))
     minimum = bool(nr >= 3 and tr >= crit and tf >= crit)
-    if nr < 3:
+    if n < 3:
+        why = f"{n} seed{'' if n == 1 else 's'} that transport: at least 3 are needed"
+    elif nr < 3:
         why = f"{nr} seeds with flux in the range: at least 3 are needed"
     elif minimum:
         why = f"rise above h_min t = {tr:.1f}, fall below it t = {tf:.1f}, both >= {crit:.2f}"
@@ -208,7 +210,9 @@ def minimum_table(source, threshold: float = TRANSPORT_THRESHOLD) -> str:
 
         verdict = (f"**minimum at {t['h_min'] * 100:.1f} cm** ({t['why']})" if t["minimum"]
                    else f"no minimum up to {TOP * 100:g} cm ({t['why']})")
-        lines.append(f"| {_label(r['cell'])} | {r['n']}/{r['runs']} | {r['largest_relative_se'] * 100:.1f} % | "
+        res = r["largest_relative_se"]
+        lines.append(f"| {_label(r['cell'])} | {r['n']}/{r['runs']} | "
+                     + (f"{res * 100:.1f} %" if math.isfinite(res) else "—") + " | "
                      f"{pm(t['slope_upper'], t['slope_upper_se'], 1e6 / 100)} | "
                      + (f"{t['h_min'] * 100:.2f}" if math.isfinite(t["h_min"]) else "—") + " | "
                      f"{pm(t['rise'], t['rise_se'], 1e6)}{tt(t['t_rise'])} | "
