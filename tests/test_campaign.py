@@ -1365,3 +1365,21 @@ def test_combining_a_summary_of_light_records_keeps_the_variables_it_lacks():
         assert both["seed"].values.tolist() == [1, 2, 4, 5]
         bx = both["bed_x"].transpose("sigma_phi", "shields", "seed", "grain").values
         assert np.array_equal(bx[:, :, :2], x) and np.isnan(bx[:, :, 2:]).all()
+
+
+def test_d50_profile_reports_the_flux_profile_shape(tmp_path):
+    """The synthetic q(z) above 2 cm is (1 - low_share) Q / L exp(-(h - 2 cm) / L) from 2.1 cm up: its share of Q
+    above 2 cm is 1 - low_share less the slice from 2 to 2.1 cm (q linear between the nodes there: zero at the node
+    below 2.1 cm), its e-folding height L."""
+    from saltation.campaign.height_profiles import cell_profiles
+
+    folder = _ensemble_summary(tmp_path / "ens", [{}, {}, {}])
+    r = next(r for r in cell_profiles(folder) if r["cell"] == {"sigma_phi": 0.5, "shields": 0.04})
+    share, se, n = r["share_above"]
+    h = Z - ZB
+    shape = np.where(h >= 0.021, 0.34 / 5e-3 * np.exp(-(h - 0.02) / 5e-3), 0.0)
+    above = h > 0.02
+    zz = np.concatenate([[0.02], h[above]])
+    qq = np.concatenate([[np.interp(0.02, h, shape)], shape[above]])
+    assert n == 3 and share == pytest.approx(np.trapezoid(qq, zz), rel=1e-9)
+    assert r["efold"][0] == pytest.approx(5e-3, rel=1e-9)

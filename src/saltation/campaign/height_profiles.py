@@ -35,6 +35,7 @@ import numpy as np
 
 from scipy import stats
 
+from .findings import _efold, layer_integral
 from .ensemble import SEED, TRANSPORT_THRESHOLD, mean_se, open_summaries, steady_window, transports, with_seed
 
 #: Width of the height bins [m].
@@ -45,6 +46,10 @@ TOP = 0.05
 LOW = 5e-3
 #: Bottom of the upper-slope fit [m].
 UPPER = 0.025
+#: q(z): the share of Q above this height over the bed [m], and the range of the e-folding fit of q [m] (as
+#: finding 4 of campaign/findings.py).
+UPPER_SHARE = 0.02
+EFOLD = (0.02, 0.06)
 #: One-sided significance level of the minimum test (Student's t over the seeds).
 ALPHA = 0.025
 
@@ -158,15 +163,18 @@ def cell_profiles(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
         where = dict(zip(dims, combo))
         cell = ds.sel(where)
         mov = moving.sel(where).values
-        qs, ds_ = [], []
+        qs, ds_, shares, efolds = [], [], [], []
         h = None
         for k in np.flatnonzero(mov):
             run = cell.isel({SEED: int(k)})
-            h, qb, db = bin_profile(ds["z"].values, float(run["bed_surface_z"]),
-                                    run["flux_profile"].sel(window=w).values,
-                                    run["d50_transport_profile"].sel(window=w).values)
+            zb = float(run["bed_surface_z"])
+            qz = run["flux_profile"].sel(window=w).values
+            h, qb, db = bin_profile(ds["z"].values, zb, qz, run["d50_transport_profile"].sel(window=w).values)
             qs.append(qb)
             ds_.append(db)
+            shares.append(layer_integral(ds["z"].values, qz, zb + UPPER_SHARE, float(ds["z"].values[-1]))
+                          / float(run["total_flux"].sel(window=w)))
+            efolds.append(_efold(ds["z"].values - zb, qz, EFOLD[0], EFOLD[1]))
         label = {d: (v.item() if hasattr(v, "item") else v) for d, v in where.items()}
         if not qs:
             out.append({"cell": label, "n": 0, "runs": int(mov.size)})
@@ -180,6 +188,7 @@ def cell_profiles(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
                     "q": np.array([s[0] for s in stats_q]), "q_se": np.array([s[1] for s in stats_q]),
                     "d50": dm, "d50_se": dse, "d50_per_seed": ds_,
                     "largest_relative_se": float(np.nanmax(dse / dm)) if np.isfinite(dse).any() else math.nan,
+                    "share_above": mean_se(shares), "efold": mean_se(efolds),
                     "test": minimum_test(h, ds_)})
     return out
 
@@ -194,7 +203,8 @@ def minimum_table(source, threshold: float = TRANSPORT_THRESHOLD) -> str:
     lines = ["| cell | seeds moving | largest SE of d50,t (0-5 cm) | slope 2.5-5 cm [um/cm] | h_min [cm] | "
              "rise 4-5 cm over h_min [um] (t) | fall from below 5 mm to h_min [um] (t) | d50,t(z) |",
              "|---|---|---|---|---|---|---|---|"]
-    for r in cell_profiles(source, threshold):
+    rows = cell_profiles(source, threshold)
+    for r in rows:
         if not r["n"]:
             lines.append(f"| {_label(r['cell'])} | 0/{r['runs']} | — | — | — | — | — | no transport |")
             continue
@@ -217,7 +227,22 @@ def minimum_table(source, threshold: float = TRANSPORT_THRESHOLD) -> str:
                      + (f"{t['h_min'] * 100:.2f}" if math.isfinite(t["h_min"]) else "—") + " | "
                      f"{pm(t['rise'], t['rise_se'], 1e6)}{tt(t['t_rise'])} | "
                      f"{pm(t['fall'], t['fall_se'], 1e6)}{tt(t['t_fall'])} | {verdict} |")
+    lines += ["", f"q(z) per cell, mean ± SE over the seeds that transport: the share of Q above "
+                  f"{UPPER_SHARE * 100:g} cm over the bed, and the e-folding height of q fitted over "
+                  f"{EFOLD[0] * 100:g}-{EFOLD[1] * 100:g} cm:", "",
+              "| cell | seeds moving | share of Q above 2 cm [%] | e-folding height [mm] |", "|---|---|---|---|"]
+    for r in rows:
+        if r["n"]:
+            (sh, sh_se, _), (ef, ef_se, _) = r["share_above"], r["efold"]
+            lines.append(f"| {_label(r['cell'])} | {r['n']}/{r['runs']} | {_num(sh, sh_se, 100)} | "
+                         f"{_num(ef, ef_se, 1e3)} |")
     return "\n".join(lines)
+
+
+def _num(m, se, scale, digits=1):
+    if not math.isfinite(m):
+        return "—"
+    return f"{m * scale:.{digits}f}" + (f" ± {se * scale:.{digits}f}" if math.isfinite(se) else "")
 
 
 def profile_figure(source, path, threshold: float = TRANSPORT_THRESHOLD, group: str = "variant"):
