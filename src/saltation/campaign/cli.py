@@ -9,7 +9,7 @@
     saltation campaign findings DIR [DIR ...]
     saltation campaign tables DIR [DIR ...]
     saltation campaign flux-level DIR [DIR ...] [--grain-density KG_M3]
-    saltation campaign d50-profile DIR [DIR ...] [--figure PATH]
+    saltation campaign d50-profile DIR [DIR ...] [--figure PATH] [--top CM]
     saltation campaign sensitivity DIR [--reference VARIANT]
 
 CAMPAIGN is a campaign TOML file or the name of a shipped one (``paper``). Several DIRs
@@ -134,9 +134,10 @@ def cmd_flux_level(args):
 def cmd_d50_profile(args):
     from .height_profiles import minimum_table, profile_figure
 
-    print(minimum_table(args.dir))
+    top = args.top * 1e-2
+    print(minimum_table(args.dir, top=top))
     if args.figure:
-        print(profile_figure(args.dir, args.figure))
+        print(profile_figure(args.dir, args.figure, top=top))
     return 0
 
 
@@ -198,6 +199,7 @@ def add_parser(sub):
                                           "the seeds, and the test for a minimum of d50,t(z) up to 5 cm")
     s.add_argument("dir", nargs="+", help=several)
     s.add_argument("--figure", default=None, metavar="PATH", help="also draw the profiles (PNG or PDF)")
+    s.add_argument("--top", type=float, default=5.0, metavar="CM", help="top of the height range [cm] (default 5)")
     s.set_defaults(func=cmd_d50_profile)
     s = cs.add_parser("sensitivity", help="a campaign with [variants]: each variant against the reference (the "
                                           "first), per cell, in units of the seed noise, as a Markdown table")

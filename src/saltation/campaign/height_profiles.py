@@ -17,8 +17,9 @@ module measures it on the steady window of every run that transports:
   4-5 cm, minus that within one bin of h_min) and the *fall* (d50,t below 5 mm minus the same); a
   **minimum at h_min** when both exceed Student's one-sided 2.5 % critical value over the seeds
   (4.30 for 3 seeds, 2.78 for 5), otherwise **no minimum up to 5 cm**, with the statistic that fails.
-  Beside it, ``slope_upper``: the least-squares slope of d50,t over :data:`UPPER` = 2.5 cm to 5 cm, per
-  seed, mean ± SE.
+  Beside it, ``slope_upper``: the least-squares slope of d50,t over the upper half of the range (2.5 cm to
+  5 cm), per seed, mean ± SE. The range's top is a parameter (``top``, ``--top`` of the command): Farrell et
+  al.'s inflection zone lies at 5-15 cm, above the default.
 
     >>> from saltation.campaign.height_profiles import minimum_table  # doctest: +SKIP
     >>> print(minimum_table(["runs/turbulence"]))  # doctest: +SKIP
@@ -44,8 +45,6 @@ BIN = 2.5e-3
 TOP = 0.05
 #: Bottom of the quadratic fit [m] (above the steep near-bed drop of d50,t).
 LOW = 5e-3
-#: Bottom of the upper-slope fit [m].
-UPPER = 0.025
 #: q(z): the share of Q above this height over the bed [m], and the range of the e-folding fit of q [m] (as
 #: finding 4 of campaign/findings.py).
 UPPER_SHARE = 0.02
@@ -99,21 +98,23 @@ def _mean_in(row, sel):
     return float(vals.mean()) if vals.size else math.nan
 
 
-def minimum_test(h, profiles) -> dict:
+def minimum_test(h, profiles, top: float = TOP) -> dict:
     """The minimum test on per-seed binned profiles ``profiles`` (seeds x bins, d50,t in m) at bin centres ``h``.
 
-    The minimum's height h_min is the bin from :data:`LOW` to :data:`TOP` - 1 cm where the seeds' mean profile is
+    The minimum's height h_min is the bin from :data:`LOW` to ``top`` - 1 cm where the seeds' mean profile is
     lowest. Seed by seed, with the height chosen on the *other* seeds (leave one out, so that a seed's noise does
-    not pick its own minimum), the rise is d50,t over the top centimetre (4-5 cm) minus d50,t within one bin of that
+    not pick its own minimum), the rise is d50,t over the top centimetre (4-5 cm for the default top) minus d50,t
+    within one bin of that
     height, and the fall is d50,t below LOW minus the same. Both are tested with Student's t over the seeds,
     one-sided at 2.5 % (the critical value t_0.975 with n - 1 degrees of freedom: 4.30 for 3 seeds, 2.78 for 5): a
-    minimum when both exceed it. ``slope_upper`` (d50,t over 2.5-5 cm, per seed, mean ± SE) is reported beside it.
+    minimum when both exceed it. ``slope_upper`` (d50,t over the upper half of the range, per seed, mean ± SE) is
+    reported beside it.
     """
     p = np.atleast_2d(np.asarray(profiles, float))
     p = p[np.isfinite(p).any(axis=1)]
     n = p.shape[0]
-    search = (h >= LOW) & (h <= TOP - 0.01)
-    top = h >= TOP - 0.01
+    search = (h >= LOW) & (h <= top - 0.01)
+    upper = (h >= top - 0.01) & (h <= top)
     below = h < LOW
     h_min = _argmin_height(h, p, search) if n else math.nan
     rises, falls = [], []
@@ -123,9 +124,9 @@ def minimum_test(h, profiles) -> dict:
             if not math.isfinite(hk):
                 continue
             near = np.abs(h - hk) <= BIN * 1.01
-            rises.append(_mean_in(p[k], top) - _mean_in(p[k], near))
+            rises.append(_mean_in(p[k], upper) - _mean_in(p[k], near))
             falls.append(_mean_in(p[k], below) - _mean_in(p[k], near))
-    s, s_se, _ = mean_se([_slope(h, row, UPPER, TOP) for row in p])
+    s, s_se, _ = mean_se([_slope(h, row, top / 2, top) for row in p])
     r, r_se, nr = mean_se(rises)
     f, f_se, nf = mean_se(falls)
 
@@ -150,7 +151,7 @@ def minimum_test(h, profiles) -> dict:
             "minimum": minimum, "why": why}
 
 
-def cell_profiles(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
+def cell_profiles(source, threshold: float = TRANSPORT_THRESHOLD, top: float = TOP) -> list[dict]:
     """Per cell of the summary (every dimension of ``run_complete`` but ``seed``): the labels, the bin centres,
     q and d50,t mean ± SE over the seeds that transport, the largest relative SE of d50,t, and the minimum
     test (:func:`minimum_test`)."""
@@ -169,7 +170,8 @@ def cell_profiles(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
             run = cell.isel({SEED: int(k)})
             zb = float(run["bed_surface_z"])
             qz = run["flux_profile"].sel(window=w).values
-            h, qb, db = bin_profile(ds["z"].values, zb, qz, run["d50_transport_profile"].sel(window=w).values)
+            h, qb, db = bin_profile(ds["z"].values, zb, qz, run["d50_transport_profile"].sel(window=w).values,
+                                    top=top)
             qs.append(qb)
             ds_.append(db)
             shares.append(layer_integral(ds["z"].values, qz, zb + UPPER_SHARE, float(ds["z"].values[-1]))
@@ -189,7 +191,7 @@ def cell_profiles(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
                     "d50": dm, "d50_se": dse, "d50_per_seed": ds_,
                     "largest_relative_se": float(np.nanmax(dse / dm)) if np.isfinite(dse).any() else math.nan,
                     "share_above": mean_se(shares), "efold": mean_se(efolds),
-                    "test": minimum_test(h, ds_)})
+                    "test": minimum_test(h, ds_, top)})
     return out
 
 
@@ -197,13 +199,15 @@ def _label(cell):
     return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in cell.items())
 
 
-def minimum_table(source, threshold: float = TRANSPORT_THRESHOLD) -> str:
+def minimum_table(source, threshold: float = TRANSPORT_THRESHOLD, top: float = TOP) -> str:
     """:func:`cell_profiles` as a Markdown table: per cell the seeds, the resolution, the three statistics and
     the verdict."""
-    lines = ["| cell | seeds moving | largest SE of d50,t (0-5 cm) | slope 2.5-5 cm [um/cm] | h_min [cm] | "
-             "rise 4-5 cm over h_min [um] (t) | fall from below 5 mm to h_min [um] (t) | d50,t(z) |",
+    cm = top * 100
+    lines = [f"| cell | seeds moving | largest SE of d50,t (0-{cm:g} cm) | slope {cm / 2:g}-{cm:g} cm [um/cm] | "
+             f"h_min [cm] | rise {cm - 1:g}-{cm:g} cm over h_min [um] (t) | fall from below 5 mm to h_min [um] (t) | "
+             "d50,t(z) |",
              "|---|---|---|---|---|---|---|---|"]
-    rows = cell_profiles(source, threshold)
+    rows = cell_profiles(source, threshold, top)
     for r in rows:
         if not r["n"]:
             lines.append(f"| {_label(r['cell'])} | 0/{r['runs']} | — | — | — | — | — | no transport |")
@@ -219,7 +223,7 @@ def minimum_table(source, threshold: float = TRANSPORT_THRESHOLD) -> str:
             return f" (t = {x:.1f})" if math.isfinite(x) else ""
 
         verdict = (f"**minimum at {t['h_min'] * 100:.1f} cm** ({t['why']})" if t["minimum"]
-                   else f"no minimum up to {TOP * 100:g} cm ({t['why']})")
+                   else f"no minimum up to {top * 100:g} cm ({t['why']})")
         res = r["largest_relative_se"]
         lines.append(f"| {_label(r['cell'])} | {r['n']}/{r['runs']} | "
                      + (f"{res * 100:.1f} %" if math.isfinite(res) else "—") + " | "
@@ -245,7 +249,7 @@ def _num(m, se, scale, digits=1):
     return f"{m * scale:.{digits}f}" + (f" ± {se * scale:.{digits}f}" if math.isfinite(se) else "")
 
 
-def profile_figure(source, path, threshold: float = TRANSPORT_THRESHOLD, group: str = "variant"):
+def profile_figure(source, path, threshold: float = TRANSPORT_THRESHOLD, group: str = "variant", top: float = TOP):
     """d50,t(h) and q(h), mean ± 1 SE, one column per cell of the dimensions other than ``group`` (one line per
     value of ``group``, e.g. the variants none / langevin), written to ``path`` (PNG or PDF)."""
     import matplotlib
@@ -253,31 +257,31 @@ def profile_figure(source, path, threshold: float = TRANSPORT_THRESHOLD, group: 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = [r for r in cell_profiles(source, threshold) if r["n"]]
+    rows = [r for r in cell_profiles(source, threshold, top) if r["n"]]
     panels = {}
     for r in rows:
         key = tuple((k, v) for k, v in r["cell"].items() if k != group)
         panels.setdefault(key, []).append(r)
     fig, axes = plt.subplots(2, len(panels), figsize=(5 * len(panels), 8), squeeze=False, sharey=True)
     for j, (key, members) in enumerate(panels.items()):
-        top, bottom = axes[0, j], axes[1, j]
+        ax_d, ax_q = axes[0, j], axes[1, j]
         for r in members:
             name = str(r["cell"].get(group, "ensemble"))
             hh = r["h"] * 100
             ok = np.isfinite(r["d50"])
-            top.errorbar(r["d50"][ok] * 1e6, hh[ok], xerr=r["d50_se"][ok] * 1e6, fmt="o-", ms=3, capsize=2,
+            ax_d.errorbar(r["d50"][ok] * 1e6, hh[ok], xerr=r["d50_se"][ok] * 1e6, fmt="o-", ms=3, capsize=2,
                          label=f"{name} ({r['n']} seeds)")
             qq = np.where(r["q"] > 0, r["q"], np.nan)
-            bottom.errorbar(qq, hh, xerr=r["q_se"], fmt="o-", ms=3, capsize=2, label=name)
+            ax_q.errorbar(qq, hh, xerr=r["q_se"], fmt="o-", ms=3, capsize=2, label=name)
             if r["test"]["minimum"]:
-                top.axhline(r["test"]["h_min"] * 100, ls=":", lw=1)
+                ax_d.axhline(r["test"]["h_min"] * 100, ls=":", lw=1)
         title = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in key)
-        top.set_title(title, fontsize="small")
-        top.set_xlabel("d$_{50,t}$ of the flux at height h [µm]")
-        bottom.set_xlabel("flux density q [m/s]")
-        bottom.set_xscale("log")
-        top.legend(fontsize="small")
-        bottom.legend(fontsize="small")
+        ax_d.set_title(title, fontsize="small")
+        ax_d.set_xlabel("d$_{50,t}$ of the flux at height h [µm]")
+        ax_q.set_xlabel("flux density q [m/s]")
+        ax_q.set_xscale("log")
+        ax_d.legend(fontsize="small")
+        ax_q.legend(fontsize="small")
     for ax in axes[:, 0]:
         ax.set_ylabel("height above the bed surface h [cm]")
     fig.suptitle("Steady d$_{50,t}$(h) and q(h), mean ± 1 SE over the seeds that transport "
