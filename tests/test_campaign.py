@@ -1383,3 +1383,12 @@ def test_d50_profile_reports_the_flux_profile_shape(tmp_path):
     qq = np.concatenate([[np.interp(0.02, h, shape)], shape[above]])
     assert n == 3 and share == pytest.approx(np.trapezoid(qq, zz), rel=1e-9)
     assert r["efold"][0] == pytest.approx(5e-3, rel=1e-9)
+
+
+def test_a_shipped_campaign_is_found_beside_a_folder_of_its_name(tmp_path, monkeypatch):
+    """``saltation campaign run paper -o paper`` run twice from one directory: the second time the folder ``paper``
+    exists there, and the name still means the shipped campaign (a folder is never a campaign file)."""
+    (tmp_path / "paper").mkdir()
+    monkeypatch.chdir(tmp_path)
+    c = load_campaign("paper", check=False)
+    assert c.name == "paper" and len(c.members) == 126

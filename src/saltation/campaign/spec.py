@@ -187,7 +187,9 @@ def _read(source) -> tuple[str, str, Path | None]:
     """(text, source description, folder of the file or None for a shipped campaign)."""
     s = str(source)
     path = Path(s)
-    if path.suffix == ".toml" or path.exists() or "/" in s:
+    # a name without a slash is a shipped campaign unless a *file* of that name exists: a campaign folder of the same
+    # name in the working directory (``saltation campaign run paper -o paper``) is not a campaign file
+    if path.suffix == ".toml" or path.is_file() or "/" in s:
         try:
             return path.read_text(), str(path), path.resolve().parent
         except OSError as exc:
