@@ -392,6 +392,10 @@ def test_seeds_are_a_dimension(cache, tmp_path, capsys):
                                                           "  1 bed sample"]
     report = run_campaign(study, tmp_path / "out", workers=2)
     assert len(report["done"]) == 3 and len(report["beds"]) == 3
+    from saltation.campaign.runner import wall_times
+
+    t = wall_times(tmp_path / "out")  # the log's start and end of this run, and its three members
+    assert t["invocations"] == 1 and t["members"] == 3 and 0 < t["member_s"] and 0 < t["wall_s"]
     assert len(run_campaign(four, tmp_path / "out4", workers=1)["done"]) == 1
     with xr.open_dataset(tmp_path / "out" / "summary.nc") as ds:
         assert ds["total_flux"].dims == ("sigma_phi", "shields", "seed", "window")

@@ -71,7 +71,7 @@ def cmd_show(args):
 
 
 def cmd_status(args):
-    from .runner import status
+    from .runner import status, wall_times
 
     rows = status(args.dir)
     for r in rows:
@@ -80,6 +80,11 @@ def cmd_status(args):
     done = sum(r["state"] == "done" for r in rows)
     failed = sum(r["state"] == "failed" for r in rows)
     print(f"{args.dir}: {done}/{len(rows)} done, {len(rows) - done} left" + (f" ({failed} failed)" if failed else ""))
+    t = wall_times(args.dir)
+    if t["members"]:
+        print(f"{args.dir}: {t['members']} member runs logged, {t['member_s'] / 3600:.2f} h of member wall time"
+              + (f"; {t['invocations']} campaign run(s) logged with start and end, {t['wall_s'] / 3600:.2f} h"
+                 if t["invocations"] else ""))
     return 0
 
 

@@ -19,6 +19,7 @@ import datetime
 import json
 import math
 import sys
+import time
 from pathlib import Path
 
 from ..io.bedfile import read_bed
@@ -113,6 +114,8 @@ def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = N
     own = executor is None
     if todo:
         executor = executor or make_executor(dask, workers, campaign.executor)
+        log.write("start", to_run=len(todo), complete=len(skipped), slots=executor.slots)
+    t0 = time.perf_counter()
     try:
         if todo:
             stream.write(f"campaign {campaign.name}: {len(todo)} of {len(campaign.members)} members to run "
@@ -129,6 +132,9 @@ def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = N
     finally:
         if own and executor is not None:
             executor.close()
+        if todo:  # also after an interrupt: the span of this invocation, for the campaign's wall time
+            log.write("end", done=len(report["done"]), failed=len(report["failed"]),
+                      wall_s=time.perf_counter() - t0)
     if summary:
 
         if any(member_complete(folder, m) for m in campaign.members):
@@ -232,6 +238,20 @@ def _bed_ready(path: Path) -> bool:
         return True
     except Exception:
         return False
+
+
+def wall_times(folder) -> dict:
+    """The campaign's time from its log: ``invocations`` (spans of ``saltation campaign run`` that had work, from its
+    start and end events), ``wall_s`` (their sum), ``members`` and ``member_s`` (the members run and the sum of their
+    wall times: the core time on one slot each)."""
+    spans, members, member_s = [], 0, 0.0
+    for rec in Log(folder).read():
+        if rec.get("event") == "end" and "wall_s" in rec:
+            spans.append(float(rec["wall_s"]))
+        elif rec.get("event") == "run" and rec.get("wall_s") is not None:
+            members += 1
+            member_s += float(rec["wall_s"])
+    return {"invocations": len(spans), "wall_s": sum(spans), "members": members, "member_s": member_s}
 
 
 def status(folder) -> list[dict]:
