@@ -33,7 +33,7 @@ import numpy as np
 from scipy import optimize
 
 from ..core.errors import SceneError
-from .ensemble import SEED, TRANSPORT_THRESHOLD, mean_se, open_summaries, steady_window, transports, with_seed
+from .ensemble import SEED, TRANSPORT_THRESHOLD, complete, mean_se, open_summaries, steady_window, transports, with_seed
 from .figures import REFERENCE_AIR_DENSITY, REFERENCE_GRAIN_DENSITY, REFERENCE_GRAVITY, reference_flux_data
 from .findings import layer_integral
 
@@ -87,7 +87,7 @@ def flux_level(source, threshold: float = TRANSPORT_THRESHOLD, rho_p_ref: float 
     """The model's steady Q* per Theta (pooled moving runs) against the data, and the two straight-line fits.
 
     Returns ``{"rows": [...], "model_fit": {...}, "data_fit": {...}, "rho_p_ref": ...}``; each row has
-    ``shields``, ``model`` / ``model_se`` / ``n`` (runs that transport) / ``runs``, ``data`` / ``data_se``
+    ``shields``, ``model`` / ``model_se`` / ``n`` (runs that transport) / ``runs`` (complete runs), ``data`` / ``data_se``
     (NaN outside the data's range of Theta), ``ratio``, ``z`` and ``near_bed_share`` / ``near_bed_share_se``.
     """
     ds = with_seed(open_summaries(source))
@@ -105,6 +105,7 @@ def flux_level(source, threshold: float = TRANSPORT_THRESHOLD, rho_p_ref: float 
     rows = []
     for t in (float(v) for v in ds["shields"].values):
         mov = moving.sel(shields=t).transpose(*dims).values.ravel()
+        done = complete(ds).sel(shields=t).transpose(*dims).values.ravel()
         qs = ds["scaled_flux"].sel(shields=t, window=w).transpose(*dims).values.ravel()
         prof = ds["flux_profile"].sel(shields=t, window=w).transpose(*dims, "z").values.reshape(-1, z.size)
         zb = ds["bed_surface_z"].sel(shields=t).transpose(*dims).values.ravel()
@@ -116,7 +117,7 @@ def flux_level(source, threshold: float = TRANSPORT_THRESHOLD, rho_p_ref: float 
         dq = float(np.interp(t, th_data, q_data)) if inside else math.nan
         dse = float(np.interp(t, th_data, se_data)) if inside else math.nan
         comb = math.hypot(se, dse) if math.isfinite(se) else dse
-        rows.append({"shields": t, "model": m, "model_se": se, "n": n, "runs": int(mov.size),
+        rows.append({"shields": t, "model": m, "model_se": se, "n": n, "runs": int(done.sum()),
                      "data": dq, "data_se": dse, "ratio": m / dq if inside and n else math.nan,
                      "ratio_se": (m / dq) * math.hypot(se / m, dse / dq) if inside and n >= 2 else math.nan,
                      "z": (m - dq) / comb if inside and n >= 2 and comb > 0 else math.nan,
