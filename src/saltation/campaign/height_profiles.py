@@ -37,7 +37,7 @@ import numpy as np
 from scipy import stats
 
 from .findings import _efold, layer_integral
-from .ensemble import SEED, TRANSPORT_THRESHOLD, mean_se, open_summaries, steady_window, transports, with_seed
+from .ensemble import SEED, TRANSPORT_THRESHOLD, complete, mean_se, open_summaries, steady_window, transports, with_seed
 
 #: Width of the height bins [m].
 BIN = 2.5e-3
@@ -164,6 +164,7 @@ def cell_profiles(source, threshold: float = TRANSPORT_THRESHOLD, top: float = T
         where = dict(zip(dims, combo))
         cell = ds.sel(where)
         mov = moving.sel(where).values
+        runs = int(complete(ds).sel(where).values.sum())
         qs, ds_, shares, efolds = [], [], [], []
         h = None
         for k in np.flatnonzero(mov):
@@ -179,14 +180,14 @@ def cell_profiles(source, threshold: float = TRANSPORT_THRESHOLD, top: float = T
             efolds.append(_efold(ds["z"].values - zb, qz, EFOLD[0], EFOLD[1]))
         label = {d: (v.item() if hasattr(v, "item") else v) for d, v in where.items()}
         if not qs:
-            out.append({"cell": label, "n": 0, "runs": int(mov.size)})
+            out.append({"cell": label, "n": 0, "runs": runs})
             continue
         qs, ds_ = np.array(qs), np.array(ds_)
         stats_q = [mean_se(qs[:, b]) for b in range(qs.shape[1])]
         stats_d = [mean_se(ds_[:, b]) for b in range(ds_.shape[1])]
         dm = np.array([s[0] for s in stats_d])
         dse = np.array([s[1] for s in stats_d])
-        out.append({"cell": label, "n": int(len(qs)), "runs": int(mov.size), "h": h,
+        out.append({"cell": label, "n": int(len(qs)), "runs": runs, "h": h,
                     "q": np.array([s[0] for s in stats_q]), "q_se": np.array([s[1] for s in stats_q]),
                     "d50": dm, "d50_se": dse, "d50_per_seed": ds_,
                     "largest_relative_se": float(np.nanmax(dse / dm)) if np.isfinite(dse).any() else math.nan,
