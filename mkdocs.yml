@@ -70,6 +70,7 @@ nav:
   - Install: install.md
   - Five-minute tutorial: tutorial.md
   - Reproducing the paper: reproduction.md
+  - Turbulent dispersion and d50,t(z): dispersion.md
   - User guide:
       - Scene reference: scene.md
       - Output reference: output.md
