@@ -1249,6 +1249,9 @@ def test_d50_profile_cli_on_an_ensemble(tmp_path, capsys):
     assert np.nanmax(r["d50"]) <= 300e-6 + 1e-12 and np.nanmin(r["d50"]) >= 230e-6 - 1e-12
     assert r["d50"][-1] == pytest.approx(230e-6)
     assert not r["test"]["minimum"]
+    layers = r["layers"]  # d50,t is 230 um everywhere above 3.05 cm, between 230 and 250 um from 1 to 3 cm
+    assert layers[(0.03, 0.05)][0] == pytest.approx(230e-6) and layers[(0.03, 0.05)][2] == 3
+    assert 230e-6 < layers[(0.01, 0.03)][0] < 250e-6
     fig = tmp_path / "profiles.png"
     assert main(["campaign", "d50-profile", str(folder), "--figure", str(fig)]) == 0
     out = capsys.readouterr().out

@@ -192,8 +192,15 @@ def cell_profiles(source, threshold: float = TRANSPORT_THRESHOLD, top: float = T
                     "d50": dm, "d50_se": dse, "d50_per_seed": ds_,
                     "largest_relative_se": float(np.nanmax(dse / dm)) if np.isfinite(dse).any() else math.nan,
                     "share_above": mean_se(shares), "efold": mean_se(efolds),
+                    "layers": {lay: mean_se([_mean_in(row, (h >= lay[0]) & (h < lay[1])) for row in ds_])
+                               for lay in layers_of(top)},
                     "test": minimum_test(h, ds_, top)})
     return out
+
+
+def layers_of(top: float = TOP) -> tuple:
+    """The height layers [m] whose mean d50,t the table reports: the bed layer (0 to LOW), 1-3 cm, 3 cm to the top."""
+    return ((0.0, LOW), (0.01, 0.03), (0.03, top))
 
 
 def _label(cell):
@@ -241,6 +248,15 @@ def minimum_table(source, threshold: float = TRANSPORT_THRESHOLD, top: float = T
             (sh, sh_se, _), (ef, ef_se, _) = r["share_above"], r["efold"]
             lines.append(f"| {_label(r['cell'])} | {r['n']}/{r['runs']} | {_num(sh, sh_se, 100)} | "
                          f"{_num(ef, ef_se, 1e3)} |")
+    lay = layers_of(top)
+    lines += ["", "d50,t per layer of height above the bed (the mean of a seed's bins in the layer), mean ± SE over "
+                  "the seeds that transport [um]:", "",
+              "| cell | seeds moving | " + " | ".join(f"{a * 100:g}-{b * 100:g} cm" for a, b in lay) + " |",
+              "|---|---|" + "---|" * len(lay)]
+    for r in rows:
+        if r["n"]:
+            lines.append(f"| {_label(r['cell'])} | {r['n']}/{r['runs']} | "
+                         + " | ".join(_num(*r["layers"][x][:2], 1e6) for x in lay) + " |")
     return "\n".join(lines)
 
 
