@@ -276,8 +276,7 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
     try:
         ranges = [(float(r.attrs["d_min"]), float(r.attrs["d_max"])) for r in records.values()]
         for r in runs.values():
-            d = r["grain_diameter"].values[r["grain_fixed"].values == 0]
-            d = d if d.size else r["grain_diameter"].values
+            d = _sized_diameters(r)
             ranges.append((float(d.min()), float(d.max())))
         edges = diameter_bins(min(a for a, _ in ranges), max(b for _, b in ranges), width_phi)
         centres = np.sqrt(edges[:-1] * edges[1:])
@@ -361,9 +360,14 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
     return ds
 
 
-def _record_attrs(run, member: dict, width_phi: float, wind_records: int) -> dict:
+def _sized_diameters(run) -> np.ndarray:
+    """The diameters the size bins span [m]: the mobile grains', or every grain's in a scene without mobile ones."""
     d = run["grain_diameter"].values[run["grain_fixed"].values == 0]
-    d = d if d.size else run["grain_diameter"].values
+    return d if d.size else run["grain_diameter"].values
+
+
+def _record_attrs(run, member: dict, width_phi: float, wind_records: int) -> dict:
+    d = _sized_diameters(run)
     return {"scene": run.attrs["scene"], "shields": float(run.attrs["shields"]), "digest": member["digest"],
             "d_min": float(d.min()), "d_max": float(d.max()), "saltation_version": __version__,
             # how the reduction was made: a summary uses a record only when it asks for the same
