@@ -1,7 +1,7 @@
 """Cost per grain-step against the size of the scene: 1, 4 and 16 copies of a bed, 1 and 2 threads.
 
-    python benchmarks/scaling.py [--tiles 1 4 16] [--threads 1 2] [--sort on off] [--steps N] [--repeats R]
-                                 [--bed FILE]
+    python benchmarks/scaling.py [--tiles 1 4 16] [--threads 1 2] [--sort on off] [--fuse on off] [--steps N]
+                                 [--repeats R] [--bed FILE]
 
 The bed (default: the paper scene's settled bed, sigma_phi = 0.5, 1500 mobile + 100 fixed grains
 over Lx = 2.5 cm) is tiled along x: ``k`` copies side by side in a domain ``k Lx`` long, so that
@@ -12,7 +12,8 @@ count; the time of ``--steps`` compiled steps is the median over ``--repeats`` (
 timing: each repeat from the same state, the list rebuilt first). Printed: us/step, ns/grain-step
 and the ratio of each size's ns/grain-step to the smallest one's, and two threads against one.
 ``--sort on off`` measures every case with and without the renumbering of the grains in cell order
-(``run.sort_grains``), side by side in one run, and prints the ratio. The 2-thread rows always run the
+(``run.sort_grains``), side by side in one run, and prints the ratio; ``--fuse on off`` the same for the
+fused step (``run.fuse_passes``) against the stage loops. The 2-thread rows always run the
 parallel step (``run.parallel_min_grains = 0``), also where the engine would choose the serial one.
 """
 
@@ -46,18 +47,19 @@ def tiled(g: Grains, k: int, Lx: float) -> Grains:
     return Grains(*(np.concatenate([getattr(p, name) for p in parts]) for name in COLUMNS))
 
 
-def measure(base, grains: Grains, k: int, mode: str, threads: int, steps: int, repeats: int, sort: bool = True) -> dict:
+def measure(base, grains: Grains, k: int, mode: str, threads: int, steps: int, repeats: int, sort: bool = True,
+            fuse: bool = True) -> dict:
     Lx = base.si["domain.length"]
     overrides = [f"domain.length={k * Lx} m", f"bed.fixed_count={k * int(base.si['bed.fixed_count'])}",
                  f"run.threads={threads}", "run.parallel_min_grains=0", "run.progress=false", "grains.file=",
-                 f"run.sort_grains={'true' if sort else 'false'}"]
+                 f"run.sort_grains={'true' if sort else 'false'}", f"run.fuse_passes={'true' if fuse else 'false'}"]
     if mode == "dem":
         overrides += DEM_ONLY
     scene = load_scene(base.tree, overrides)
     sim = build_simulation(scene, grains=tiled(grains, k, Lx), observers=[], progress=False)
     times = timed_steps(sim, steps, repeats, force_rebuild=True)
     med = statistics.median(times)
-    return {"tiles": k, "grains": sim.n, "mode": mode, "threads": threads, "sort": sort, "steps": steps,
+    return {"tiles": k, "grains": sim.n, "mode": mode, "threads": threads, "sort": sort, "fuse": fuse, "steps": steps,
             "repeats": repeats,
             "us_per_step": med / steps * 1e6, "ns_per_grain_step": med / steps / sim.n * 1e9,
             "min_us": min(times) / steps * 1e6, "max_us": max(times) / steps * 1e6,
@@ -69,6 +71,7 @@ def main(argv=None) -> int:
     p.add_argument("--tiles", type=int, nargs="+", default=[1, 4, 16])
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     p.add_argument("--sort", nargs="+", default=["on"], choices=["on", "off"])
+    p.add_argument("--fuse", nargs="+", default=["on"], choices=["on", "off"])
     p.add_argument("--modes", nargs="+", default=["dem", "coupled"], choices=["dem", "coupled"])
     p.add_argument("--steps", type=int, default=1000, help="steps per repeat at one tile (fewer for more tiles, "
                                                           "the same number of grain-steps)")
@@ -84,28 +87,34 @@ def main(argv=None) -> int:
         for k in args.tiles:
             for th in args.threads:
                 for srt in args.sort:
-                    steps = max(50, args.steps // k)
-                    r = measure(base, grains, k, mode, th, steps, args.repeats, srt == "on")
-                    rows.append(r)
-                    sys.stderr.write(f"{mode} {r['grains']} grains {th} thread(s) sort {srt}: "
-                                     f"{r['ns_per_grain_step']:.1f} ns/grain-step ({time.perf_counter() - t0:.0f} s)\n")
+                    for fu in args.fuse:
+                        steps = max(50, args.steps // k)
+                        r = measure(base, grains, k, mode, th, steps, args.repeats, srt == "on", fu == "on")
+                        rows.append(r)
+                        sys.stderr.write(f"{mode} {r['grains']} grains {th} thread(s) sort {srt} fuse {fu}: "
+                                         f"{r['ns_per_grain_step']:.1f} ns/grain-step "
+                                         f"({time.perf_counter() - t0:.0f} s)\n")
     m = _machine()
     print(f"machine: {m['cpu']}, {m['cores']} cores; python {m['python']}, numpy {m['numpy']}, numba {m['numba']}")
     print(f"bed: {args.bed or 'the paper scene (sigma_phi = 0.5)'} tiled {args.tiles}; static; median of "
           f"{args.repeats} repeats")
     print(f"{'mode':>8} {'grains':>7} {'threads':>7} {'sort':>5} {'us/step':>9} {'ns/grain-step':>14} "
-          f"{'vs smallest':>12} {'2 vs 1 thread':>14} {'sort on vs off':>15}")
+          f"{'vs smallest':>12} {'2 vs 1 thread':>14} {'sort on vs off':>15} {'fuse':>5} {'fused vs loops':>15}")
     for r in rows:
-        same = [x for x in rows if x["mode"] == r["mode"] and x["sort"] == r["sort"]]
+        same = [x for x in rows if x["mode"] == r["mode"] and x["sort"] == r["sort"] and x["fuse"] == r["fuse"]]
         ref = next(x for x in same if x["threads"] == r["threads"] and x["tiles"] == min(args.tiles))
         one = next((x for x in same if x["tiles"] == r["tiles"] and x["threads"] == 1), None)
         off = next((x for x in rows if x["mode"] == r["mode"] and x["tiles"] == r["tiles"] and x["threads"] ==
-                    r["threads"] and not x["sort"]), None)
+                    r["threads"] and not x["sort"] and x["fuse"] == r["fuse"]), None)
+        loops = next((x for x in rows if x["mode"] == r["mode"] and x["tiles"] == r["tiles"] and x["threads"] ==
+                      r["threads"] and x["sort"] == r["sort"] and not x["fuse"]), None)
+        fgain = f"{loops['us_per_step'] / r['us_per_step']:.2f}x" if loops and r["fuse"] else ""
         speedup = f"{one['us_per_step'] / r['us_per_step']:.2f}x" if one and r["threads"] != 1 else ""
         gain = f"{off['us_per_step'] / r['us_per_step']:.2f}x" if off and r["sort"] else ""
         print(f"{r['mode']:>8} {r['grains']:>7} {r['threads']:>7} {'on' if r['sort'] else 'off':>5} "
               f"{r['us_per_step']:>9.1f} {r['ns_per_grain_step']:>14.1f} "
-              f"{r['ns_per_grain_step'] / ref['ns_per_grain_step']:>11.2f}x {speedup:>14} {gain:>15}")
+              f"{r['ns_per_grain_step'] / ref['ns_per_grain_step']:>11.2f}x {speedup:>14} {gain:>15} "
+              f"{'on' if r['fuse'] else 'off':>5} {fgain:>15}")
     if args.json:
         Path(args.json).write_text(json.dumps({"machine": m, "args": vars(args), "rows": rows}, indent=2))
     return 0

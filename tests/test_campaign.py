@@ -1399,3 +1399,34 @@ def test_a_shipped_campaign_is_found_beside_a_folder_of_its_name(tmp_path, monke
     monkeypatch.chdir(tmp_path)
     c = load_campaign("paper", check=False)
     assert c.name == "paper" and len(c.members) == 126
+
+
+def test_verify_reruns_a_member_and_finds_it_identical_or_names_what_differs(proc_dir, tmp_path, capsys):
+    """``saltation campaign verify DIR``: from the index and the records alone, the cheapest member is run again
+    with this engine and its record compared bit for bit (wall times aside): identical here (the same engine); a
+    stored record changed in one value is named, with its difference, and the exit status is 1."""
+    from saltation.campaign.records import read_record, record_path
+    from saltation.campaign.verify import select_members
+    from saltation.cli import main
+
+    folder = tmp_path / "kept"
+    folder.mkdir()
+    shutil.copy2(proc_dir[0] / "campaign.json", folder / "campaign.json")
+    shutil.copytree(proc_dir[0] / "records", folder / "records")
+    work = tmp_path / "work"
+    assert main(["campaign", "verify", str(folder), "--work", str(work)]) == 0
+    out = capsys.readouterr().out
+    assert out.count("identical") == 1 and "DIFFERENT" not in out
+    (m,) = select_members(load_campaign(work / "campaign.toml"), folder, None)
+    assert m.label in out and m.digest in out
+    path = record_path(folder, m.digest)
+    rec = read_record(path).load()
+    assert np.nanmax(np.abs(rec["total_flux"].values)) > 0.0
+    rec["total_flux"] = rec["total_flux"] * (1 + 1e-3)
+    path.unlink()
+    rec.to_netcdf(path)
+    assert main(["campaign", "verify", str(folder), "--work", str(work)]) == 1  # the run in `work` is reused
+    out = capsys.readouterr().out
+    assert "DIFFERENT: total_flux" in out and "identical" not in out
+    assert main(["campaign", "verify", str(folder), "--member", "sigma_phi=0.7"]) == 2  # no such member: refused
+    assert "--member" in capsys.readouterr().err

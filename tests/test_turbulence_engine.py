@@ -61,7 +61,7 @@ def test_a_scene_without_the_option_builds_the_same_step_as_before_it_existed(th
     none = coupler_for(scene("flow.turbulence=none"), threads).composition()
     # a Composition made as before the option existed: the four kernel slots, no turbulence slot at all
     before = codegen.Composition(tuple((s, k) for s, k in default.kernels if s in codegen.KERNEL_SLOTS),
-                                 default.stages, default.flags, layout.GrainLayout())
+                                 default.stages, default.flags, layout.GrainLayout(), default.fused)
     assert [s for s, _ in default.kernels] == list(codegen.KERNEL_SLOTS)
     src = codegen.generate_source(default)[0]
     for comp in (none, before):

@@ -38,7 +38,7 @@ def coupler_for(scene, threads: int | None = None) -> Coupler:
     tree = scene.tree
     return Coupler(scene.laws["contact"], scene.laws["drag"], scene.laws["flow"], scene.laws["mixing_length"],
                    scene.integrator, tree["grains"]["rotation"], tree["contact"]["floor"], threads > 1,
-                   scene.laws.get("turbulence"))
+                   scene.laws.get("turbulence"), bool(tree["run"]["fuse_passes"]))
 
 
 def checked_time_step(scene, contact, d_min: float) -> tuple[float, float, float]:

@@ -146,6 +146,14 @@ def cmd_d50_profile(args):
     return 0
 
 
+def cmd_verify(args):
+    from .verify import verify, verify_report
+
+    results = verify(args.dir, args.member, args.work)
+    print(verify_report(results))
+    return 0 if all(r["error"] is None and not r["diffs"] for r in results) else 1
+
+
 def cmd_sensitivity(args):
     from .ensemble import open_summaries
     from .sensitivity import sensitivity_table
@@ -212,4 +220,12 @@ def add_parser(sub):
     s.add_argument("--reference", default=None, metavar="VARIANT", help="the variant compared with (default: the "
                                                                        "first)")
     s.set_defaults(func=cmd_sensitivity)
+    s = cs.add_parser("verify", help="run members of DIR again with this engine and compare their records with the "
+                                     "stored ones, bit for bit (exit 1 when any differs)")
+    s.add_argument("dir", help="campaign folder with records (e.g. results/paper)")
+    s.add_argument("--member", action="append", default=None, metavar="NAME=VALUE,...",
+                   help="a member by its parameters, e.g. sigma_phi=0.3,shields=0.01,seed=1 (repeatable; default: "
+                        "the cheapest member with a record)")
+    s.add_argument("--work", default=None, metavar="W", help="scratch folder for the runs (default: a temporary one)")
+    s.set_defaults(func=cmd_verify)
     return p

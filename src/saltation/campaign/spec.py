@@ -52,8 +52,9 @@ from ..scene.loader import Scene, load_scene
 
 #: Keys every member gets (a campaign's members never draw progress bars in parallel).
 MEMBER_FIXED = (("run.progress", False),)
-#: Tree keys left out of a member's digest: they change where and how a run reports, not its results.
-DIGEST_IGNORED = ("output.path", "run.progress")
+#: Tree keys left out of a member's digest: they change where and how a run reports or computes, not its results
+#: (``run.fuse_passes``: the same numbers bit for bit, tests/test_fused_step.py).
+DIGEST_IGNORED = ("output.path", "run.progress", "run.fuse_passes")
 #: Sections a later version added, left out of the digest while they hold what the scene meant before they
 #: existed, so that the members of a campaign run before keep their digests (and their files).
 DIGEST_OMITTED_AT_DEFAULT = {"flow.turbulence": {"model": "none"}}

@@ -40,6 +40,8 @@ class Coupler:
     code. ``parallel`` compiles the threaded step. ``turbulence`` (a
     :class:`~saltation.laws.turbulence.TurbulenceModel`, optional) fills the
     optional kernel slot of the same name (``kernels.codegen.OPTIONAL_SLOTS``).
+    ``fused`` compiles the fused step (three passes over the grains per step instead of one per stage, the same
+    results bit for bit; ``run.fuse_passes``, kernels/loops.py); False gives the stage loops, the reference.
     """
 
     contact: object
@@ -51,6 +53,7 @@ class Coupler:
     floor: bool = True
     parallel: bool = False
     turbulence: object = None
+    fused: bool = True
 
     @property
     def flow_kind(self) -> int:
@@ -85,7 +88,7 @@ class Coupler:
             kernels += (("turbulence", type(self.turbulence).kernel),)
         flags = (("HAS_DRAG", self.has_drag), ("FLOW_KIND", self.flow_kind), ("HAS_ROTATION", bool(self.rotation)),
                  ("HAS_FLOOR", bool(self.floor)), ("PARALLEL", bool(self.parallel)))
-        return codegen.Composition(kernels, tuple(self.integrator.stages), flags, self.layout)
+        return codegen.Composition(kernels, tuple(self.integrator.stages), flags, self.layout, bool(self.fused))
 
     def law_parameters(self, rho_f: float, nu: float, u_star: float, dz: float, seed: int = 0) -> tuple:
         """(cp, dp, fp, mp): the kernel parameter arrays of the contact, drag, flow and mixing laws.

@@ -59,7 +59,7 @@ from ..core.imports import path_of
 from ..core.paths import cache_dir
 from ..core.version import __version__
 from . import loops, turbulence_loops
-from .integrators import STAGE_KINDS, stage_code
+from .integrators import STAGE_KINDS, fused_stage_code, stage_code
 from .layout import GrainLayout
 from .state import argument_list
 
@@ -96,6 +96,8 @@ class Composition:
     stages: tuple
     flags: tuple  # ((NAME, value), ...): HAS_DRAG, FLOW_KIND, HAS_ROTATION, HAS_FLOOR, PARALLEL
     layout: GrainLayout = GrainLayout()
+    #: the fused step (kernels/loops.py, "the fused step"; run.fuse_passes) where the stages allow it
+    fused: bool = False
 
     def flag(self, name):
         return dict(self.flags)[name]
@@ -225,7 +227,11 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
     kinds = dict(STAGE_KINDS)
     for module in extensions(comp):
         kinds.update(getattr(module, "STAGE_KINDS", {}))
-    footer += ["        " + line for line in stage_code(comp.stages, kinds)]
+    fused = fused_stage_code(comp.stages, kinds) if comp.fused else None
+    if fused is None:
+        footer += ["        " + line for line in stage_code(comp.stages, kinds)]
+    else:
+        footer += ["        " + line for line in fused[0]]
     footer += [
         "        if (step + 1) % sample == 0:",
         "            accumulate(G, nm, (step + 1) * dt, sample * dt, windows, wtime, Qg, Qz, sp)",
@@ -251,6 +257,13 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
         "    return flow_residual(G, n, nm, u, l, Fx, Phi, Fd, sp, fp, mp, dp)",
         "",
     ]
+    if fused is not None:
+        for name, lines in (("_before_forces", fused[1]), ("_after_forces", fused[2])):
+            footer += ["", "", "@numba.njit(cache=CACHE, error_model=\"numpy\", inline=\"always\")",
+                       f"def {name}(G, i, dt, Lx):",
+                       f'    """The integrator\'s stages {name[1:].replace("_", " ")} for mobile grain ``i`` '
+                       '(fused step)."""']
+            footer += ["    " + line for line in lines]
     flags = dict(comp.flags)
     flags["CACHE"] = cacheable
     body = set_flags(inspect.getsource(loops), flags)

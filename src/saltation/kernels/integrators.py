@@ -41,6 +41,37 @@ STAGE_KINDS = {
 }
 
 
+#: the call of the force stage that the fused step replaces, and what replaces it (kernels/loops.py, "the fused
+#: step"); the floor moves into the pass after the force stage
+FORCE_CALL = "grain_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats)"
+FUSED_FORCE_CALL = "fused_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats, dt)"
+#: stage kind -> its per-grain line in the fused step (grain ``i``; the same arithmetic as :data:`STAGE_KINDS`)
+PER_GRAIN = {"kick": "_kick_one(G, i, {h!r} * dt)", "drift": "_drift_one(G, i, {h!r} * dt, Lx)"}
+
+
+def fused_stage_code(stages, kinds=None) -> tuple[list[str], list[str], list[str]] | None:
+    """The fused step of a stage sequence: (the lines of the step, the bodies of ``_before_forces`` and
+    ``_after_forces`` as lines), or None where it cannot be fused: not exactly one force stage, a kick or
+    drift template replaced (by an optional slot's ``STAGE_KINDS``), or a force template without the
+    base call to ``grain_forces``. The step then runs one loop per stage (:func:`stage_code`)."""
+    kinds = STAGE_KINDS if kinds is None else kinds
+    if sum(st[0] == "force" for st in stages) != 1:
+        return None
+    if any(st[0] != "force" and (st[0] not in PER_GRAIN or kinds[st[0]] != STAGE_KINDS[st[0]]) for st in stages):
+        return None
+    force = kinds["force"]
+    if sum(FORCE_CALL in line for line in force) != 1:
+        return None
+    k = next(i for i, st in enumerate(stages) if st[0] == "force")
+
+    def per_grain(part):
+        return [PER_GRAIN[st[0]].format(h=float(st[1]) if len(st) > 1 else 1.0) for st in part] or ["return"]
+
+    step = [line.replace(FORCE_CALL, FUSED_FORCE_CALL) for line in force]
+    step.append("after_pass(G, nm, cp, dt, Lx)")
+    return step, per_grain(stages[:k]), per_grain(stages[k + 1:])
+
+
 def stage_code(stages, kinds=None) -> list[str]:
     """The straight-line code of one step from a stage sequence (templates of :data:`STAGE_KINDS`, or of
     ``kinds``: an optional slot's loops replace the force stage, see ``kernels.codegen.OPTIONAL_SLOTS``)."""

@@ -70,30 +70,50 @@ def _minimum_image(dx, Lx):
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _check_one(G, i, Lx, vmax2, m1, m2):
+    """Grain ``i`` in the list check: the two largest excesses ``|dr| - s`` so far (``m1 >= m2``) updated with
+    its own, and its status code (OK when healthy). See :func:`needs_rebuild`."""
+    dx = _minimum_image(G[X, i] - G[XREF, i], Lx)
+    dz = G[Z, i] - G[ZREF, i]
+    r2 = dx * dx + dz * dz
+    v2 = G[VX, i] * G[VX, i] + G[VZ, i] * G[VZ, i]
+    if not (v2 <= vmax2 and r2 == r2 and G[OM, i] == G[OM, i]):
+        finite = math.isfinite(v2) and math.isfinite(r2) and math.isfinite(G[OM, i])
+        return m1, m2, TOO_FAST if finite else NOT_FINITE
+    if HAS_FLOOR and G[Z, i] < 0.0:
+        return m1, m2, BELOW_FLOOR
+    b = G[SKN, i] + m2  # excess > m2  <=>  |dr| > s_i + m2 (>= 0, since m2 >= -half_skin >= -s_i)
+    if r2 > b * b:
+        e = math.sqrt(r2) - G[SKN, i]
+        if e > m1:
+            m2 = m1
+            m1 = e
+        else:
+            m2 = e
+    return m1, m2, OK
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
 def _check_range(G, lo, hi, Lx, half_skin, vmax2):
     """The two largest excesses ``|dr_i| - s_i`` over grains ``lo .. hi-1`` and the first unhealthy grain there
     (index and status code; -1 and OK when all are healthy). See :func:`needs_rebuild`."""
     m1 = -half_skin  # largest and second largest excess |dr_i| - s_i
     m2 = -half_skin
     for i in range(lo, hi):
-        dx = _minimum_image(G[X, i] - G[XREF, i], Lx)
-        dz = G[Z, i] - G[ZREF, i]
-        r2 = dx * dx + dz * dz
-        v2 = G[VX, i] * G[VX, i] + G[VZ, i] * G[VZ, i]
-        if not (v2 <= vmax2 and r2 == r2 and G[OM, i] == G[OM, i]):
-            finite = math.isfinite(v2) and math.isfinite(r2) and math.isfinite(G[OM, i])
-            return m1, m2, i, TOO_FAST if finite else NOT_FINITE
-        if HAS_FLOOR and G[Z, i] < 0.0:
-            return m1, m2, i, BELOW_FLOOR
-        b = G[SKN, i] + m2  # excess > m2  <=>  |dr| > s_i + m2 (>= 0, since m2 >= -half_skin >= -s_i)
-        if r2 > b * b:
-            e = math.sqrt(r2) - G[SKN, i]
-            if e > m1:
-                m2 = m1
-                m1 = e
-            else:
-                m2 = e
+        m1, m2, code = _check_one(G, i, Lx, vmax2, m1, m2)
+        if code != OK:
+            return m1, m2, i, code
     return m1, m2, -1, OK
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _merge_tops(m1, m2, e):
+    """The two largest of ``m1 >= m2`` and ``e``."""
+    if e > m1:
+        return e, m1
+    if e > m2:
+        return m1, e
+    return m1, m2
 
 
 #: grains per chunk of the parallel list check (each chunk keeps its own two largest excesses)
@@ -146,12 +166,8 @@ def needs_rebuild(G, nm, Lx, half_skin, vmax, stats):
             stats[ST_STATUS] = bads[c, 1]
             stats[ST_GRAIN] = bads[c, 0]
             return True
-        for e in (tops[c, 0], tops[c, 1]):
-            if e > m1:
-                m2 = m1
-                m1 = e
-            elif e > m2:
-                m2 = e
+        m1, m2 = _merge_tops(m1, m2, tops[c, 0])
+        m1, m2 = _merge_tops(m1, m2, tops[c, 1])
     return m1 + m2 > 0.0
 
 
@@ -587,15 +603,21 @@ def _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp):
     return fn * nx - ft * nz, fn * nz + ft * nx, ft, delta
 
 
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _floor_one(G, i, cp):
+    """Grain ``i`` in :func:`floor_forces`."""
+    r = 0.5 * G[D, i]
+    delta = r - G[Z, i]
+    if delta > 0.0:
+        fn, ft = contact_kernel(cp, delta, -G[VZ, i], 0.0, G[M, i], G[D, i])
+        G[FZ, i] += fn
+
+
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def floor_forces(G, nm, cp):
     """A flat floor at z = 0 (published code): the normal part of the contact law, wall of infinite mass."""
     for i in prange(nm):
-        r = 0.5 * G[D, i]
-        delta = r - G[Z, i]
-        if delta > 0.0:
-            fn, ft = contact_kernel(cp, delta, -G[VZ, i], 0.0, G[M, i], G[D, i])
-            G[FZ, i] += fn
+        _floor_one(G, i, cp)
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
@@ -612,6 +634,25 @@ def _wind_at(u, zi, dz, nz, ztop):
     return 0.0
 
 
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _body_one(G, i, nm, g_eff, u, dz, nz, ztop, dp):
+    """Grain ``i`` in :func:`body_and_fluid_forces`: reset, reduced gravity (mobile grains), drag."""
+    G[FX, i] = 0.0
+    G[FZ, i] = -G[M, i] * g_eff if i < nm else 0.0
+    G[TQ, i] = 0.0
+    G[FDX, i] = 0.0
+    if HAS_DRAG:
+        zi = G[Z, i]
+        ui = _wind_at(u, zi, dz, nz, ztop)
+        if FLOW_KIND == 0 or zi <= ztop:
+            fdx, fdz = drag_kernel(dp, ui - G[VX, i], -G[VZ, i], G[D, i])
+            G[FDX, i] = fdx
+            G[FDA, i] += fdx
+            if i < nm:
+                G[FX, i] += fdx
+                G[FZ, i] += fdz
+
+
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
     """Reset forces; reduced gravity ``m g (1 - rho_f/rho_p)`` (Eq. 1 with Eq. 4); drag Eq. 3–5.
@@ -621,20 +662,7 @@ def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
     fixed grains too (its x part feeds Eq. 10) but moves only mobile grains.
     """
     for i in prange(n):
-        G[FX, i] = 0.0
-        G[FZ, i] = -G[M, i] * g_eff if i < nm else 0.0
-        G[TQ, i] = 0.0
-        G[FDX, i] = 0.0
-        if HAS_DRAG:
-            zi = G[Z, i]
-            ui = _wind_at(u, zi, dz, nz, ztop)
-            if FLOW_KIND == 0 or zi <= ztop:
-                fdx, fdz = drag_kernel(dp, ui - G[VX, i], -G[VZ, i], G[D, i])
-                G[FDX, i] = fdx
-                G[FDA, i] += fdx
-                if i < nm:
-                    G[FX, i] += fdx
-                    G[FZ, i] += fdz
+        _body_one(G, i, nm, g_eff, u, dz, nz, ztop, dp)
 
 
 @numba.njit(cache=CACHE, error_model="numpy")
@@ -659,27 +687,39 @@ def flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dt_flow, sample
     mixing_kernel(mp, u, l, dz, sp[SP_NU], sp[SP_USTAR], False)
 
 
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _kick_one(G, i, h):
+    """Grain ``i`` in :func:`kick`."""
+    G[VX, i] += h * G[FX, i] * G[INV_M, i]
+    G[VZ, i] += h * G[FZ, i] * G[INV_M, i]
+    if HAS_ROTATION:
+        G[OM, i] += h * G[TQ, i] * G[INV_I, i]
+
+
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def kick(G, nm, h):
     """Eq. 1–2 as a kick: ``v += h F/m`` [m/s], ``w += h T/I`` [rad/s] for the mobile grains (``h`` in s)."""
     for i in prange(nm):
-        G[VX, i] += h * G[FX, i] * G[INV_M, i]
-        G[VZ, i] += h * G[FZ, i] * G[INV_M, i]
-        if HAS_ROTATION:
-            G[OM, i] += h * G[TQ, i] * G[INV_I, i]
+        _kick_one(G, i, h)
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _drift_one(G, i, h, Lx):
+    """Grain ``i`` in :func:`drift`."""
+    x = G[X, i] + h * G[VX, i]
+    if x >= Lx or x < 0.0:
+        x -= Lx * math.floor(x / Lx)
+        if x >= Lx:
+            x = 0.0
+    G[X, i] = x
+    G[Z, i] += h * G[VZ, i]
 
 
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def drift(G, nm, h, Lx):
     """Eq. 1 as a drift: ``x += h v`` [m] for the mobile grains (``h`` in s), x wrapped into ``[0, Lx)`` (periodic)."""
     for i in prange(nm):
-        x = G[X, i] + h * G[VX, i]
-        if x >= Lx or x < 0.0:
-            x -= Lx * math.floor(x / Lx)
-            if x >= Lx:
-                x = 0.0
-        G[X, i] = x
-        G[Z, i] += h * G[VZ, i]
+        _drift_one(G, i, h, Lx)
 
 
 @numba.njit(cache=CACHE, error_model="numpy")
@@ -695,6 +735,112 @@ def grain_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats):
     if HAS_FLOOR:
         floor_forces(G, nm, cp)
     return stats[ST_STATUS] == OK
+
+
+# ---- the fused step (run.fuse_passes): the same arithmetic as the stage loops, in fewer passes ----
+#
+# The step of the stage loops makes seven passes over the grains (for position Verlet: drift, list check, body
+# forces, contacts, floor, kick, drift). Everything but the contacts is local to a grain, so the fused step makes
+# three: the integrator's stages before the force stage, the list check and the body forces in one
+# (:func:`fused_forces`), the contacts, then the floor and the stages after the force stage in one
+# (:func:`after_pass`). Each grain sees the same operations in the same order, so the results are those of the
+# stage loops bit for bit (tests/test_fused_step.py); only a step that fails its health check leaves different
+# forces behind (the body forces of the failed step are computed, not skipped). The code generator writes
+# :func:`_before_forces` and :func:`_after_forces` for the composition's integrator; the template's are
+# position Verlet's.
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _before_forces(G, i, dt, Lx):
+    """The integrator's stages before the force stage, for mobile grain ``i`` (position Verlet: half a drift)."""
+    _drift_one(G, i, 0.5 * dt, Lx)
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _after_forces(G, i, dt, Lx):
+    """The integrator's stages after the force stage, for mobile grain ``i`` (position Verlet: kick, half drift)."""
+    _kick_one(G, i, 1.0 * dt)
+    _drift_one(G, i, 0.5 * dt, Lx)
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _fused_range(G, lo, hi, nm, dt, Lx, half_skin, vmax2, g_eff, u, dz, nz, ztop, dp):
+    """Grains ``lo .. hi-1``: the stages before the force stage and the list check (mobile grains), the body
+    forces (all): the two largest excesses and the first unhealthy grain, as :func:`_check_range` gives them."""
+    m1 = -half_skin
+    m2 = -half_skin
+    bad = -1
+    code = OK
+    for i in range(lo, hi):
+        if i < nm:
+            _before_forces(G, i, dt, Lx)
+            if bad < 0:
+                m1, m2, k = _check_one(G, i, Lx, vmax2, m1, m2)
+                if k != OK:
+                    bad = i
+                    code = k
+        _body_one(G, i, nm, g_eff, u, dz, nz, ztop, dp)
+    return m1, m2, bad, code
+
+
+@numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
+def fused_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats, dt):
+    """:func:`grain_forces` after the stages before the force stage, in one pass with the list check and the
+    body forces, and without the floor (in :func:`after_pass`). False: stop (not healthy).
+
+    The check is split as :func:`needs_rebuild` splits it (one range up to ``CHECK_CHUNK`` mobile grains,
+    chunks of ``CHECK_CHUNK`` merged in order above, with PARALLEL), so the list is rebuilt at the same steps.
+    """
+    Lx = sp[SP_LX]
+    half_skin = 0.5 * sp[SP_SKIN]
+    vmax = sp[SP_MAXSPEED]
+    vmax2 = vmax * vmax
+    g_eff = sp[SP_G]
+    dz = sp[SP_DZ]
+    nz = int(sp[SP_NZ])
+    ztop = sp[SP_ZTOP]
+    if not PARALLEL or nm <= CHECK_CHUNK:
+        m1, m2, bad, code = _fused_range(G, 0, n, nm, dt, Lx, half_skin, vmax2, g_eff, u, dz, nz, ztop, dp)
+        if bad >= 0:
+            stats[ST_STATUS] = code
+            stats[ST_GRAIN] = bad
+            return False
+        rebuild = m1 + m2 > 0.0
+    else:
+        nch = (n + CHECK_CHUNK - 1) // CHECK_CHUNK
+        tops = np.empty((nch, 2))
+        bads = np.empty((nch, 2), np.int64)
+        for c in prange(nch):
+            lo = c * CHECK_CHUNK
+            hi = min(n, lo + CHECK_CHUNK)
+            a, b, bad, code = _fused_range(G, lo, hi, nm, dt, Lx, half_skin, vmax2, g_eff, u, dz, nz, ztop, dp)
+            tops[c, 0] = a
+            tops[c, 1] = b
+            bads[c, 0] = bad
+            bads[c, 1] = code
+        m1 = -half_skin
+        m2 = -half_skin
+        for c in range(nch):
+            if bads[c, 0] >= 0:
+                stats[ST_STATUS] = bads[c, 1]
+                stats[ST_GRAIN] = bads[c, 0]
+                return False
+            m1, m2 = _merge_tops(m1, m2, tops[c, 0])
+            m1, m2 = _merge_tops(m1, m2, tops[c, 1])
+        rebuild = m1 + m2 > 0.0
+    if rebuild:
+        build_neighbours(G, n, nm, Lx, sp[SP_SKIN], start, nbl, stats, sp[SP_HORIZON], sp[SP_SORT] != 0.0)
+    contact_forces(G, n, start, nbl[0], Lx, cp, sp[SP_MAXOVERLAP], sp[SP_DMIN], stats, sp[SP_OVERLAPSTOP] != 0.0)
+    return stats[ST_STATUS] == OK
+
+
+@numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
+def after_pass(G, nm, cp, dt, Lx):
+    """The floor (with HAS_FLOOR) and the stages after the force stage, one pass over the mobile grains."""
+    for i in prange(nm):
+        if HAS_FLOOR:
+            _floor_one(G, i, cp)
+        _after_forces(G, i, dt, Lx)
 
 
 @numba.njit(cache=CACHE, error_model="numpy")

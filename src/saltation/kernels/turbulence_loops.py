@@ -7,7 +7,8 @@ its ``# <template>`` block, to the source of :mod:`saltation.kernels.loops`,
 before the footer; the definitions here replace those of the template in the
 generated module before numba compiles anything:
 
-- :func:`body_and_fluid_forces` is the template's loop with the grain's
+- :func:`_body_one` is the template's per-grain body of the drag loop (used by
+  ``body_and_fluid_forces`` and by the fused passes) with the grain's
   fluctuation ``(u', w')`` (rows ``TURBULENCE_U``, ``TURBULENCE_W``) added
   to the mean wind in the drag: ``f = drag(u(z) + u' - v_x, w' - v_z)``.
   Its ``FDX`` and ``FDA`` are that drag, so Eq. 9-12 take from the wind, as
@@ -215,26 +216,26 @@ def turbulence_update(G, nm, u, l, sp, dp, fp, step, h):
         G[TURBULENCE_WG, i] = wg
 
 
-@numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
-def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
-    """The template's loop (reset, reduced gravity, Eq. 3-5) with the grain's fluctuation in the wind of the drag.
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _body_one(G, i, nm, g_eff, u, dz, nz, ztop, dp):
+    """The template's per-grain reset, reduced gravity and Eq. 3-5 with the grain's fluctuation in the wind of
+    the drag.
 
     ``f = drag(u(z) + u' - v_x, w' - v_z)``: ``FDX``/``FDA`` record it, so the wind loses (Eq. 9-12) what
     the grains gain. Fixed grains have no fluctuation (their rows stay zero).
     """
-    for i in prange(n):
-        G[FX, i] = 0.0
-        G[FZ, i] = -G[M, i] * g_eff if i < nm else 0.0
-        G[TQ, i] = 0.0
-        G[FDX, i] = 0.0
-        if HAS_DRAG:
-            zi = G[Z, i]
-            ui = _wind_at(u, zi, dz, nz, ztop)
-            if FLOW_KIND == 0 or zi <= ztop:
-                fdx, fdz = drag_kernel(dp, ui + G[TURBULENCE_U, i] - G[VX, i], G[TURBULENCE_W, i] - G[VZ, i],
-                                       G[D, i])
-                G[FDX, i] = fdx
-                G[FDA, i] += fdx
-                if i < nm:
-                    G[FX, i] += fdx
-                    G[FZ, i] += fdz
+    G[FX, i] = 0.0
+    G[FZ, i] = -G[M, i] * g_eff if i < nm else 0.0
+    G[TQ, i] = 0.0
+    G[FDX, i] = 0.0
+    if HAS_DRAG:
+        zi = G[Z, i]
+        ui = _wind_at(u, zi, dz, nz, ztop)
+        if FLOW_KIND == 0 or zi <= ztop:
+            fdx, fdz = drag_kernel(dp, ui + G[TURBULENCE_U, i] - G[VX, i], G[TURBULENCE_W, i] - G[VZ, i],
+                                   G[D, i])
+            G[FDX, i] = fdx
+            G[FDA, i] += fdx
+            if i < nm:
+                G[FX, i] += fdx
+                G[FZ, i] += fdz

@@ -112,6 +112,9 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "sort_grains": Spec("bool", True, "renumber the grains in cell order at each neighbour-list build, so that "
                             "the contact loop reads memory in order (outputs stay in the user's grain order; "
                             "results differ from an unsorted run in round-off only)"),
+        "fuse_passes": Spec("bool", True, "the fused step: three passes over the grains per step instead of one "
+                            "per integrator stage, the same results bit for bit (false: the stage loops, the "
+                            "reference; docs/performance.md)"),
         "max_overlap": Spec("float", 0.9, "stop when an overlap exceeds this fraction of the contact distance "
                             "(d_i + d_j)/2: the centres are about to cross",
                             minimum=0.0, exclusive_minimum=True),
