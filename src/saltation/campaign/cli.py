@@ -154,6 +154,20 @@ def cmd_verify(args):
     return 0 if all(r["error"] is None and not r["diffs"] for r in results) else 1
 
 
+def cmd_doc_blocks(args):
+    from .docblocks import blocks, update_page
+
+    changed = update_page(args.page, check=args.check)
+    n = len(blocks(open(args.page).read()))
+    if args.check:
+        for cmd in changed:
+            print(f"{args.page}: the block of 'saltation campaign {cmd}' differs from what the command prints now")
+        print(f"{args.page}: {n - len(changed)} of {n} blocks as their commands print them")
+        return 1 if changed else 0
+    print(f"{args.page}: {len(changed)} of {n} blocks rewritten")
+    return 0
+
+
 def cmd_sensitivity(args):
     from .ensemble import open_summaries
     from .sensitivity import sensitivity_table
@@ -228,4 +242,9 @@ def add_parser(sub):
                         "the cheapest member with a record)")
     s.add_argument("--work", default=None, metavar="W", help="scratch folder for the runs (default: a temporary one)")
     s.set_defaults(func=cmd_verify)
+    s = cs.add_parser("doc-blocks", help="rewrite (or --check) the blocks of a Markdown page that are the output of "
+                                         "a campaign command (<!-- saltation campaign CMD --> ... <!-- end -->)")
+    s.add_argument("page", help="Markdown file, e.g. docs/reproduction.md")
+    s.add_argument("--check", action="store_true", help="change nothing; exit 1 when a block differs")
+    s.set_defaults(func=cmd_doc_blocks)
     return p
