@@ -15,6 +15,9 @@ from conftest import grains, scene, simulation
 #: profile; the grains fall through the wind onto the floor and onto each other (lists rebuilt, grains sorted)
 COUPLED = ["run.progress=false", "bed.cache=false", "flow.shields=0.05", "flow.initial.mode=published",
            "flow.initial.spinup_steps=10", "run.overlap_action=count", "output.sample_interval=5"]
+#: the same grains without wind or drag (gravity, floor, contacts): the integrators' stages and the chunked check,
+#: at a lower compile cost
+DEM = COUPLED + ["flow.model=none", "drag.law=none"]
 
 
 def _pack(n, seed=3, Lx=0.025):
@@ -28,11 +31,11 @@ def _pack(n, seed=3, Lx=0.025):
     return grains(x, z, d, vx=rng.normal(0.3, 0.2, n), vz=rng.normal(0, 0.2, n), omega=rng.normal(0, 300, n))
 
 
-def _pair(n, steps, *overrides):
+def _pair(n, steps, *overrides, base=COUPLED):
     """The same grains advanced ``steps`` steps by the fused step and by the stage loops."""
     out = []
     for fused in ("true", "false"):
-        sim = simulation(_pack(n), *overrides, f"run.fuse_passes={fused}", base=COUPLED, prepare_flow=True)
+        sim = simulation(_pack(n), *overrides, f"run.fuse_passes={fused}", base=base, prepare_flow=base is COUPLED)
         assert sim.coupler.fused == (fused == "true")
         sim.advance(steps)
         out.append((sim, sim.step))
@@ -46,19 +49,24 @@ def _assert_identical(a, b):
     assert np.array_equal(a.state.Qg, b.state.Qg) and np.array_equal(a.state.Qz, b.state.Qz)
 
 
-@pytest.mark.parametrize("integrator", ["position-verlet", "velocity-verlet", "symplectic-euler"])
-def test_the_fused_step_gives_the_stage_loops_numbers_bit_for_bit(integrator):
-    (a, na), (b, nb) = _pair(300, 1500, f"run.integrator={integrator}")
+@pytest.mark.parametrize("integrator, base", [("position-verlet", COUPLED), ("velocity-verlet", DEM),
+                                             ("symplectic-euler", DEM)], ids=["position-verlet-coupled",
+                                                                              "velocity-verlet-dem",
+                                                                              "symplectic-euler-dem"])
+def test_the_fused_step_gives_the_stage_loops_numbers_bit_for_bit(integrator, base):
+    (a, na), (b, nb) = _pair(300, 1500, f"run.integrator={integrator}", base=base)
     assert na == nb == 1500
     assert a.stats[loops.ST_REBUILDS] > 3  # the lists were rebuilt (and the grains renumbered) on the way
-    assert np.abs(a.G[loops.VZ, : a.nm]).max() > 0.05 and np.abs(a.state.u).max() > 0.1  # grains and wind move
+    assert np.abs(a.G[loops.VZ, : a.nm]).max() > 0.05  # the grains move
+    if base is COUPLED:
+        assert np.abs(a.state.u).max() > 0.1 and np.abs(a.G[loops.FDX, : a.nm]).max() > 0  # wind and drag
     _assert_identical(a, b)
 
 
 def test_the_threaded_fused_step_with_chunks_gives_the_threaded_loops_numbers():
     """More mobile grains than one chunk of the list check (loops.CHECK_CHUNK): the chunked pass."""
     n = loops.CHECK_CHUNK + 300
-    (a, _), (b, _) = _pair(n, 300, "run.threads=2", "run.parallel_min_grains=0")
+    (a, _), (b, _) = _pair(n, 300, "run.threads=2", "run.parallel_min_grains=0", base=DEM)
     assert a.coupler.parallel and b.coupler.parallel and a.nm > loops.CHECK_CHUNK
     assert a.stats[loops.ST_REBUILDS] > 1
     _assert_identical(a, b)
