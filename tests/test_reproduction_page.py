@@ -1,4 +1,4 @@
-"""The numbers of the pages of PAGES (docs/dispersion.md) are what the kept ensemble computes: every block
+"""The numbers of docs/reproduction.md and docs/dispersion.md are what the kept ensemble computes: every block
 marked with a ``saltation campaign`` command (campaign/docblocks.py) is exactly what that command prints now
 from the records in results/ alone (copied apart from any local outputs or summary.nc, as a fresh clone has
 them)."""
@@ -12,7 +12,7 @@ from saltation.campaign.docblocks import blocks, regenerate, update_page
 from saltation.core.errors import SceneError
 
 ROOT = Path(__file__).resolve().parents[1]
-PAGES = ("docs/dispersion.md",)
+PAGES = ("docs/reproduction.md", "docs/dispersion.md")
 
 
 @pytest.fixture(scope="module")
