@@ -108,6 +108,7 @@ class _Study:
         self.threshold = threshold
         self.onset = onset(self.raw, threshold)
         self.n_seeds = int(self.onset["seeds_complete"].max())
+        self.min_seeds = int(self.onset["seeds_complete"].where(self.onset["seeds_complete"] > 0).min())
         first = complete(self.raw).argmax(SEED)  # the first complete seed of each cell (0 where none)
         self.grains = self.raw.isel({SEED: first})
         self.ds = self.grains
@@ -149,7 +150,8 @@ class _Study:
         return f", seed {self.grains[SEED].sel(sigma_phi=s, shields=t).item()}"
 
     def seeds_note(self) -> str:
-        return f"; mean of {self.n_seeds} seeds, error bars 1 SE" if self.n_seeds > 1 else ""
+        seeds = (f"{self.n_seeds}" if self.min_seeds == self.n_seeds else f"{self.min_seeds}-{self.n_seeds}")
+        return f"; mean of {seeds} seeds per cell, error bars 1 SE" if self.n_seeds > 1 else ""
 
     def at(self, s, t, grains=False):
         return self.grains.sel(sigma_phi=s, shields=t)
