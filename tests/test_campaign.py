@@ -373,7 +373,7 @@ def test_seeds_are_a_dimension(cache, tmp_path, capsys):
     from the seeds' own values; a fourth seed run as a campaign of its own joins along seed (other grain sizes: the
     union of the diameter bins); the figures, findings and tables are drawn from the four."""
     from saltation.campaign import make_figures
-    from saltation.campaign.ensemble import open_summaries
+    from saltation.campaign.sources import open_summaries
     from saltation.cli import main
 
     text = MINI.read_text().replace('[sweep]\n"grains.size.sigma_phi" = [0.2, 0.5]\n"flow.shields" = [0.03, 0.06]',
@@ -633,7 +633,8 @@ def test_a_finding_that_fails_is_measured_and_disagrees(tmp_path, change, fails,
 def test_one_definition_of_transport_decides_the_onset(tmp_path, qstar, moves):
     """A member transports when its steady Q* exceeds 1e-4: sigma_phi = 0.5 at Theta = 0.01 just below or just above
     it is counted as still or moving by the onset fraction, the finding and the tables alike."""
-    from saltation.campaign.ensemble import TRANSPORT_THRESHOLD, ensemble_tables, onset, open_summaries
+    from saltation.campaign.ensemble import TRANSPORT_THRESHOLD, ensemble_tables, onset
+    from saltation.campaign.sources import open_summaries
     from saltation.campaign.findings import measure
 
     assert TRANSPORT_THRESHOLD == 1e-4
@@ -671,7 +672,8 @@ def test_ensemble_statistics_known_by_hand(tmp_path):
     """Three seeds: Q times 0.9, 1.0, 1.1 everywhere; at (sigma_phi = 0.5, Theta = 0.01) Q = 2e-6, 4e-6 and 0 (the
     third seed does not move). Onset fractions, the means over all and over the moving seeds and their standard
     errors std(ddof = 1) / sqrt(n) are known by hand; summary.nc's ensemble variables and the tables hold them."""
-    from saltation.campaign.ensemble import ensemble_tables, mean_all, mean_moving, onset, open_summaries
+    from saltation.campaign.ensemble import ensemble_tables, mean_all, mean_moving, onset
+    from saltation.campaign.sources import open_summaries
 
     per_seed = [dict(factor=(m,) * 4, at_001=(0.0, 0.0, 0.0, a)) for m, a in zip((0.9, 1.0, 1.1), (2e-6, 4e-6, 0.0))]
     ds = open_summaries(_ensemble_summary(tmp_path / "three", per_seed))
@@ -898,7 +900,8 @@ def test_summaries_combine_along_seed(tmp_path):
     """A main summary (seeds 1-3, every cell) and an onset one (seeds 4, 5 on sigma_phi <= 0.1, Theta <= 0.02) join
     into one along seed: the onset cells get five seeds, the others keep three; an overlapping member must be the
     same run; summaries of campaigns with other settings, or without a seed, are refused."""
-    from saltation.campaign.ensemble import combine, onset, open_summaries
+    from saltation.campaign.ensemble import combine, onset
+    from saltation.campaign.sources import open_summaries
     from saltation.campaign.findings import measure
     from saltation.cli import main
 

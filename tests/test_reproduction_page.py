@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from saltation.campaign.cli import run_campaign_command as run
 from saltation.campaign.docblocks import blocks, regenerate, update_page
 from saltation.core.errors import SceneError
 
@@ -34,7 +35,7 @@ def test_the_pages_numbers_are_what_the_kept_records_compute(page, kept, monkeyp
     found = blocks(text)
     assert found, f"{page} has no block made by a saltation campaign command"
     monkeypatch.chdir(kept)
-    new, changed = regenerate(text)
+    new, changed = regenerate(text, run)
     assert changed == [], f"{page}: regenerate with `saltation campaign doc-blocks {page}` ({changed})"
     assert new == text
 
@@ -43,15 +44,15 @@ def test_blocks_are_rewritten_and_checked(tmp_path, kept, monkeypatch):
     monkeypatch.chdir(kept)
     page = tmp_path / "page.md"
     page.write_text("# a page\n\n<!-- saltation campaign tables results/paper -->\nstale\n<!-- end -->\n\nafter\n")
-    assert update_page(page, check=True) == ["tables results/paper"]
+    assert update_page(page, run, check=True) == ["tables results/paper"]
     assert "stale" in page.read_text()  # --check changes nothing
-    assert update_page(page) == ["tables results/paper"]
+    assert update_page(page, run) == ["tables results/paper"]
     text = page.read_text()
     assert "stale" not in text and "| sigma_phi" in text and text.endswith("<!-- end -->\n\nafter\n")
-    assert update_page(page, check=True) == []
+    assert update_page(page, run, check=True) == []
     page.write_text("<!-- saltation campaign run paper -o x -->\n<!-- end -->\n")
     with pytest.raises(SceneError, match="read-only"):
-        update_page(page)
+        update_page(page, run)
     page.write_text("<!-- saltation campaign tables results/paper -->\nno end\n")
     with pytest.raises(SceneError, match="no '<!-- end -->'"):
-        update_page(page)
+        update_page(page, run)

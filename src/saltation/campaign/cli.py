@@ -123,7 +123,8 @@ def cmd_findings(args):
 
 
 def cmd_tables(args):
-    from .ensemble import ensemble_tables, open_summaries
+    from .ensemble import ensemble_tables
+    from .sources import open_summaries
 
     print(ensemble_tables(open_summaries(args.dir)))
     return 0
@@ -154,10 +155,26 @@ def cmd_verify(args):
     return 0 if all(r["error"] is None and not r["diffs"] for r in results) else 1
 
 
+def run_campaign_command(argv: list[str]) -> int:
+    """Run ``saltation campaign ARGV...`` in this process; its exit status (2 for an error it reports)."""
+    import argparse
+
+    from ..core.errors import SaltationError
+
+    parser = argparse.ArgumentParser(prog="saltation")
+    add_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["campaign", *argv])
+    try:
+        return args.func(args)
+    except SaltationError as exc:
+        sys.stderr.write(f"saltation: error: {exc}\n")
+        return 2
+
+
 def cmd_doc_blocks(args):
     from .docblocks import blocks, update_page
 
-    changed = update_page(args.page, check=args.check)
+    changed = update_page(args.page, run_campaign_command, check=args.check)
     n = len(blocks(open(args.page).read()))
     if args.check:
         for cmd in changed:
@@ -169,7 +186,7 @@ def cmd_doc_blocks(args):
 
 
 def cmd_sensitivity(args):
-    from .ensemble import open_summaries
+    from .sources import open_summaries
     from .sensitivity import sensitivity_table
 
     print(sensitivity_table(open_summaries(args.dir), args.reference))

@@ -57,42 +57,41 @@ def blocks(text: str) -> list[tuple[int, int, str]]:
     return out
 
 
-def command_output(command: str) -> str:
+def command_output(command: str, run) -> str:
     """What ``saltation campaign COMMAND`` prints (its stdout), for a read-only subcommand; a SceneError when the
-    command is not allowed or fails."""
-    from ..cli import main
-
+    command is not allowed or fails. ``run(args)`` runs a campaign command line and returns its exit status
+    (``campaign.cli.run_campaign_command``)."""
     args = shlex.split(command)
     if not args or args[0] not in ALLOWED or (args[0] == "d50-profile" and "--figure" in args):
         raise SceneError("PAGE", command, f"expected a read-only campaign command: {', '.join(ALLOWED)} "
                                           "(d50-profile without --figure)")
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main(["campaign", *args])
+        rc = run(args)
     if rc != 0:
         raise SceneError("PAGE", command, f"the command failed (status {rc}): {err.getvalue().strip()}")
     return out.getvalue().rstrip("\n")
 
 
-def regenerate(text: str) -> tuple[str, list[str]]:
-    """The page with every block's content replaced by its command's output, and the commands whose block
-    changed."""
+def regenerate(text: str, run) -> tuple[str, list[str]]:
+    """The page with every block's content replaced by its command's output (``run``: see
+    :func:`command_output`), and the commands whose block changed."""
     lines = text.split("\n")
     changed = []
     for first, end, cmd in reversed(blocks(text)):
-        new = command_output(cmd).split("\n")
+        new = command_output(cmd, run).split("\n")
         if lines[first + 1:end] != new:
             changed.append(cmd)
         lines[first + 1:end] = new
     return "\n".join(lines), list(reversed(changed))
 
 
-def update_page(path, check: bool = False) -> list[str]:
+def update_page(path, run, check: bool = False) -> list[str]:
     """Regenerate the blocks of the page ``path`` (or, with ``check``, only compare); the commands whose block
-    differed."""
+    differed. ``run``: see :func:`command_output`."""
     path = Path(path)
     text = path.read_text()
-    new, changed = regenerate(text)
+    new, changed = regenerate(text, run)
     if not check and new != text:
         path.write_text(new)
     return changed

@@ -53,8 +53,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .ensemble import (SEED, TRANSPORT_THRESHOLD, complete, mean_all, mean_moving, number, onset, open_summaries,
-                       with_seed)
+from .ensemble import (SEED, TRANSPORT_THRESHOLD, complete, mean_all, mean_moving, number, onset, with_seed)
+from .sources import open_summaries
 
 #: Grain and air density used to scale the Creyssels et al. (2009) data (see the module docstring).
 REFERENCE_GRAIN_DENSITY = 2650.0

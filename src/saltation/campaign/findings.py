@@ -57,8 +57,9 @@ import numpy as np
 import xarray as xr
 from scipy import stats
 
-from .ensemble import (SEED, TRANSPORT_THRESHOLD, mean_all, mean_moving, mean_se, number, onset, open_summaries,
-                       steady_window, transports, with_seed)
+from .ensemble import (SEED, TRANSPORT_THRESHOLD, mean_all, mean_moving, mean_se, number, onset, steady_window,
+                       transports, with_seed)
+from .sources import open_summaries
 
 #: A change counts when it exceeds this many standard errors.
 Z_MIN = 2.0

@@ -33,7 +33,8 @@ import numpy as np
 from scipy import optimize
 
 from ..core.errors import SceneError
-from .ensemble import SEED, TRANSPORT_THRESHOLD, complete, mean_se, open_summaries, steady_window, transports, with_seed
+from .ensemble import SEED, TRANSPORT_THRESHOLD, complete, mean_se, steady_window, transports, with_seed
+from .sources import open_summaries
 from .figures import REFERENCE_AIR_DENSITY, REFERENCE_GRAIN_DENSITY, REFERENCE_GRAVITY, reference_flux_data
 from .findings import layer_integral
 

@@ -37,7 +37,8 @@ import numpy as np
 from scipy import stats
 
 from .findings import _efold, layer_integral
-from .ensemble import SEED, TRANSPORT_THRESHOLD, complete, mean_se, open_summaries, steady_window, transports, with_seed
+from .ensemble import SEED, TRANSPORT_THRESHOLD, complete, mean_se, steady_window, transports, with_seed
+from .sources import open_summaries
 
 #: Width of the height bins [m].
 BIN = 2.5e-3
