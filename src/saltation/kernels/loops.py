@@ -116,6 +116,23 @@ def _merge_tops(m1, m2, e):
     return m1, m2
 
 
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _merge_chunks(tops, bads, half_skin, stats):
+    """The chunks of the parallel list check merged in chunk order: (healthy, rebuild). The first unhealthy
+    grain (in chunk order, so whatever the thread count) is written to ``stats``; rebuild when the two largest
+    excesses of all chunks sum above 0 (see :func:`needs_rebuild`)."""
+    m1 = -half_skin
+    m2 = -half_skin
+    for c in range(tops.shape[0]):
+        if bads[c, 0] >= 0:
+            stats[ST_STATUS] = bads[c, 1]
+            stats[ST_GRAIN] = bads[c, 0]
+            return False, True
+        m1, m2 = _merge_tops(m1, m2, tops[c, 0])
+        m1, m2 = _merge_tops(m1, m2, tops[c, 1])
+    return True, m1 + m2 > 0.0
+
+
 #: grains per chunk of the parallel list check (each chunk keeps its own two largest excesses)
 CHECK_CHUNK = 2048
 
@@ -159,16 +176,8 @@ def needs_rebuild(G, nm, Lx, half_skin, vmax, stats):
         tops[c, 1] = b
         bads[c, 0] = bad
         bads[c, 1] = code
-    m1 = -half_skin
-    m2 = -half_skin
-    for c in range(nch):
-        if bads[c, 0] >= 0:
-            stats[ST_STATUS] = bads[c, 1]
-            stats[ST_GRAIN] = bads[c, 0]
-            return True
-        m1, m2 = _merge_tops(m1, m2, tops[c, 0])
-        m1, m2 = _merge_tops(m1, m2, tops[c, 1])
-    return m1 + m2 > 0.0
+    healthy, rebuild = _merge_chunks(tops, bads, half_skin, stats)
+    return rebuild or not healthy
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
@@ -635,6 +644,12 @@ def _wind_at(u, zi, dz, nz, ztop):
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _slip(G, i, ui):
+    """The slip velocity (u - v_x, -v_z) [m/s] of grain ``i`` in the wind ``ui`` [m/s] at its centre (Eq. 3)."""
+    return ui - G[VX, i], -G[VZ, i]
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
 def _body_one(G, i, nm, g_eff, u, dz, nz, ztop, dp):
     """Grain ``i`` in :func:`body_and_fluid_forces`: reset, reduced gravity (mobile grains), drag."""
     G[FX, i] = 0.0
@@ -645,7 +660,8 @@ def _body_one(G, i, nm, g_eff, u, dz, nz, ztop, dp):
         zi = G[Z, i]
         ui = _wind_at(u, zi, dz, nz, ztop)
         if FLOW_KIND == 0 or zi <= ztop:
-            fdx, fdz = drag_kernel(dp, ui - G[VX, i], -G[VZ, i], G[D, i])
+            wx, wz = _slip(G, i, ui)
+            fdx, fdz = drag_kernel(dp, wx, wz, G[D, i])
             G[FDX, i] = fdx
             G[FDA, i] += fdx
             if i < nm:
@@ -818,16 +834,9 @@ def fused_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats, dt):
             tops[c, 1] = b
             bads[c, 0] = bad
             bads[c, 1] = code
-        m1 = -half_skin
-        m2 = -half_skin
-        for c in range(nch):
-            if bads[c, 0] >= 0:
-                stats[ST_STATUS] = bads[c, 1]
-                stats[ST_GRAIN] = bads[c, 0]
-                return False
-            m1, m2 = _merge_tops(m1, m2, tops[c, 0])
-            m1, m2 = _merge_tops(m1, m2, tops[c, 1])
-        rebuild = m1 + m2 > 0.0
+        healthy, rebuild = _merge_chunks(tops, bads, half_skin, stats)
+        if not healthy:
+            return False
     if rebuild:
         build_neighbours(G, n, nm, Lx, sp[SP_SKIN], start, nbl, stats, sp[SP_HORIZON], sp[SP_SORT] != 0.0)
     contact_forces(G, n, start, nbl[0], Lx, cp, sp[SP_MAXOVERLAP], sp[SP_DMIN], stats, sp[SP_OVERLAPSTOP] != 0.0)

@@ -7,8 +7,8 @@ its ``# <template>`` block, to the source of :mod:`saltation.kernels.loops`,
 before the footer; the definitions here replace those of the template in the
 generated module before numba compiles anything:
 
-- :func:`_body_one` is the template's per-grain body of the drag loop (used by
-  ``body_and_fluid_forces`` and by the fused passes) with the grain's
+- :func:`_slip` is the template's slip velocity of the drag (used by the
+  drag loop and by the fused passes) with the grain's
   fluctuation ``(u', w')`` (rows ``TURBULENCE_U``, ``TURBULENCE_W``) added
   to the mean wind in the drag: ``f = drag(u(z) + u' - v_x, w' - v_z)``.
   Its ``FDX`` and ``FDA`` are that drag, so Eq. 9-12 take from the wind, as
@@ -217,25 +217,10 @@ def turbulence_update(G, nm, u, l, sp, dp, fp, step, h):
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
-def _body_one(G, i, nm, g_eff, u, dz, nz, ztop, dp):
-    """The template's per-grain reset, reduced gravity and Eq. 3-5 with the grain's fluctuation in the wind of
-    the drag.
+def _slip(G, i, ui):
+    """The template's slip (Eq. 3) with the grain's fluctuation in the wind: ``(u + u' - v_x, w' - v_z)`` [m/s].
 
-    ``f = drag(u(z) + u' - v_x, w' - v_z)``: ``FDX``/``FDA`` record it, so the wind loses (Eq. 9-12) what
-    the grains gain. Fixed grains have no fluctuation (their rows stay zero).
+    The drag loop records this drag in ``FDX``/``FDA``, so the wind loses (Eq. 9-12) what the grains gain. Fixed
+    grains have no fluctuation (their rows stay zero).
     """
-    G[FX, i] = 0.0
-    G[FZ, i] = -G[M, i] * g_eff if i < nm else 0.0
-    G[TQ, i] = 0.0
-    G[FDX, i] = 0.0
-    if HAS_DRAG:
-        zi = G[Z, i]
-        ui = _wind_at(u, zi, dz, nz, ztop)
-        if FLOW_KIND == 0 or zi <= ztop:
-            fdx, fdz = drag_kernel(dp, ui + G[TURBULENCE_U, i] - G[VX, i], G[TURBULENCE_W, i] - G[VZ, i],
-                                   G[D, i])
-            G[FDX, i] = fdx
-            G[FDA, i] += fdx
-            if i < nm:
-                G[FX, i] += fdx
-                G[FZ, i] += fdz
+    return ui + G[TURBULENCE_U, i] - G[VX, i], G[TURBULENCE_W, i] - G[VZ, i]
