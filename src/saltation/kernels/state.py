@@ -12,6 +12,13 @@ entry points take them. The code generator writes the signatures of
 at a toy size, and checkpoints save and restore the arrays it marks, so a new
 array is one line here.
 
+The rows of ``G`` are :func:`padded_columns` apart in memory, not ``n``: the
+compiled step gets the whole padded array, Python code the view ``G[:, :n]``
+(``RunState.G``). Rows a power-of-two multiple of 4 KiB apart (``n`` = 25,600
+grains: 200 KiB) fall into the same sets of the caches, and a pass that reads
+a grain's 19 rows at once evicts its own lines (docs/performance.md, The row
+stride).
+
 Example
 -------
 >>> import numpy as np
@@ -159,6 +166,25 @@ ARRAYS = (
 PARAMS = ("sp", "cp", "dp", "fp", "mp")
 
 
+#: bytes of a cache line
+CACHE_LINE = 64
+
+
+def padded_columns(n: int) -> int:
+    """Columns of the engine's grain array for ``n`` grains: ``n`` rounded up to whole cache lines of float64, and
+    to an odd number of lines, so that consecutive rows start in different sets of every power-of-two-set cache
+    (the row stride shares no factor of two with the number of sets). At most 15 columns more than ``n``.
+
+    >>> padded_columns(1600), padded_columns(25600), padded_columns(8)
+    (1608, 25608, 8)
+    """
+    per_line = CACHE_LINE // 8
+    lines = max(1, -(-n // per_line))
+    if lines % 2 == 0:
+        lines += 1
+    return lines * per_line
+
+
 def argument_list(extra=()) -> str:
     """``"G, n, nm, ..., sp, cp, dp, fp, mp"``: the argument list of every generated entry point."""
     return ", ".join([a.name for a in ARRAYS] + list(PARAMS) + list(extra))
@@ -173,6 +199,8 @@ class RunState:
             raise TypeError(f"RunState is missing {', '.join(missing)}")
         self.__dict__.update(arrays)
         self.step = 0
+        #: the grain array the compiled step gets: ``G`` itself, or the padded array that ``G`` is a view of
+        self.G_engine = arrays["G"]
 
     @classmethod
     def allocate(cls, G: np.ndarray, nm: int, nz: int, windows: np.ndarray) -> "RunState":
@@ -192,15 +220,19 @@ class RunState:
                 continue
             shape = tuple(s if isinstance(s, int) else sizes[s] for s in a.shape)
             arrays[a.name] = np.zeros(shape, dtype=a.dtype)
-        arrays["G"] = G
+        full = np.zeros((G.shape[0], padded_columns(n)))
+        full[:, :n] = G
+        arrays["G"] = full[:, :n]
         arrays["n"] = n
         arrays["nm"] = nm
         arrays["windows"] = windows.copy()
-        return cls(**arrays)
+        state = cls(**arrays)
+        state.G_engine = full
+        return state
 
     def args(self) -> tuple:
-        """The state arguments of the entry points, in :data:`ARRAYS` order."""
-        return tuple(getattr(self, a.name) for a in ARRAYS)
+        """The state arguments of the entry points, in :data:`ARRAYS` order (``G`` as :attr:`G_engine`)."""
+        return tuple(self.G_engine if a.name == "G" else getattr(self, a.name) for a in ARRAYS)
 
     def checkpoint(self) -> dict:
         """Copies of the arrays a restart needs (the Verlet list as ``nbl``, its used part)."""
