@@ -108,3 +108,23 @@ def test_stage_sequences_that_cannot_be_fused_run_the_stage_loops():
     step, before, after = integrators.fused_stage_code((("force",), ("kick", 1.0), ("drift", 1.0)), kinds)
     assert before == ["return"] and after == ["_kick_one(G, i, 1.0 * dt)", "_drift_one(G, i, 1.0 * dt, Lx)"]
     assert step[0].startswith("if not fused_forces(") and step[-1] == "after_pass(G, nm, cp, dt, Lx)"
+
+
+def test_the_padded_row_stride_changes_no_number(monkeypatch):
+    """The grain array's rows are an odd number of cache lines apart (kernels.state.padded_columns); the
+    compiled step gets the padded array, Python the view of its n columns, and the numbers are those of an
+    array without padding, bit for bit."""
+    from saltation.kernels import state
+
+    padded = simulation(_pack(300), base=DEM)
+    assert padded.state.G_engine.shape[1] == state.padded_columns(300) > 300
+    assert padded.G.shape[1] == 300 and np.shares_memory(padded.G, padded.state.G_engine)
+    assert (padded.state.G_engine.strides[0] // state.CACHE_LINE) % 2 == 1
+    monkeypatch.setattr(state, "padded_columns", lambda n: n)
+    plain = simulation(_pack(300), base=DEM)
+    assert plain.state.G_engine.shape[1] == 300
+    padded.advance(800)
+    plain.advance(800)
+    assert padded.stats[loops.ST_REBUILDS] > 1
+    assert not padded.state.G_engine[:, 300:].any()  # the padding columns are never written
+    _assert_identical(padded, plain)
