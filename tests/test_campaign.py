@@ -1194,6 +1194,19 @@ def test_height_bins_weight_the_node_medians_by_the_flux():
     assert db[1] == pytest.approx(200e-6) and qb[1] == pytest.approx(1.0)
 
 
+def test_resolved_height_is_the_top_of_the_bins_below_the_limit_from_the_bed_up():
+    """Bins 2.5 mm wide: relative SEs 1 %, 4 %, 6 %, 2 %: resolved up to 5 mm (the third bin breaks the run, the
+    fourth does not count); a bin without a value (NaN) breaks it too; all below: the top of the range."""
+    from saltation.campaign.height_profiles import BIN, resolved_height
+
+    h = (np.arange(4) + 0.5) * BIN
+    d = np.full(4, 200e-6)
+    assert resolved_height(h, d, d * np.array([0.01, 0.04, 0.06, 0.02])) == pytest.approx(2 * BIN)
+    assert resolved_height(h, d, d * np.array([0.01, np.nan, 0.01, 0.01])) == pytest.approx(BIN)
+    assert resolved_height(h, d, d * 0.049) == pytest.approx(4 * BIN)
+    assert resolved_height(h, d, d * np.array([0.05, 0.01, 0.01, 0.01])) == 0.0
+
+
 def _seeded_profiles(shape, n=6, noise=2e-6, seed=3):
     from saltation.campaign.height_profiles import BIN, TOP
 

@@ -9,8 +9,10 @@ module measures it on the steady window of every run that transports:
   bins from 0 to :data:`TOP` = 5 cm;
 - per run and bin, d50,t of the bin is the flux-weighted mean of the node medians
   ``d50_transport_profile`` inside it (weights ``flux_profile``), and q of the bin is the mean flux density;
-- per cell (every dimension but ``seed``), mean ± 1 SE over the seeds that transport, and the largest
-  relative SE of d50,t over the bins (the resolution the ensemble reaches);
+- per cell (every dimension but ``seed``), mean ± 1 SE over the seeds that transport, the largest
+  relative SE of d50,t over the bins, the height up to which every bin has a relative SE below
+  :data:`RESOLVED` = 5 % (:func:`resolved_height`: the resolution the ensemble reaches) and the number of
+  seeds with flux in the top bin;
 - the minimum test (:func:`minimum_test`), decided on the per-seed profiles: h_min is the bin between
   :data:`LOW` = 5 mm and 4 cm where the seeds' mean d50,t is lowest; seed by seed, with the height chosen
   on the other seeds (leave one out: no seed picks its own noise), the *rise* (d50,t of the top cm,
@@ -52,6 +54,21 @@ UPPER_SHARE = 0.02
 EFOLD = (0.02, 0.06)
 #: One-sided significance level of the minimum test (Student's t over the seeds).
 ALPHA = 0.025
+#: The relative standard error of d50,t below which a bin counts as resolved.
+RESOLVED = 0.05
+
+
+def resolved_height(h, d50, d50_se, limit: float = RESOLVED, bin_width: float = BIN) -> float:
+    """The height [m] up to which d50,t is resolved: the top edge of the highest bin such that every bin from the
+    bed up to it has a relative SE below ``limit``; 0 when the lowest bin has not.
+
+    >>> resolved_height(np.array([1.25e-3, 3.75e-3, 6.25e-3]), np.array([1.0, 1.0, 1.0]), np.array([0.01, 0.04, 0.2]))
+    0.005
+    """
+    ok = np.asarray(d50_se, float) < limit * np.asarray(d50, float)  # NaN (no flux, one seed) counts as unresolved
+    bad = np.flatnonzero(~ok)
+    k = int(bad[0]) if bad.size else ok.size
+    return float(h[k - 1] + 0.5 * bin_width) if k else 0.0
 
 
 def bin_profile(z, zb, q, d50, bin_width=BIN, top=TOP) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -192,6 +209,8 @@ def cell_profiles(source, threshold: float = TRANSPORT_THRESHOLD, top: float = T
                     "q": np.array([s[0] for s in stats_q]), "q_se": np.array([s[1] for s in stats_q]),
                     "d50": dm, "d50_se": dse, "d50_per_seed": ds_,
                     "largest_relative_se": float(np.nanmax(dse / dm)) if np.isfinite(dse).any() else math.nan,
+                    "resolved_to": resolved_height(h, dm, dse),
+                    "seeds_with_flux": np.isfinite(ds_).sum(axis=0),
                     "share_above": mean_se(shares), "efold": mean_se(efolds),
                     "layers": {lay: mean_se([_mean_in(row, (h >= lay[0]) & (h < lay[1])) for row in ds_])
                                for lay in layers_of(top)},
@@ -212,14 +231,15 @@ def minimum_table(source, threshold: float = TRANSPORT_THRESHOLD, top: float = T
     """:func:`cell_profiles` as a Markdown table: per cell the seeds, the resolution, the three statistics and
     the verdict."""
     cm = top * 100
-    lines = [f"| cell | seeds moving | largest SE of d50,t (0-{cm:g} cm) | slope {cm / 2:g}-{cm:g} cm [um/cm] | "
+    lines = [f"| cell | seeds moving | largest SE of d50,t (0-{cm:g} cm) | SE < {RESOLVED * 100:g} % up to [cm] | "
+             f"seeds with flux at {cm - 0.125:g} cm | slope {cm / 2:g}-{cm:g} cm [um/cm] | "
              f"h_min [cm] | rise {cm - 1:g}-{cm:g} cm over h_min [um] (t) | fall from below 5 mm to h_min [um] (t) | "
              "d50,t(z) |",
-             "|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|"]
     rows = cell_profiles(source, threshold, top)
     for r in rows:
         if not r["n"]:
-            lines.append(f"| {_label(r['cell'])} | 0/{r['runs']} | — | — | — | — | — | no transport |")
+            lines.append(f"| {_label(r['cell'])} | 0/{r['runs']} | — | — | — | — | — | — | — | no transport |")
             continue
         t = r["test"]
 
@@ -236,6 +256,7 @@ def minimum_table(source, threshold: float = TRANSPORT_THRESHOLD, top: float = T
         res = r["largest_relative_se"]
         lines.append(f"| {_label(r['cell'])} | {r['n']}/{r['runs']} | "
                      + (f"{res * 100:.1f} %" if math.isfinite(res) else "—") + " | "
+                     f"{r['resolved_to'] * 100:.2f} | {int(r['seeds_with_flux'][-1])}/{r['n']} | "
                      f"{pm(t['slope_upper'], t['slope_upper_se'], 1e6 / 100)} | "
                      + (f"{t['h_min'] * 100:.2f}" if math.isfinite(t["h_min"]) else "—") + " | "
                      f"{pm(t['rise'], t['rise_se'], 1e6)}{tt(t['t_rise'])} | "
