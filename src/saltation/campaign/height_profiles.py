@@ -157,7 +157,7 @@ def minimum_test(h, profiles, top: float = TOP) -> dict:
     if n < 3:
         why = f"{n} seed{'' if n == 1 else 's'} that transport: at least 3 are needed"
     elif nr < 3:
-        why = f"{nr} seeds with flux in the range: at least 3 are needed"
+        why = f"{nr} seed{'' if nr == 1 else 's'} with flux in the range: at least 3 are needed"
     elif minimum:
         why = f"rise above h_min t = {tr:.1f}, fall below it t = {tf:.1f}, both >= {crit:.2f}"
     elif not tr >= crit:
