@@ -232,7 +232,7 @@ def minimum_table(source, threshold: float = TRANSPORT_THRESHOLD, top: float = T
     the verdict."""
     cm = top * 100
     lines = [f"| cell | seeds moving | largest SE of d50,t (0-{cm:g} cm) | SE < {RESOLVED * 100:g} % up to [cm] | "
-             f"seeds with flux at {cm - 0.125:g} cm | slope {cm / 2:g}-{cm:g} cm [um/cm] | "
+             f"seeds with flux at {(top - BIN / 2) * 100:g} cm | slope {cm / 2:g}-{cm:g} cm [um/cm] | "
              f"h_min [cm] | rise {cm - 1:g}-{cm:g} cm over h_min [um] (t) | fall from below 5 mm to h_min [um] (t) | "
              "d50,t(z) |",
              "|---|---|---|---|---|---|---|---|---|---|"]
