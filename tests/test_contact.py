@@ -241,7 +241,9 @@ def test_every_integrator_reproduces_the_binary_collision(integrator):
     """Each registered integrator converges to the closed-form restitution (within 1 % at dt = t_c/200)."""
     d, v = 250e-6, 1.0
     g = grains([0.010, 0.010 + d + 2e-6], [0.05, 0.05], [d, d], vx=[v / 2, -v / 2])
-    sim = simulation(g, "run.time_step=0.005", f"run.integrator={integrator}")
+    # the floor, 5 cm below the pair, never touches it; with it the composition is the one test_fused_step's
+    # DEM scenes and the bed settling compile (one compile for all of them)
+    sim = simulation(g, "run.time_step=0.005", f"run.integrator={integrator}", "contact.floor=true")
     sim.advance(int(3 / 0.005))
     e = (sim.G[loops.VX, 1] - sim.G[loops.VX, 0]) / v
     assert e == pytest.approx(LAW.restitution(mass(d) / 2), rel=0.01)
@@ -257,7 +259,7 @@ def test_a_new_integrator_is_a_subclass():
     assert INTEGRATORS["test-kick-drift"] is LeapfrogForceFirst
     d, v = 250e-6, 1.0
     g = grains([0.010, 0.010 + d + 2e-6], [0.05, 0.05], [d, d], vx=[v / 2, -v / 2])
-    sim = simulation(g, "run.time_step=0.005", "run.integrator=test-kick-drift")
+    sim = simulation(g, "run.time_step=0.005", "run.integrator=test-kick-drift", "contact.floor=true")
     sim.advance(600)
     assert (sim.G[loops.VX, 1] - sim.G[loops.VX, 0]) / v == pytest.approx(LAW.restitution(mass(d) / 2), rel=0.01)
 

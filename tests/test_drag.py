@@ -39,12 +39,15 @@ def test_falling_grain_reaches_terminal_velocity(d):
     vt = independent_terminal_velocity(d)
     assert vt == pytest.approx(LAW.terminal_velocity(d, RHO_P, RHO_F, NU, G), rel=1e-10)
     g = grains([0.01], [100.0], [d])
-    sim = simulation(g, base=["flow.model=none", "contact.floor=false", "run.progress=false", "bed.cache=false"])
+    # the floor (z = 0) is 100 m below; the fall covers 12 v_t^2/g, under 30 m for every size here. With it the
+    # composition is the one of other drag scenes of the suite (one compile for all of them)
+    sim = simulation(g, base=["flow.model=none", "run.progress=false", "bed.cache=false"])
     tau = vt / G  # relaxation time scale of the fall
     sim.advance(int(12 * tau / sim.dt))
     v = -sim.G[loops.VZ, 0]
     assert v == pytest.approx(vt, rel=0.01)
     assert abs(sim.G[loops.VX, 0]) < 1e-12
+    assert sim.G[loops.Z, 0] > 50.0  # still far above the floor: it never touched it
 
 
 @settings(max_examples=200, deadline=None)

@@ -86,9 +86,11 @@ def test_parallel_gather_matches_serial_half_list(rng):
     d = rng.uniform(80e-6, 400e-6, n)
     g = grains(0.005 + rng.uniform(0, 3e-3, n), 0.05 + rng.uniform(0, 3e-3, n), d, vx=rng.normal(0, 1, n),
                vz=rng.normal(0, 1, n), omega=rng.normal(0, 1e3, n))
-    serial = simulation(g.copy(), "grains.overlap_limit=10", "run.max_overlap=10")
+    # the floor, 5 cm below the grains, never touches them in 100 steps; with it the parallel composition is the
+    # one of test_fused_step's threaded DEM scene (one compile for both)
+    serial = simulation(g.copy(), "grains.overlap_limit=10", "run.max_overlap=10", "contact.floor=true")
     par = simulation(g.copy(), "grains.overlap_limit=10", "run.max_overlap=10", "run.threads=2",
-                     "run.parallel_min_grains=0")
+                     "run.parallel_min_grains=0", "contact.floor=true")
     assert par.coupler.parallel and not serial.coupler.parallel
     for row in (loops.FX, loops.FZ, loops.TQ):
         scale = np.abs(serial.G[row]).max()

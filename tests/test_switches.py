@@ -60,7 +60,10 @@ def saltation(*args, **kw):
 
 # -- 1a. flow.model = "frozen" --------------------------------------------------------------------------------
 
-FROZEN_BASE = ["domain.gravity=0 m/s^2", "flow.shear_velocity=0.4 m/s", "contact.floor=false", "run.progress=false",
+#: the floor is on although no grain reaches it (a grain resting in a pocket of the fixed row sits 0.87 D above the
+#: row's centres, the floor acts below D/2): with it the compositions are those of other frozen and coupled scenes
+#: of the suite, compiled once for all of them
+FROZEN_BASE = ["domain.gravity=0 m/s^2", "flow.shear_velocity=0.4 m/s", "contact.floor=true", "run.progress=false",
                "bed.cache=false", "domain.length=5 mm"]
 
 
