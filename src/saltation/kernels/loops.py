@@ -69,28 +69,42 @@ def _minimum_image(dx, Lx):
     return dx
 
 
+# The per-grain helpers below are inlined into the loops (numba's inline="always"). An inlined helper that takes
+# the grain array and branches (several returns, a conditional store) leaves a reference count increment and
+# decrement of the array on every grain, which numba's pruning does not remove: each helper that takes G
+# reads and writes it in straight-line code, and hands the branching to a helper of scalars
+# (benchmarks/refcounts.py lists the compiled loops that still call the reference counting).
+
+
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
-def _check_one(G, i, Lx, vmax2, m1, m2):
-    """Grain ``i`` in the list check: the two largest excesses ``|dr| - s`` so far (``m1 >= m2``) updated with
-    its own, and its status code (OK when healthy). See :func:`needs_rebuild`."""
-    dx = _minimum_image(G[X, i] - G[XREF, i], Lx)
-    dz = G[Z, i] - G[ZREF, i]
+def _check_values(x, xref, z, zref, vx, vz, om, skn, Lx, vmax2, m1, m2):
+    """:func:`_check_one` on the values of one grain (see there)."""
+    dx = _minimum_image(x - xref, Lx)
+    dz = z - zref
     r2 = dx * dx + dz * dz
-    v2 = G[VX, i] * G[VX, i] + G[VZ, i] * G[VZ, i]
-    if not (v2 <= vmax2 and r2 == r2 and G[OM, i] == G[OM, i]):
-        finite = math.isfinite(v2) and math.isfinite(r2) and math.isfinite(G[OM, i])
+    v2 = vx * vx + vz * vz
+    if not (v2 <= vmax2 and r2 == r2 and om == om):
+        finite = math.isfinite(v2) and math.isfinite(r2) and math.isfinite(om)
         return m1, m2, TOO_FAST if finite else NOT_FINITE
-    if HAS_FLOOR and G[Z, i] < 0.0:
+    if HAS_FLOOR and z < 0.0:
         return m1, m2, BELOW_FLOOR
-    b = G[SKN, i] + m2  # excess > m2  <=>  |dr| > s_i + m2 (>= 0, since m2 >= -half_skin >= -s_i)
+    b = skn + m2  # excess > m2  <=>  |dr| > s_i + m2 (>= 0, since m2 >= -half_skin >= -s_i)
     if r2 > b * b:
-        e = math.sqrt(r2) - G[SKN, i]
+        e = math.sqrt(r2) - skn
         if e > m1:
             m2 = m1
             m1 = e
         else:
             m2 = e
     return m1, m2, OK
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _check_one(G, i, Lx, vmax2, m1, m2):
+    """Grain ``i`` in the list check: the two largest excesses ``|dr| - s`` so far (``m1 >= m2``) updated with
+    its own, and its status code (OK when healthy). See :func:`needs_rebuild`."""
+    return _check_values(G[X, i], G[XREF, i], G[Z, i], G[ZREF, i], G[VX, i], G[VZ, i], G[OM, i], G[SKN, i], Lx,
+                         vmax2, m1, m2)
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
@@ -613,20 +627,22 @@ def _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp):
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
-def _floor_one(G, i, cp):
-    """Grain ``i`` in :func:`floor_forces`."""
-    r = 0.5 * G[D, i]
-    delta = r - G[Z, i]
+def _floor_normal(cp, d, z, vz, m):
+    """(touches, normal force [N]) of the floor on a grain of diameter ``d`` at height ``z`` moving at ``vz``."""
+    delta = 0.5 * d - z
     if delta > 0.0:
-        fn, ft = contact_kernel(cp, delta, -G[VZ, i], 0.0, G[M, i], G[D, i])
-        G[FZ, i] += fn
+        fn, ft = contact_kernel(cp, delta, -vz, 0.0, m, d)
+        return True, fn
+    return False, 0.0
 
 
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
 def floor_forces(G, nm, cp):
     """A flat floor at z = 0 (published code): the normal part of the contact law, wall of infinite mass."""
     for i in prange(nm):
-        _floor_one(G, i, cp)
+        touches, fn = _floor_normal(cp, G[D, i], G[Z, i], G[VZ, i], G[M, i])
+        if touches:
+            G[FZ, i] += fn
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
@@ -650,23 +666,19 @@ def _slip(G, i, ui):
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
-def _body_one(G, i, nm, g_eff, u, dz, nz, ztop, dp):
-    """Grain ``i`` in :func:`body_and_fluid_forces`: reset, reduced gravity (mobile grains), drag."""
-    G[FX, i] = 0.0
-    G[FZ, i] = -G[M, i] * g_eff if i < nm else 0.0
-    G[TQ, i] = 0.0
-    G[FDX, i] = 0.0
-    if HAS_DRAG:
-        zi = G[Z, i]
-        ui = _wind_at(u, zi, dz, nz, ztop)
-        if FLOW_KIND == 0 or zi <= ztop:
-            wx, wz = _slip(G, i, ui)
-            fdx, fdz = drag_kernel(dp, wx, wz, G[D, i])
-            G[FDX, i] = fdx
-            G[FDA, i] += fdx
-            if i < nm:
-                G[FX, i] += fdx
-                G[FZ, i] += fdz
+def _body_values(mobile, m, g_eff, zi, ztop, wx, wz, d, dp):
+    """(F_x, F_z, the drag F_x for FDX, the drag F_x to add to FDA) [N] of a grain of mass ``m`` and diameter ``d``
+    at height ``zi`` with slip (wx, wz): reduced gravity when ``mobile``, the drag where the wind reaches it.
+
+    F = 0 + drag (not the drag alone), as the stage loops wrote it first: the same sum bit for bit. FDA gets 0.0
+    added where there is no drag, which leaves it as it was (it is never -0.0: it starts at +0.0)."""
+    fz = -m * g_eff if mobile else 0.0
+    if HAS_DRAG and (FLOW_KIND == 0 or zi <= ztop):
+        fdx, fdz = drag_kernel(dp, wx, wz, d)
+        if mobile:
+            return 0.0 + fdx, fz + fdz, fdx, fdx
+        return 0.0, fz, fdx, fdx
+    return 0.0, fz, 0.0, 0.0
 
 
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
@@ -678,7 +690,20 @@ def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
     fixed grains too (its x part feeds Eq. 10) but moves only mobile grains.
     """
     for i in prange(n):
-        _body_one(G, i, nm, g_eff, u, dz, nz, ztop, dp)
+        if HAS_DRAG:
+            zi = G[Z, i]
+            wx, wz = _slip(G, i, _wind_at(u, zi, dz, nz, ztop))
+            fx, fz, fdx, fda = _body_values(i < nm, G[M, i], g_eff, zi, ztop, wx, wz, G[D, i], dp)
+            G[FX, i] = fx
+            G[FZ, i] = fz
+            G[TQ, i] = 0.0
+            G[FDX, i] = fdx
+            G[FDA, i] += fda
+        else:
+            G[FX, i] = 0.0
+            G[FZ, i] = -G[M, i] * g_eff if i < nm else 0.0
+            G[TQ, i] = 0.0
+            G[FDX, i] = 0.0
 
 
 @numba.njit(cache=CACHE, error_model="numpy")
@@ -720,14 +745,19 @@ def kick(G, nm, h):
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
-def _drift_one(G, i, h, Lx):
-    """Grain ``i`` in :func:`drift`."""
-    x = G[X, i] + h * G[VX, i]
+def _periodic(x, Lx):
+    """``x`` [m] wrapped into ``[0, Lx)``."""
     if x >= Lx or x < 0.0:
         x -= Lx * math.floor(x / Lx)
         if x >= Lx:
             x = 0.0
-    G[X, i] = x
+    return x
+
+
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _drift_one(G, i, h, Lx):
+    """Grain ``i`` in :func:`drift`."""
+    G[X, i] = _periodic(G[X, i] + h * G[VX, i], Lx)
     G[Z, i] += h * G[VZ, i]
 
 
@@ -779,10 +809,14 @@ def _after_forces(G, i, dt, Lx):
     _drift_one(G, i, 0.5 * dt, Lx)
 
 
-@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+@numba.njit(cache=CACHE, error_model="numpy")
 def _fused_range(G, lo, hi, nm, dt, Lx, half_skin, vmax2, g_eff, u, dz, nz, ztop, dp):
     """Grains ``lo .. hi-1``: the stages before the force stage and the list check (mobile grains), the body
-    forces (all): the two largest excesses and the first unhealthy grain, as :func:`_check_range` gives them."""
+    forces (all): the two largest excesses and the first unhealthy grain, as :func:`_check_range` gives them.
+
+    Called, not inlined (one call per step and chunk), and the body forces written out as in
+    :func:`body_and_fluid_forces`: inlined into a loop, a helper that takes G and the wind's arrays costs a
+    reference count on every grain (see the note above :func:`_check_values`)."""
     m1 = -half_skin
     m2 = -half_skin
     bad = -1
@@ -795,7 +829,20 @@ def _fused_range(G, lo, hi, nm, dt, Lx, half_skin, vmax2, g_eff, u, dz, nz, ztop
                 if k != OK:
                     bad = i
                     code = k
-        _body_one(G, i, nm, g_eff, u, dz, nz, ztop, dp)
+        if HAS_DRAG:  # as in body_and_fluid_forces
+            zi = G[Z, i]
+            wx, wz = _slip(G, i, _wind_at(u, zi, dz, nz, ztop))
+            fx, fz, fdx, fda = _body_values(i < nm, G[M, i], g_eff, zi, ztop, wx, wz, G[D, i], dp)
+            G[FX, i] = fx
+            G[FZ, i] = fz
+            G[TQ, i] = 0.0
+            G[FDX, i] = fdx
+            G[FDA, i] += fda
+        else:
+            G[FX, i] = 0.0
+            G[FZ, i] = -G[M, i] * g_eff if i < nm else 0.0
+            G[TQ, i] = 0.0
+            G[FDX, i] = 0.0
     return m1, m2, bad, code
 
 
@@ -848,7 +895,9 @@ def after_pass(G, nm, cp, dt, Lx):
     """The floor (with HAS_FLOOR) and the stages after the force stage, one pass over the mobile grains."""
     for i in prange(nm):
         if HAS_FLOOR:
-            _floor_one(G, i, cp)
+            touches, fn = _floor_normal(cp, G[D, i], G[Z, i], G[VZ, i], G[M, i])
+            if touches:
+                G[FZ, i] += fn
         _after_forces(G, i, dt, Lx)
 
 
