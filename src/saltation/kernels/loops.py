@@ -73,7 +73,7 @@ def _minimum_image(dx, Lx):
 # the grain array and branches (several returns, a conditional store) leaves a reference count increment and
 # decrement of the array on every grain, which numba's pruning does not remove: each helper that takes G
 # reads and writes it in straight-line code, and hands the branching to a helper of scalars
-# (benchmarks/refcounts.py lists the compiled loops that still call the reference counting).
+# (docs/architecture.md, Per-grain helpers; benchmarks/instructions.py counts what each loop retires).
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
