@@ -83,8 +83,9 @@ def collision(draw):
     """(d1, d2, angle, speed, w1, w2, tang) of a pair that touches or misses for sure, never a grazing one.
 
     With the relative position r = gap n and velocity w = -speed n - 2 tang t, the closest approach is
-    b = gap 2|tang| / sqrt(speed^2 + 4 tang^2). A touch takes b = beta gap with beta <= 0.89 (below
-    0.9 R, since R/gap > 0.98 for these sizes); a miss takes speed <= 0.1 m/s and |tang| >= 1 m/s, so
+    b = gap 2|tang| / sqrt(speed^2 + 4 tang^2). A touch takes b = beta gap with beta <= 0.88 (below
+    0.9 R, since 0.9 R/gap > 0.882 for these sizes: R/gap > 0.9804 at d1 = d2 = 50 um); a miss takes
+    speed <= 0.1 m/s and |tang| >= 1 m/s, so
     that beta >= 0.99875 > R/gap (at most 0.99857): the centres never come closer than R."""
     d1, d2 = draw(st.floats(50e-6, 700e-6)), draw(st.floats(50e-6, 700e-6))
     angle = draw(st.floats(-math.pi, math.pi))
@@ -92,7 +93,7 @@ def collision(draw):
     sign = draw(st.sampled_from([-1.0, 1.0]))
     if draw(st.booleans()):  # touch
         speed = draw(st.floats(0.05, 5.0))
-        beta = draw(st.floats(0.0, 0.89))
+        beta = draw(st.floats(0.0, 0.88))
         tang = sign * speed * beta / (2.0 * math.sqrt(1.0 - beta * beta))
     else:  # miss
         speed = draw(st.floats(0.05, 0.1))
