@@ -628,7 +628,8 @@ def _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp):
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
 def _floor_normal(cp, d, z, vz, m):
-    """(touches, normal force [N]) of the floor on a grain of diameter ``d`` at height ``z`` moving at ``vz``."""
+    """(touches, normal force [N]) of the floor at z = 0 on a grain of diameter ``d`` [m] at height ``z`` [m] moving
+    at ``vz`` [m/s]: the normal part of the contact law (Sec. 2.2) with overlap ``d/2 - z``, wall of infinite mass."""
     delta = 0.5 * d - z
     if delta > 0.0:
         fn, ft = contact_kernel(cp, delta, -vz, 0.0, m, d)
@@ -668,7 +669,8 @@ def _slip(G, i, ui):
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
 def _body_values(mobile, m, g_eff, zi, ztop, wx, wz, d, dp):
     """(F_x, F_z, the drag F_x for FDX, the drag F_x to add to FDA) [N] of a grain of mass ``m`` and diameter ``d``
-    at height ``zi`` with slip (wx, wz): reduced gravity when ``mobile``, the drag where the wind reaches it.
+    [m] at height ``zi`` [m] with slip (wx, wz) [m/s]: reduced gravity ``-m g_eff`` when ``mobile`` (Eq. 1 with
+    Eq. 4), the drag of Eq. 3-5 where the wind reaches it (below ``ztop``, or everywhere without a flow grid).
 
     F = 0 + drag (not the drag alone), as the stage loops wrote it first: the same sum bit for bit. FDA gets 0.0
     added where there is no drag, which leaves it as it was (it is never -0.0: it starts at +0.0)."""
@@ -690,6 +692,8 @@ def body_and_fluid_forces(G, n, nm, g_eff, u, dz, nz, ztop, dp):
     fixed grains too (its x part feeds Eq. 10) but moves only mobile grains.
     """
     for i in prange(n):
+        # written out, and again in _fused_range: an inlined helper with G, u and dp cost 140 instructions per
+        # grain against 76 (its reference counts; benchmarks/instructions.py, coupled)
         if HAS_DRAG:
             zi = G[Z, i]
             wx, wz = _slip(G, i, _wind_at(u, zi, dz, nz, ztop))
