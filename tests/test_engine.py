@@ -79,9 +79,10 @@ def test_same_scene_same_result():
     assert np.array_equal(a.G, b.G)
 
 
-def test_parallel_gather_matches_serial_half_list(rng):
-    """run.threads = 2 compiles the per-grain gather; it gives the serial forces to round-off and
-    conserves momentum (each pair is evaluated from both sides with the same arithmetic)."""
+def test_parallel_contacts_match_the_serial_ones(rng):
+    """run.threads = 2 compiles the parallel step: the half list cut into one range of owners per thread, each
+    summing into its own buffer. It gives the serial forces to round-off and conserves momentum (each pair's force
+    is added to one grain and subtracted from the other, as in the serial step)."""
     n = 80
     d = rng.uniform(80e-6, 400e-6, n)
     g = grains(0.005 + rng.uniform(0, 3e-3, n), 0.05 + rng.uniform(0, 3e-3, n), d, vx=rng.normal(0, 1, n),

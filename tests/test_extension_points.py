@@ -53,7 +53,7 @@ def test_a_law_that_declares_grain_state_gets_its_rows(tmp_path):
 @pytest.mark.parametrize("threads", [1, 2])
 def test_the_thread_count_decides_the_parallel_build(threads):
     module = coupler_for(scene(f"run.threads={threads}")).build()
-    assert module.PARALLEL is (threads > 1) and module.FULL_LIST is (threads > 1)
+    assert module.PARALLEL is (threads > 1)
     # the decorator really compiled with parallel=True (numba's target options of the contact loop)
     assert module.contact_forces.targetoptions.get("parallel", False) is (threads > 1)
 

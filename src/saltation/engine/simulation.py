@@ -26,6 +26,7 @@ import math
 import time as _time
 
 import attrs
+import numba
 import numpy as np
 import xarray as xr
 
@@ -144,7 +145,8 @@ class Simulation:
         self.u_star = settings.shear_velocity
         G = grains.pack(settings.grain_density, coupler.layout)
         d_min = float(grains.d.min()) if grains.count else 0.0
-        self.params = settings.params(d_min, coupler.flow)
+        self.params = attrs.evolve(settings.params(d_min, coupler.flow),
+                                   ranges=numba.get_num_threads() if coupler.parallel else 1)
         self.sp = self.params.pack()
         self.cp, self.dp, self.fp, self.mp = coupler.law_parameters(settings.fluid_density, settings.viscosity,
                                                                      self.u_star, self.dz, seed=settings.seed)

@@ -29,7 +29,7 @@ from saltation.kernels.layout import (BELOW_FLOOR, D, FDA, FDX, FX, FZ, ID, INV_
                                       XREF, Z, ZREF)
 from saltation.kernels.params import (NSP, SP_DMIN, SP_DT, SP_DZ, SP_FLOWEVERY, SP_G, SP_HORIZON,  # noqa: F401
                                       SP_LX, SP_MAXOVERLAP, SP_MAXSPEED, SP_NEWTON, SP_NU, SP_NZ, SP_OVERLAPSTOP,
-                                      SP_PHIMAX, SP_SAMPLE, SP_SKIN, SP_SORT, SP_TOPFREE, SP_USTAR,
+                                      SP_PHIMAX, SP_RANGES, SP_SAMPLE, SP_SKIN, SP_SORT, SP_TOPFREE, SP_USTAR,
                                       SP_ZTOP)
 from saltation.kernels.slabs import deposit, slab_range, slab_volume
 from saltation.laws.contact import linear_spring_dashpot_kernel as contact_kernel
@@ -41,10 +41,9 @@ from saltation.laws.mixing import duran2012_mixing_kernel as mixing_kernel
 # generator between the two markers (one "NAME = value" line per flag).
 #
 # PARALLEL compiles every per-grain loop of the step with prange (contacts, fluid forces, kicks,
-# drifts, floor, the list check in fixed chunks, flux sampling), the contact loop as a per-grain
-# gather over a full neighbour list (each pair computed from both sides, no write conflicts, results
-# independent of the thread count); serial runs use the half list. The list build, the grain sort
-# and the flow update stay serial. For the 1600-grain paper scene on two cores the parallel step is
+# drifts, floor, the list check in fixed chunks, flux sampling), the contact loop over the half list in one
+# range of owners per thread, each summing into a buffer of its own (contact_forces). The list build, the
+# grain sort and the flow update stay serial. For the 1600-grain paper scene on two cores the parallel step is
 # slower than the serial one (docs/performance.md); the engine uses it from run.parallel_min_grains. CACHE is numba's on-disk cache (off for a
 # composition with a kernel that cannot be imported by name).
 # <flags>
@@ -55,7 +54,7 @@ FLOW_KIND = 2
 HAS_ROTATION = True
 HAS_FLOOR = True
 # </flags>
-FULL_LIST = PARALLEL  # FLOW_KIND: 0 none (still air), 1 frozen, 2 dynamic
+# FLOW_KIND: 0 none (still air), 1 frozen, 2 dynamic
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
@@ -250,9 +249,8 @@ def _build_into(G, n, nm, Lx, skin, start, nbr, horizon=0.0):
     Cells are (max d + skin) wide, visited with a half stencil (the same cell
     after the grain, then the right, upper-left, upper and upper-right cells),
     so every pair is tested once; the pairs found are then sorted by owner
-    (``start[i] .. start[i+1]`` index ``nbr``). With FULL_LIST each pair is
-    listed under both grains (a mobile owner only). Fixed–fixed pairs are left
-    out. Periodic in x (minimum image), open in z; at most 4096 cell rows
+    (``start[i] .. start[i+1]`` index ``nbr``), each pair once, in the serial
+    and the parallel step alike. Fixed–fixed pairs are left out. Periodic in x (minimum image), open in z; at most 4096 cell rows
     (higher grains share the top row, which keeps the search exact). Returns
     the number of list entries; when it exceeds ``nbr.size`` nothing is
     written and the caller grows the list.
@@ -312,9 +310,8 @@ def _build_into(G, n, nm, Lx, skin, start, nbr, horizon=0.0):
         sx = np.array([0])
         sz = np.array([1])
     cap = nbr.shape[0]
-    per = 2 if FULL_LIST else 1
-    pi = np.empty(cap // per + 1, np.int64)
-    pj = np.empty(cap // per + 1, np.int64)
+    pi = np.empty(cap + 1, np.int64)
+    pj = np.empty(cap + 1, np.int64)
     npair = 0
     for c in range(ncell):
         cz0 = c // ncx
@@ -397,32 +394,21 @@ def _build_into(G, n, nm, Lx, skin, start, nbr, horizon=0.0):
                                 pi[npair] = i
                                 pj[npair] = j
                             npair += 1
-    k = per * npair
-    if k > cap:
-        return k
-    # sort the pairs by owner (counting sort): under i, or under both with FULL_LIST
+    if npair > cap:
+        return npair
+    # sort the pairs by owner (counting sort)
     for i in range(n + 1):
         start[i] = 0
     for m in range(npair):
         start[pi[m] + 1] += 1
-        if FULL_LIST:
-            start[pj[m] + 1] += 1
-    if FULL_LIST:  # no entries under fixed owners
-        for i in range(nm, n):
-            start[i + 1] = 0
     for i in range(n):
         start[i + 1] += start[i]
     k = start[n]
     nxt = start[:n].copy()
     for m in range(npair):
         a = pi[m]
-        b = pj[m]
-        if not FULL_LIST or a < nm:
-            nbr[nxt[a]] = b
-            nxt[a] += 1
-        if FULL_LIST and b < nm:
-            nbr[nxt[b]] = a
-            nxt[b] += 1
+        nbr[nxt[a]] = pj[m]
+        nxt[a] += 1
     return k
 
 
@@ -501,17 +487,85 @@ def build_neighbours(G, n, nm, Lx, skin, start, nbl, stats, horizon=0.0, sort=Fa
 
 
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
-def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=True):
+def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=True, ranges=1):
     """Sec. 2.2 over the Verlet list: the law gives (fn, ft), the loop applies them (Eq. 1–2).
 
     An overlap above ``max_overlap`` times the contact distance ``(d_i + d_j)/2``
     (centres closer than ``1 - max_overlap`` of it: a grain about to tunnel
     through another) is counted in ``stats[ST_DEEP]`` (the largest in
-    ``stats[ST_DEEPMAX]``, millionths of the contact distance) and, with
-    ``stop``, sets ``stats`` to OVERLAP with both grains. ``d_min`` (the
-    smallest diameter present, below every contact distance) makes that a
-    single comparison for nearly every contact.
+    ``stats[ST_DEEPMAX]``, the first such pair of the list in ``ST_GRAIN``,
+    ``ST_OTHER``) and, with ``stop``, sets ``stats`` to OVERLAP.
+
+    Serial: one pass over the half list, each pair's force added to both grains. PARALLEL: the owners are cut into
+    ``ranges`` ranges (the thread count, ``sp[SP_RANGES]``), of nearly equal pair counts (the cut depends on the
+    list and ``ranges`` only);
+    each range sums its pairs, both sides, into a buffer of its own, and the buffers are added to the grains'
+    forces in range order. Each pair is evaluated once, as in the serial step; the sums differ from the serial
+    ones in round-off only, and not at all from one run to the next at the same thread count.
     """
+    fx = G[FX]
+    fz = G[FZ]
+    tq = G[TQ]
+    if PARALLEL:
+        nch = max(1, ranges)
+        total = start[n]
+        cut = np.empty(nch + 1, np.int64)
+        cut[0] = 0
+        cut[nch] = n
+        for c in range(1, nch):
+            cut[c] = np.searchsorted(start[: n + 1], (c * total) // nch)
+            if cut[c] < cut[c - 1]:
+                cut[c] = cut[c - 1]
+        buf = np.empty((nch, 3, n))
+        deeps = np.zeros(nch, np.int64)
+        worsts = np.zeros(nch)
+        pairs = np.empty((nch, 2), np.int64)
+        for c in prange(nch):
+            b = buf[c]
+            b[:] = 0.0  # by the thread that fills it
+            dp_, w_, bi, bj = _contact_range(G, start, nbr, cut[c], cut[c + 1], Lx, cp, max_overlap, d_min,
+                                             b[0], b[1], b[2])
+            deeps[c] = dp_
+            worsts[c] = w_
+            pairs[c, 0] = bi
+            pairs[c, 1] = bj
+        for i in prange(n):
+            sx = 0.0
+            sz = 0.0
+            st = 0.0
+            for c in range(nch):
+                sx += buf[c, 0, i]
+                sz += buf[c, 1, i]
+                st += buf[c, 2, i]
+            fx[i] += sx
+            fz[i] += sz
+            tq[i] += st
+        deep = 0
+        worst = 0.0
+        bad_i = -1
+        bad_j = -1
+        for c in range(nch):  # in list order: the serial step's first deepest pair
+            deep += deeps[c]
+            if pairs[c, 0] >= 0 and (bad_i < 0 or worsts[c] > worst):
+                worst = worsts[c]
+                bad_i = pairs[c, 0]
+                bad_j = pairs[c, 1]
+    else:
+        deep, worst, bad_i, bad_j = _contact_range(G, start, nbr, 0, n, Lx, cp, max_overlap, d_min, fx, fz, tq)
+    if bad_i >= 0:  # reported after the loop: no store to an int array inside it
+        stats[ST_GRAIN] = bad_i
+        stats[ST_OTHER] = bad_j
+        _record_deep(stats, deep, worst, stop)
+
+
+@numba.njit(cache=CACHE, error_model="numpy")
+def _contact_range(G, start, nbr, lo, hi, Lx, cp, max_overlap, d_min, fx, fz, tq):
+    """The pairs of owners ``lo .. hi-1`` of the half list, each force added to both grains in ``fx``, ``fz``,
+    ``tq`` (the grains' rows, or a buffer of the parallel step). Returns the count of overlaps deeper than
+    ``max_overlap`` of the contact distance, the deepest ratio and its first pair (-1, -1 when none).
+
+    ``d_min`` (the smallest diameter present, below every contact distance) makes the depth test a single
+    comparison for nearly every contact."""
     pre = max_overlap * d_min
     x = G[X]
     z = G[Z]
@@ -520,67 +574,31 @@ def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=Tru
     om = G[OM]
     d = G[D]
     im = G[INV_M]
-    fx = G[FX]
-    fz = G[FZ]
-    tq = G[TQ]
     deep = 0
-    if PARALLEL:
-        for i in prange(n):
-            sx = 0.0
-            sz = 0.0
-            st = 0.0
-            for k in range(start[i], start[i + 1]):
-                j = nbr[k]
-                px, pz, ft, delta = _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp)
-                sx += px
-                sz += pz
-                st += ft
-                if delta > pre and delta > max_overlap * 0.5 * (d[i] + d[j]):
+    bad_i = -1
+    bad_j = -1
+    worst = 0.0
+    for i in range(lo, hi):
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            px, pz, ft, delta = _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp)
+            if delta <= 0.0:
+                continue
+            if delta > pre:
+                R = 0.5 * (d[i] + d[j])
+                if delta > max_overlap * R:
                     deep += 1
-            fx[i] += sx
-            fz[i] += sz
-            tq[i] += 0.5 * d[i] * st
-        if deep > 0:  # rare: find the pair again, serially
-            worst = 0.0
-            for i in range(n):
-                for k in range(start[i], start[i + 1]):
-                    j = nbr[k]
-                    R = 0.5 * (d[i] + d[j])
-                    dx = _minimum_image(x[i] - x[j], Lx)
-                    ratio = (R - math.sqrt(dx * dx + (z[i] - z[j]) ** 2)) / R
-                    if ratio > worst:
-                        worst = ratio
-                        stats[ST_GRAIN] = i
-                        stats[ST_OTHER] = j
-            _record_deep(stats, deep, worst, stop)
-    else:
-        bad_i = -1
-        bad_j = -1
-        worst = 0.0
-        for i in range(n):
-            for k in range(start[i], start[i + 1]):
-                j = nbr[k]
-                px, pz, ft, delta = _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp)
-                if delta <= 0.0:
-                    continue
-                if delta > pre:
-                    R = 0.5 * (d[i] + d[j])
-                    if delta > max_overlap * R:
-                        deep += 1
-                        if delta > worst * R:
-                            worst = delta / R
-                            bad_i = i
-                            bad_j = j
-                fx[i] += px
-                fz[i] += pz
-                fx[j] -= px
-                fz[j] -= pz
-                tq[i] += 0.5 * d[i] * ft
-                tq[j] += 0.5 * d[j] * ft
-        if bad_i >= 0:  # reported after the loop: no store to an int array inside it
-            stats[ST_GRAIN] = bad_i
-            stats[ST_OTHER] = bad_j
-            _record_deep(stats, deep, worst, stop)
+                    if delta > worst * R:
+                        worst = delta / R
+                        bad_i = i
+                        bad_j = j
+            fx[i] += px
+            fz[i] += pz
+            fx[j] -= px
+            fz[j] -= pz
+            tq[i] += 0.5 * d[i] * ft
+            tq[j] += 0.5 * d[j] * ft
+    return deep, worst, bad_i, bad_j
 
 
 @numba.njit(cache=CACHE, error_model="numpy")
@@ -781,7 +799,8 @@ def grain_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats):
             return False
         build_neighbours(G, n, nm, Lx, sp[SP_SKIN], start, nbl, stats, sp[SP_HORIZON], sp[SP_SORT] != 0.0)
     body_and_fluid_forces(G, n, nm, sp[SP_G], u, sp[SP_DZ], int(sp[SP_NZ]), sp[SP_ZTOP], dp)
-    contact_forces(G, n, start, nbl[0], Lx, cp, sp[SP_MAXOVERLAP], sp[SP_DMIN], stats, sp[SP_OVERLAPSTOP] != 0.0)
+    contact_forces(G, n, start, nbl[0], Lx, cp, sp[SP_MAXOVERLAP], sp[SP_DMIN], stats, sp[SP_OVERLAPSTOP] != 0.0,
+                   int(sp[SP_RANGES]))
     if HAS_FLOOR:
         floor_forces(G, nm, cp)
     return stats[ST_STATUS] == OK
@@ -890,7 +909,8 @@ def fused_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats, dt):
             return False
     if rebuild:
         build_neighbours(G, n, nm, Lx, sp[SP_SKIN], start, nbl, stats, sp[SP_HORIZON], sp[SP_SORT] != 0.0)
-    contact_forces(G, n, start, nbl[0], Lx, cp, sp[SP_MAXOVERLAP], sp[SP_DMIN], stats, sp[SP_OVERLAPSTOP] != 0.0)
+    contact_forces(G, n, start, nbl[0], Lx, cp, sp[SP_MAXOVERLAP], sp[SP_DMIN], stats, sp[SP_OVERLAPSTOP] != 0.0,
+                   int(sp[SP_RANGES]))
     return stats[ST_STATUS] == OK
 
 

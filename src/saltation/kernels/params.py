@@ -51,6 +51,7 @@ class SimParams:
                                      "mixing-length)")
     topfree: bool = _field(False, "1", "the flow holds u at the top node (its equation is not in the residual)")
     sort: bool = _field(True, "1", "renumber the grains in cell order at each neighbour-list build")
+    ranges: int = _field(1, "1", "ranges of the parallel step's contact loop (its thread count; 1 when serial)")
 
     def pack(self) -> np.ndarray:
         """The ``sp`` array of the compiled step (booleans as 0/1)."""
@@ -87,3 +88,4 @@ SP_OVERLAPSTOP: int
 SP_NEWTON: int
 SP_TOPFREE: int
 SP_SORT: int
+SP_RANGES: int
