@@ -96,8 +96,9 @@ def test_the_parallel_step_takes_its_ranges_from_the_thread_count():
     per_row = 200
     k = np.arange(n)
     g = grains((k % per_row) * 1.2e-4 + 6e-5, 0.05 + (k // per_row) * 1.2e-4, np.full(n, 1e-4))
-    par = simulation(g, "run.threads=2")
-    ser = simulation(g, "run.threads=1")
+    # with the floor on: the compositions of test_engine's parallel and serial scenes (no extra compile)
+    par = simulation(g, "run.threads=2", "contact.floor=true")
+    ser = simulation(g, "run.threads=1", "contact.floor=true")
     assert par.coupler.parallel and not ser.coupler.parallel
     assert par.sp[loops.SP_RANGES] == numba.get_num_threads() == par.metadata["threads"]
     assert ser.sp[loops.SP_RANGES] == 1
