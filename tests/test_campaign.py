@@ -1068,6 +1068,49 @@ def test_the_longest_members_are_given_to_the_executor_first(tmp_path):
     assert members == sorted(costs, key=costs.get, reverse=True)
 
 
+def test_a_member_is_recorded_as_it_finishes_while_other_beds_still_settle(tmp_path):
+    """The runner handles beds and members in one loop: the members of a sample whose bed is ready finish, and are
+    logged (and their records written), before the bed of another sample has settled; a campaign stopped while
+    that bed settles keeps them. The executor here finishes a member at once and settles a bed only when nothing
+    else can finish."""
+    import concurrent.futures as cf
+
+    from saltation.campaign import runner
+
+    path = _campaign_file(tmp_path, '"grains.size.sigma_phi" = [0.0, 0.5]\n"flow.shields" = [0.03, 0.05]')
+    study = load_campaign(path)
+    assert len({m.sample for m in study.members}) == 2
+
+    class Staged:
+        slots = 1
+
+        def describe(self):
+            return "staged"
+
+        def submit(self, fn, arg, key=None):
+            fut = cf.Future()
+            if "digest" in arg:  # a member: done at once (no output: its record is reported missing)
+                fut.set_result({"ok": True, "wall_s": 0.0, "steps": 1, "resumed_from_s": None, "where": "here"})
+            return fut
+
+        def as_completed(self, futures):
+            done = [f for f in futures if f.done()]
+            if not done:  # nothing else can finish: one bed settles now
+                f = next(f for f in futures if not f.done())
+                f.set_result({"ok": True, "wall_s": 0.0, "where": "here"})
+                done = [f]
+            return iter(done)
+
+        def close(self, cancel=False):
+            pass
+
+    out = tmp_path / "out"
+    report = runner.run_campaign(study, out, executor=Staged(), summary=False, stream=open(os.devnull, "w"))
+    assert len(report["done"]) == 4 and len(report["beds"]) == 2
+    kinds = [r["event"] for r in Log(out).read() if r["event"] in ("bed", "run")]
+    assert kinds == ["bed", "run", "run", "bed", "run", "run"]
+
+
 def test_sensitivity_compares_each_variant_with_the_reference_in_se_units():
     """campaign.sensitivity: the flux difference and its two-sample SE computed here by hand; Fisher's exact test
     of the onset fractions; equal values without spread are 'equal', one seed a side gives no verdict."""

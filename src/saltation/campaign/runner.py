@@ -110,6 +110,8 @@ def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = N
         (skipped if member_complete(folder, m) else todo).append(m)
     for m in skipped:
         log.write("skipped", digest=m.digest, params=m.params, reason="complete")
+        if not has_record(folder, m.digest):  # complete on disk, stopped before its record: it gets it now
+            _keep_record(folder, m, log, stream)
     report = {"done": [], "skipped": skipped, "failed": [], "beds": []}
     own = executor is None
     if todo:
@@ -169,47 +171,66 @@ def _run(campaign, folder, todo, executor, log, report, progress):
             beds[executor.submit(tasks.prepare_sample, task, key=f"saltation-bed-{s}")] = s
     if beds:
         progress.stream.write(f"campaign {campaign.name}: preparing {len(beds)} bed sample(s)\n")
-    for fut in executor.as_completed(list(beds)):
-        s = beds[fut]
-        res = fut.result()
-        if res["ok"]:
-            log.write("bed", sample=s, wall_s=res["wall_s"], where=res["where"])
-            report["beds"].append(s)
-            submit_members(by_sample[s])
+    # 2. beds and members in one loop, each as it finishes: a member's record is written as soon as the member
+    # ends, also while the beds of other samples are still being settled (a campaign stopped then keeps it)
+    while beds or runs:
+        fut = _first_finished(executor, list(beds) + list(runs))
+        if fut in beds:
+            _bed_finished(campaign, beds.pop(fut), fut, by_sample, submit_members, log, report, progress)
         else:
-            for m in by_sample[s]:
-                err = f"bed sample {s}: {res['error']}"
-                log.write("failed", digest=m.digest, params=m.params, error=err)
-                report["failed"].append((m, err))
-                progress.failed += 1
-                progress.stream.write(f"campaign {campaign.name}: FAILED {m.label}: {err}\n")
-    # 2. the members, as they finish
-    for fut in executor.as_completed(list(runs)):
-        m = runs.pop(fut)
-        try:
-            res = fut.result()
-        except Exception as exc:  # the executor lost the task (a worker died)
-            res = {"ok": False, "error": f"{type(exc).__name__}: {exc}", "wall_s": math.nan}
-        if res["ok"]:
-            progress.done += 1
-            progress.walls.append(res["wall_s"])
-            log.write("run", digest=m.digest, params=m.params, wall_s=res["wall_s"], steps=res["steps"],
-                      resumed_from_s=res["resumed_from_s"], where=res["where"])
-            report["done"].append(m)
-            _keep_record(folder, m, log, progress)
-            note = f"{m.label}: {res['wall_s']:.1f} s" + (
-                f", resumed from t = {res['resumed_from_s']:.4g} s" if res["resumed_from_s"] is not None else "")
-            progress.line(len(runs), note)
-        else:
+            _member_finished(campaign, folder, runs.pop(fut), fut, runs, log, report, progress)
+
+
+def _first_finished(executor, futures):
+    """The first of ``futures`` to finish (or one already finished), through the executor's ``as_completed``."""
+    it = executor.as_completed(futures)
+    fut = next(iter(it))
+    close = getattr(it, "close", None)
+    if close is not None:
+        close()
+    return fut
+
+
+def _bed_finished(campaign, s, fut, by_sample, submit_members, log, report, progress):
+    res = fut.result()
+    if res["ok"]:
+        log.write("bed", sample=s, wall_s=res["wall_s"], where=res["where"])
+        report["beds"].append(s)
+        submit_members(by_sample[s])
+    else:
+        for m in by_sample[s]:
+            err = f"bed sample {s}: {res['error']}"
+            log.write("failed", digest=m.digest, params=m.params, error=err)
+            report["failed"].append((m, err))
             progress.failed += 1
-            log.write("failed", digest=m.digest, params=m.params, error=res["error"],
-                      traceback=res.get("traceback"))
-            report["failed"].append((m, res["error"]))
-            progress.stream.write(f"campaign {campaign.name}: FAILED {m.label}: {res['error']}\n")
-            progress.line(len(runs))
+            progress.stream.write(f"campaign {campaign.name}: FAILED {m.label}: {err}\n")
 
 
-def _keep_record(folder, m, log, progress):
+def _member_finished(campaign, folder, m, fut, runs, log, report, progress):
+    try:
+        res = fut.result()
+    except Exception as exc:  # the executor lost the task (a worker died)
+        res = {"ok": False, "error": f"{type(exc).__name__}: {exc}", "wall_s": math.nan}
+    if res["ok"]:
+        progress.done += 1
+        progress.walls.append(res["wall_s"])
+        log.write("run", digest=m.digest, params=m.params, wall_s=res["wall_s"], steps=res["steps"],
+                  resumed_from_s=res["resumed_from_s"], where=res["where"])
+        report["done"].append(m)
+        _keep_record(folder, m, log, progress.stream)
+        note = f"{m.label}: {res['wall_s']:.1f} s" + (
+            f", resumed from t = {res['resumed_from_s']:.4g} s" if res["resumed_from_s"] is not None else "")
+        progress.line(len(runs), note)
+    else:
+        progress.failed += 1
+        log.write("failed", digest=m.digest, params=m.params, error=res["error"],
+                  traceback=res.get("traceback"))
+        report["failed"].append((m, res["error"]))
+        progress.stream.write(f"campaign {campaign.name}: FAILED {m.label}: {res['error']}\n")
+        progress.line(len(runs))
+
+
+def _keep_record(folder, m, log, stream):
     """The record of a member that has just finished (campaign/records.py): what the campaign keeps of it if its
     output is lost. A record that cannot be written is reported and does not stop the campaign (the summary at the
     end writes it again)."""
@@ -220,7 +241,7 @@ def _keep_record(folder, m, log, progress):
         write_member_record(folder, entry)
     except Exception as exc:  # a full disk, say: the output itself is complete
         log.write("record_failed", digest=m.digest, error=f"{type(exc).__name__}: {exc}")
-        progress.stream.write(f"campaign: no record for {m.label}: {type(exc).__name__}: {exc}\n")
+        stream.write(f"campaign: no record for {m.label}: {type(exc).__name__}: {exc}\n")
 
 
 def _cost(member) -> float:
