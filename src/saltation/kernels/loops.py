@@ -146,8 +146,10 @@ def _merge_chunks(tops, bads, half_skin, stats):
     return True, m1 + m2 > 0.0
 
 
-#: grains per chunk of the parallel list check (each chunk keeps its own two largest excesses)
-CHECK_CHUNK = 2048
+#: grains per chunk of the parallel list check and first pass (each chunk keeps its own two largest excesses).
+#: Small enough that the chunks share out evenly over the threads (25,600 grains: 100 chunks; with 2,048 there
+#: were 13, 7 on one thread and 6 on the other); the outcome does not depend on it (exact maxima, merged in order)
+CHECK_CHUNK = 256
 
 
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
@@ -513,9 +515,8 @@ def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=Tru
         cut[0] = 0
         cut[nch] = n
         for c in range(1, nch):
+            # non-decreasing in c: increasing targets searched in the non-decreasing ``start``
             cut[c] = np.searchsorted(start[: n + 1], (c * total) // nch)
-            if cut[c] < cut[c - 1]:
-                cut[c] = cut[c - 1]
         buf = np.empty((nch, 3, n))
         deeps = np.zeros(nch, np.int64)
         worsts = np.zeros(nch)
@@ -560,8 +561,9 @@ def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=Tru
 
 @numba.njit(cache=CACHE, error_model="numpy")
 def _contact_range(G, start, nbr, lo, hi, Lx, cp, max_overlap, d_min, fx, fz, tq):
-    """The pairs of owners ``lo .. hi-1`` of the half list, each force added to both grains in ``fx``, ``fz``,
-    ``tq`` (the grains' rows, or a buffer of the parallel step). Returns the count of overlaps deeper than
+    """The pairs of owners ``lo .. hi-1`` of the half list (Sec. 2.2), each pair's force added to both grains
+    (Eq. 1-2, equal and opposite): ``fx``, ``fz`` [N] and the torques ``tq`` [N m] (the grains' rows, or a
+    buffer of the parallel step). Returns the count of overlaps deeper than
     ``max_overlap`` of the contact distance, the deepest ratio and its first pair (-1, -1 when none).
 
     ``d_min`` (the smallest diameter present, below every contact distance) makes the depth test a single
