@@ -4,15 +4,15 @@
 
 A lever measured and not taken (docs/performance.md): the engine's accumulator gives each grain a row of
 n_z + 1 slabs (8 kB), so one sample touches one row per grain and window, scattered over W n 8 kB; slab-major,
-the grains at one height share a row, and the rows of the bed's few slabs stay in cache. Both functions
-below are the accumulator of kernels/loops.py (``accumulate``) written out for one layout each, serial,
-with both windows open, on the paper bed tiled ``--tiles`` times with small random velocities; they give the
+the grains at one height share a row, and the rows of the bed's few slabs stay in cache. Both are the
+engine's own accumulator (kernels/loops.py ``accumulate``, the serial step's), called on a C-ordered
+``Qz[w, grain, slab]`` and on the transposed view of a C-ordered ``Qz[w, slab, grain]`` (numba compiles it
+for that strided layout), with both windows open, on the paper bed tiled ``--tiles`` times with small random velocities; they give the
 same numbers (checked and printed). Median seconds per call over ``--repeats`` repeats of ``--calls`` calls.
 """
 import argparse, sys, time, statistics
 from pathlib import Path
 
-import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -21,40 +21,7 @@ from threads_ratio import build  # noqa: E402
 
 from saltation import load_scene  # noqa: E402
 from saltation.application.bed import bed_for_scene  # noqa: E402
-from saltation.kernels.layout import D, ID, VOL, VX, Z  # noqa: E402
-from saltation.kernels.slabs import slab_range, slab_volume  # noqa: E402
-
-
-@numba.njit(error_model="numpy")
-def acc_grain_major(G, nm, weight, Qg, Qz, Lx, dz, nz, nw):
-    for w in range(nw):
-        for i in range(nm):
-            k = int(G[ID, i])
-            vx = G[VX, i]
-            di = G[D, i]
-            Qg[w, k] += G[VOL, i] / di * vx * weight / Lx
-            zi = G[Z, i]
-            r = 0.5 * di
-            jlo, jhi = slab_range(zi, r, dz, nz)
-            c = vx * weight / (Lx * di * dz)
-            for j in range(jlo, jhi + 1):
-                Qz[w, k, j] += c * slab_volume(r, (j - 0.5) * dz - zi, (j + 0.5) * dz - zi)
-
-
-@numba.njit(error_model="numpy")
-def acc_slab_major(G, nm, weight, Qg, Qz, Lx, dz, nz, nw):
-    for w in range(nw):
-        for i in range(nm):
-            k = int(G[ID, i])
-            vx = G[VX, i]
-            di = G[D, i]
-            Qg[w, k] += G[VOL, i] / di * vx * weight / Lx
-            zi = G[Z, i]
-            r = 0.5 * di
-            jlo, jhi = slab_range(zi, r, dz, nz)
-            c = vx * weight / (Lx * di * dz)
-            for j in range(jlo, jhi + 1):
-                Qz[w, j, k] += c * slab_volume(r, (j - 0.5) * dz - zi, (j + 0.5) * dz - zi)
+from saltation.kernels.layout import VX  # noqa: E402
 
 
 p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -72,25 +39,32 @@ for tiles in a.tiles:
     sp = sim.sp
     nz = sim.Qz.shape[2] - 1
     nw = 2
-    Lx, dz = sp[m.SP_LX], sp[m.SP_DZ]
+    dz = sp[m.SP_DZ]
     QA = np.zeros((nw, sim.nm, nz + 1))
     QB = np.zeros((nw, nz + 1, sim.nm))
     Qg = np.zeros((nw, sim.nm))
     QA += 0.0  # touch every page before timing
     QB += 0.0
-    acc_grain_major(G, sim.nm, 1e-5, Qg, QA, Lx, dz, nz, nw)
-    acc_slab_major(G, sim.nm, 1e-5, Qg, QB, Lx, dz, nz, nw)
+    windows = np.array([[0.0, np.inf]] * nw)
+    wtime = np.zeros(nw)
+    QBv = QB.transpose(0, 2, 1)  # indexed [w, grain, slab], stored slab-major
+
+    def acc(Q):
+        m.accumulate(G, sim.nm, 1.0, 1e-5, windows, wtime, Qg, Q, sp)
+
+    acc(QA)
+    acc(QBv)
     ra, rb = [], []
     # (the two layouts' Qg is shared: both add the same values to it)
     for _ in range(a.repeats):
         t0 = time.perf_counter()
         for _ in range(a.calls):
-            acc_grain_major(G, sim.nm, 1e-5, Qg, QA, Lx, dz, nz, nw)
+            acc(QA)
         t1 = time.perf_counter()
         for _ in range(a.calls):
-            acc_slab_major(G, sim.nm, 1e-5, Qg, QB, Lx, dz, nz, nw)
+            acc(QBv)
         t2 = time.perf_counter()
         ra.append((t1 - t0) / a.calls)
         rb.append((t2 - t1) / a.calls)
     print(f"{sim.n} grains, nz {nz}, dz {dz*1e6:.0f} um: grain-major {statistics.median(ra)*1e6:.0f} us/call, "
-          f"slab-major {statistics.median(rb)*1e6:.0f} us/call; equal: {np.array_equal(QA, QB.transpose(0, 2, 1))}")
+          f"slab-major {statistics.median(rb)*1e6:.0f} us/call; equal: {np.array_equal(QA, QBv)}")
