@@ -353,6 +353,29 @@ def test_failed_member_is_reported_and_does_not_stop_the_others(cache, tmp_path)
     assert [r["event"] for r in Log(folder).read() if r["event"] in ("run", "failed")].count("failed") == 1
 
 
+def test_a_bed_that_fails_fails_each_of_its_members_and_runs_none(mini, tmp_path):
+    """The bed of a sample fails: every member on it is logged, reported and counted as failed with the bed's error,
+    and none is submitted (runner._bed_finished, called with a finished future, as the campaign loop calls it)."""
+    import io
+    from concurrent.futures import Future
+
+    from saltation.campaign.runner import Progress, _bed_finished
+
+    s = mini.members[0].sample
+    members = [m for m in mini.members if m.sample == s]
+    fut = Future()
+    fut.set_result({"ok": False, "sample": s, "error": "SimulationError: the bed did not settle"})
+    submitted, report, log = [], {"beds": [], "failed": [], "done": []}, Log(tmp_path)
+    progress = Progress(mini.name, len(mini.members), 0, 2, stream=io.StringIO())
+    _bed_finished(mini, s, fut, {s: members}, submitted.extend, log, report, progress)
+    assert submitted == [] and report["beds"] == []
+    err = f"bed sample {s}: SimulationError: the bed did not settle"
+    assert [(m.digest, e) for m, e in report["failed"]] == [(m.digest, err) for m in members]
+    assert progress.failed == len(members) > 0
+    assert [(r["event"], r["digest"], r["error"]) for r in log.read()] == [("failed", m.digest, err) for m in members]
+    assert progress.stream.getvalue().count("FAILED") == len(members)
+
+
 def test_executor_section(tmp_path):
     text = MINI.read_text()
     p = tmp_path / "ex.toml"

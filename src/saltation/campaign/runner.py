@@ -199,11 +199,7 @@ def _bed_finished(campaign, s, fut, by_sample, submit_members, log, report, prog
         submit_members(by_sample[s])
     else:
         for m in by_sample[s]:
-            err = f"bed sample {s}: {res['error']}"
-            log.write("failed", digest=m.digest, params=m.params, error=err)
-            report["failed"].append((m, err))
-            progress.failed += 1
-            progress.stream.write(f"campaign {campaign.name}: FAILED {m.label}: {err}\n")
+            _failed(campaign, m, f"bed sample {s}: {res['error']}", log, report, progress)
 
 
 def _member_finished(campaign, folder, m, fut, runs, log, report, progress):
@@ -222,12 +218,17 @@ def _member_finished(campaign, folder, m, fut, runs, log, report, progress):
             f", resumed from t = {res['resumed_from_s']:.4g} s" if res["resumed_from_s"] is not None else "")
         progress.line(len(runs), note)
     else:
-        progress.failed += 1
-        log.write("failed", digest=m.digest, params=m.params, error=res["error"],
-                  traceback=res.get("traceback"))
-        report["failed"].append((m, res["error"]))
-        progress.stream.write(f"campaign {campaign.name}: FAILED {m.label}: {res['error']}\n")
+        _failed(campaign, m, res["error"], log, report, progress, traceback=res.get("traceback"))
         progress.line(len(runs))
+
+
+def _failed(campaign, m, error, log, report, progress, **fields):
+    """Log (with ``fields``), report and count the failure of member ``m`` (of its bed or its run), and say so on the
+    progress stream."""
+    progress.failed += 1
+    log.write("failed", digest=m.digest, params=m.params, error=error, **fields)
+    report["failed"].append((m, error))
+    progress.stream.write(f"campaign {campaign.name}: FAILED {m.label}: {error}\n")
 
 
 def _keep_record(folder, m, log, stream):
