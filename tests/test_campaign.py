@@ -125,6 +125,37 @@ def test_shipped_paper_campaigns_have_seeds(tmp_path, capsys):
     assert len(out) == 5 + 126 and out[5].split()[:3] == ["sigma_phi=0.0", "shields=0.01", "seed=1"]
 
 
+def test_the_turbulence_companions_add_new_seeds_to_its_cells_with_its_scenes():
+    """turbulence-seeds, turbulence-langevin-seeds, turbulence-none-seeds and turbulence-none-seeds-2 are joined with
+    turbulence along seed (docs/dispersion.md): each of their members is a cell of turbulence whose scene is the
+    same but for the seed, no member (cell and seed) is in two of them, and seed 24 (a bed the engine refuses at
+    sigma_phi = 0.5) is in none."""
+    from saltation.campaign.ensemble import _settings
+
+    base = load_campaign("turbulence")
+
+    def cell(m):
+        return tuple(sorted((k, v) for k, v in m.params.items() if k != "seed"))
+
+    def scene(m):
+        return {k: v for k, v in m.scene.si.items() if k != "grains.seed"}
+
+    cells = {cell(m): scene(m) for m in base.members}
+    seen = {(cell(m), m.params["seed"]) for m in base.members}
+    for name, runs in [("turbulence-seeds", 20), ("turbulence-langevin-seeds", 10), ("turbulence-none-seeds", 80),
+                       ("turbulence-none-seeds-2", 30)]:
+        extra = load_campaign(name)
+        assert len(extra.members) == runs, name
+        assert _settings(xr.Dataset(attrs={"campaign_toml": extra.text})) == \
+            _settings(xr.Dataset(attrs={"campaign_toml": base.text})), name
+        for m in extra.members:
+            assert cell(m) in cells and scene(m) == cells[cell(m)], (name, m.params)
+            assert m.scene.si["grains.seed"] == m.params["seed"] != 24, (name, m.params)
+            key = (cell(m), m.params["seed"])
+            assert key not in seen, (name, m.params)
+            seen.add(key)
+
+
 def test_process_run_prepares_each_bed_once_before_its_members(proc_dir, mini, cache):
     folder, report = proc_dir
     assert not report["failed"] and len(report["done"]) == 4
