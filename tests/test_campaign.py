@@ -126,7 +126,7 @@ def test_shipped_paper_campaigns_have_seeds(tmp_path, capsys):
 
 
 def test_the_turbulence_companions_add_new_seeds_to_its_cells_with_its_scenes():
-    """turbulence-seeds, turbulence-langevin-seeds, turbulence-none-seeds and turbulence-none-seeds-2 are joined with
+    """turbulence-seeds, turbulence-langevin-seeds and turbulence-none-seeds (-2, -3) are joined with
     turbulence along seed (docs/dispersion.md): each of their members is a cell of turbulence whose scene is the
     same but for the seed, no member (cell and seed) is in two of them, and seed 24 (a bed the engine refuses at
     sigma_phi = 0.5) is in none."""
@@ -143,7 +143,7 @@ def test_the_turbulence_companions_add_new_seeds_to_its_cells_with_its_scenes():
     cells = {cell(m): scene(m) for m in base.members}
     seen = {(cell(m), m.params["seed"]) for m in base.members}
     for name, runs in [("turbulence-seeds", 20), ("turbulence-langevin-seeds", 10), ("turbulence-none-seeds", 80),
-                       ("turbulence-none-seeds-2", 30)]:
+                       ("turbulence-none-seeds-2", 30), ("turbulence-none-seeds-3", 40)]:
         extra = load_campaign(name)
         assert len(extra.members) == runs, name
         assert _settings(xr.Dataset(attrs={"campaign_toml": extra.text})) == \
