@@ -1188,6 +1188,8 @@ def test_sensitivity_compares_each_variant_with_the_reference_in_se_units():
     assert row["d50_moves"] is None  # no moving seed in the reference: no d50,t there
     table = sensitivity_table(ds)
     assert "**moves**" in table and "var" in table
+    head, rule, body = table.splitlines()[:3]  # one cell per column in every row, as a table needs
+    assert head.count("|") == rule.count("|") == body.count("|") == 8 and "|  |" not in head
     same = ds.copy()
     same["mass_flux"][:] = 0.0
     same["scaled_flux"][:] = 0.0

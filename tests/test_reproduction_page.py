@@ -3,6 +3,7 @@ marked with a ``saltation campaign`` command (campaign/docblocks.py) is exactly 
 from the records in results/ alone (copied apart from any local outputs or summary.nc, as a fresh clone has
 them)."""
 
+import re
 import shutil
 from pathlib import Path
 
@@ -56,3 +57,38 @@ def test_blocks_are_rewritten_and_checked(tmp_path, kept, monkeypatch):
     page.write_text("<!-- saltation campaign tables results/paper -->\nno end\n")
     with pytest.raises(SceneError, match="no '<!-- end -->'"):
         update_page(page, run)
+
+
+def _cells(line: str) -> int:
+    """The cells of a Markdown table row (pipes inside code spans or escaped do not separate cells)."""
+    s = re.sub(r"`[^`]*`", "x", line.strip()).replace("\\|", "x")
+    return len(s.strip("|").split("|"))
+
+
+def markdown_tables(text: str):
+    """(line number of the header, header's cells, [(line number, cells) of the delimiter row and the body])
+    of every table outside fenced code in ``text``."""
+    lines = text.splitlines()
+    fenced, i = False, 0
+    while i < len(lines):
+        if lines[i].startswith("```"):
+            fenced = not fenced
+        elif (not fenced and lines[i].startswith("|") and i + 1 < len(lines)
+              and re.fullmatch(r"\|[\s:|-]+\|\s*", lines[i + 1])):
+            j = i + 1
+            while j < len(lines) and lines[j].startswith("|"):
+                j += 1
+            yield i + 1, _cells(lines[i]), [(k + 1, _cells(lines[k])) for k in range(i + 1, j)]
+            i = j
+            continue
+        i += 1
+
+
+def test_markdown_tables_count_cells_the_same_way():
+    """A GitHub table is drawn only when its delimiter row has as many cells as its header, and a body row with
+    more cells loses them: every table of the docs, README.md and results/README.md has one count throughout."""
+    assert list(markdown_tables("| a | b |\n|---|\n| 1 | 2 |\n")) == [(1, 2, [(2, 1), (3, 2)])]
+    pages = sorted((ROOT / "docs").glob("*.md")) + [ROOT / "README.md", ROOT / "results" / "README.md"]
+    bad = [(p.relative_to(ROOT).as_posix(), line, n, head) for p in pages
+           for start, head, rows in markdown_tables(p.read_text()) for line, n in rows if n != head]
+    assert bad == [], "(page, line, cells, cells of the header)"

@@ -131,10 +131,9 @@ def sensitivity_table(ds, reference: str | None = None) -> str:
     cell_dims = [k for k in rows[0] if k not in ("variant",) and not any(
         k.startswith(p) for p in ("onset_", "flux_", "moving_", "d50_"))]
     ref = reference or str(ds[VARIANT].values[0])
-    head = ("| variant | " + " | ".join(cell_dims) + f" | onset {ref} → variant (Fisher p) | rho_p Q all seeds: "
-            f"{ref} → variant [g/m/s] | ΔQ all seeds | ΔQ moving seeds | d50,t moving: {ref} → variant [um] | "
-            "Δd50,t |")
-    lines = [head, "|" + "---|" * (len(cell_dims) + 6)]
+    cols = ["variant", *cell_dims, f"onset {ref} → variant (Fisher p)", f"rho_p Q all seeds: {ref} → variant [g/m/s]",
+            "ΔQ all seeds", "ΔQ moving seeds", f"d50,t moving: {ref} → variant [um]", "Δd50,t"]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in rows:
         on = (f"{r['onset_ref'][0]}/{r['onset_ref'][1]} → {r['onset_var'][0]}/{r['onset_var'][1]}"
               + (f" (p = {r['onset_p']:.2f}{', **moves**' if r['onset_moves'] else ''})"
