@@ -11,12 +11,12 @@ from saltation.scene import registry
 from saltation.laws.base import Law
 from saltation.core.units import ureg
 
-LAWS = [(group, name, cls) for group in registry.GROUPS for name, cls in registry.registered(group).items()]
+LAWS = [(group, name, cls) for group in registry.law_groups() for name, cls in registry.registered(group).items()]
 
 
 @pytest.mark.parametrize("group,name,cls", LAWS, ids=[f"{g}:{n}" for g, n, _ in LAWS])
 def test_parameters_declare_units_and_defaults(group, name, cls):
-    assert issubclass(cls, registry.GROUPS[group]) and issubclass(cls, Law)
+    assert issubclass(cls, registry.law_groups()[group]) and issubclass(cls, Law)
     assert cls.name == name
     law = cls()
     assert attrs.has(cls)

@@ -6,10 +6,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from saltation import SceneError, load_scene
-from saltation.scene.loader import ALL_SECTIONS
-from saltation.scene.schema import SCHEMA
+from saltation.scene.loader import all_sections
+from saltation.scene.schema import schema_table
 
-KEYS = [(sec, key) for sec, keys in SCHEMA.items() for key in keys] + [
+ALL_SECTIONS = all_sections()
+KEYS = [(sec, key) for sec, keys in schema_table().items() for key in keys] + [
     ("contact", "stiffness"), ("contact", "friction"), ("grains.size", "d50"), ("grains.size", "sigma_phi"),
     ("drag", "cd_inf"), ("flow.mixing_length", "kappa"), ("nonsense", "key"), ("grains", "colour")]
 UNITS = ["m", "um", "mm", "s", "ms", "kg", "m/s", "m/s^2", "kg/m^3", "m^2/s", "kg/s", "kg/s^2", "N/m", "K", "furlong",

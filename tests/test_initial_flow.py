@@ -110,7 +110,7 @@ def test_the_steady_start_satisfies_the_discrete_steady_equations(steady):
     # and the check has teeth: the particle-free start over the same bed is far from steady
     from saltation.laws.flow import steady_profile
 
-    u0, _ = steady_profile(sim.nz, sim.dz, sim.z_bed, sim.u_star, NU, sim.coupler.mixing)
+    u0, _ = steady_profile(sim.nz, sim.dz, sim.z_bed, sim.u_star, NU, sim.coupler.mixing_length)
     assert np.max(np.abs(eq.residual(u0[1:]))) / scale > 1e-2
 
 

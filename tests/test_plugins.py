@@ -159,7 +159,7 @@ def test_cli_lists_problems_and_exits_1(monkeypatch, tmp_path, capsys):
 def test_cli_lists_every_group_with_origin_parameters_and_units(capsys):
     assert main(["plugins"]) == 0
     out = capsys.readouterr().out
-    for group in registry.ALL_GROUPS:
+    for group in registry.all_groups():
         assert f"saltation.{group}  (interface " in out
         for name, impls in registry.implementations(group).items():
             assert f"\n  {name}\n      from {impls[0].origin}: {impls[0].value}\n" in out

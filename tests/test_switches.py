@@ -96,7 +96,7 @@ def test_frozen_wind_never_changes_but_grains_feel_its_drag(cd_inf):
     sim = _frozen_case("frozen", *extra)
     assert sim.dp[2] == cd  # the drag parameter array of the compiled kernel: (rho_f, nu, Cd_inf, Ru_c)
     # the start is steady_profile over the bed surface (docs/physics.md Sec. 23, step 2: the frozen wind)
-    u_ref, _ = steady_profile(sim.nz, sim.dz, sim.z_bed, sim.u_star, NU, sim.coupler.mixing)
+    u_ref, _ = steady_profile(sim.nz, sim.dz, sim.z_bed, sim.u_star, NU, sim.coupler.mixing_length)
     assert np.array_equal(sim.u, u_ref)
     u0 = sim.u.copy()
     z_probe = float(sim.G[layout.Z, 4])
@@ -181,8 +181,8 @@ def test_published_start_differs_from_the_steady_start():
     phi = pub.volume_fraction()
     assert std.z_bed == pub.z[np.flatnonzero(phi > 0.3)[-1]] > 0
     assert pub.z_bed == pub.z[np.flatnonzero(phi <= 0.4)[0]] > 0
-    u_free_pub, _ = steady_profile(pub.nz, pub.dz, pub.z_bed, pub.u_star, NU, pub.coupler.mixing)
-    u_free_std, _ = steady_profile(std.nz, std.dz, std.z_bed, std.u_star, NU, std.coupler.mixing)
+    u_free_pub, _ = steady_profile(pub.nz, pub.dz, pub.z_bed, pub.u_star, NU, pub.coupler.mixing_length)
+    u_free_std, _ = steady_profile(std.nz, std.dz, std.z_bed, std.u_star, NU, std.coupler.mixing_length)
     u_pub, u_std = ds_pub["initial_wind_speed"].values, ds_std["initial_wind_speed"].values
     assert np.array_equal(u_pub, pub.u_initial) and np.array_equal(u_std, std.u_initial)
     assert not np.allclose(u_pub, u_std, rtol=0.01)
@@ -200,7 +200,7 @@ def test_published_start_differs_from_the_steady_start():
 def test_published_start_with_no_spinup_steps_is_the_particle_free_profile():
     """spinup_steps = 0: the published start is exactly the particle-free profile of step 2 (no flow step)."""
     sim, ds = _start("flow.initial.mode=published", "flow.initial.spinup_steps=0")
-    u_free, _ = steady_profile(sim.nz, sim.dz, sim.z_bed, sim.u_star, NU, sim.coupler.mixing)
+    u_free, _ = steady_profile(sim.nz, sim.dz, sim.z_bed, sim.u_star, NU, sim.coupler.mixing_length)
     assert np.array_equal(ds["initial_wind_speed"].values, u_free)
     assert ds.attrs["initial_flow_spinup_time_s"] == 0.0
 

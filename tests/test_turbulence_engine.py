@@ -16,6 +16,7 @@ from saltation.core.errors import SceneError
 from saltation.kernels import codegen, layout, turbulence_loops
 from saltation.kernels.params import SimParams
 from saltation.laws.flow import steady_profile
+from saltation.laws.base import StepEnvironment
 from saltation.laws.mixing import Duran2012MixingLength
 from saltation.laws.turbulence import LangevinTurbulence, NoTurbulence
 from saltation.scene import registry
@@ -60,9 +61,10 @@ def test_a_scene_without_the_option_builds_the_same_step_as_before_it_existed(th
     default = coupler_for(scene(), threads).composition()
     none = coupler_for(scene("flow.turbulence=none"), threads).composition()
     # a Composition made as before the option existed: the four kernel slots, no turbulence slot at all
-    before = codegen.Composition(tuple((s, k) for s, k in default.kernels if s in codegen.KERNEL_SLOTS),
+    before = codegen.Composition(tuple((s, k) for s, k in default.kernels if s in codegen.required_slots()),
                                  default.stages, default.flags, layout.GrainLayout(), default.fused)
-    assert [s for s, _ in default.kernels] == list(codegen.KERNEL_SLOTS)
+    assert [s for s, _ in default.kernels] == codegen.required_slots()
+    assert default.params() == ("sp", "cp", "dp", "fp", "mp")  # no parameter array of the empty slot either
     src = codegen.generate_source(default)[0]
     for comp in (none, before):
         assert codegen.generate_source(comp)[0] == src
@@ -185,12 +187,13 @@ def column_state(n=400, seed=4):
     nz, dz = 1000, 2e-4
     u, l = steady_profile(nz, dz, 2e-3, s.shear_velocity, 1.4e-5, Duran2012MixingLength())
     sp = SimParams(dt=1e-5, dz=dz, nz=nz, ztop=nz * dz, ustar=s.shear_velocity).pack()
-    _, dp, fp, _ = coupler.law_parameters(1.225, 1.4e-5, s.shear_velocity, dz, seed=5)
-    return s, G, u, l, sp, dp, fp
+    arrays = dict(zip(coupler.composition().params()[1:],
+                      coupler.parameter_arrays(StepEnvironment(1.225, 1.4e-5, s.shear_velocity, dz, seed=5))))
+    return s, G, u, l, sp, arrays["dp"], arrays["tp"]
 
 
 def test_a_grain_gets_the_same_fluctuation_whatever_the_grain_order_and_the_thread_count():
-    s, G, u, l, sp, dp, fp = column_state()
+    s, G, u, l, sp, dp, tp = column_state()
     serial = coupler_for(s, 1).build()
     parallel = coupler_for(s, 2).build()  # only the update is compiled here, not the whole step
     assert parallel.turbulence_update.targetoptions.get("parallel") is True
@@ -200,7 +203,7 @@ def test_a_grain_gets_the_same_fluctuation_whatever_the_grain_order_and_the_thre
     for module, order in ((serial, np.arange(nm)), (serial, perm), (parallel, perm)):
         Gk = G[:, order].copy()
         for step in (0, 10, 20):
-            module.turbulence_update(Gk, nm, u, l, sp, dp, fp, step, 1e-4)
+            module.turbulence_update(Gk, nm, u, l, sp, dp, tp, step, 1e-4)
         out = np.empty_like(Gk)
         out[:, Gk[layout.ID].astype(int)] = Gk  # back to the user's order
         runs.append(out)

@@ -19,7 +19,8 @@ from .core.version import __version__
 from .core.errors import SaltationError, SceneError, SimulationError
 from .scene import Scene, load_scene
 from .engine.coupler import Coupler
-from .engine.simulation import RunSettings, Simulation
+from .engine.settings import RunSettings
+from .engine.simulation import Simulation
 from .kernels.state import Grains
 from .laws.contact import ContactLaw
 from .laws.drag import DragLaw

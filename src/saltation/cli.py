@@ -49,12 +49,14 @@ def cmd_run(args):
     from .application.runs import run_to_file
     from .core.errors import SceneError
     from .io import checkpoint
+    from .scene import load_scene
 
     t0 = time.perf_counter()
     if args.resume:
         if args.scene or args.overrides:
             raise SceneError("--resume", args.resume, "expected no SCENE and no --set: the run folder holds the scene")
-        scene, out = checkpoint.read_run_info(Path(args.resume))
+        scene_file, out = checkpoint.read_run_info(Path(args.resume))
+        scene = load_scene(scene_file)
         if args.output:
             out = Path(args.output)
         path, state = checkpoint.newest(Path(args.resume))
@@ -115,10 +117,10 @@ def cmd_plugins(args):
 
 
 def _group(text):
-    from .scene.registry import ALL_GROUPS
+    from .scene.registry import all_groups
 
-    if text not in ALL_GROUPS:
-        raise argparse.ArgumentTypeError(f"unknown group {text!r}; expected one of {', '.join(ALL_GROUPS)}")
+    if text not in all_groups():
+        raise argparse.ArgumentTypeError(f"unknown group {text!r}; expected one of {', '.join(all_groups())}")
     return text
 
 
@@ -181,12 +183,12 @@ def build_parser():
 
     add_commands(sub)
     # ---- plugins (docs/plugins.md) ----
-    from .scene.registry import ALL_GROUPS
+    from .scene.registry import all_groups
 
     p = sub.add_parser("plugins", help="list every registered implementation per group, with its origin and "
                                        "parameters (exit 1 when a plugin failed to load or a name is taken twice)")
     p.add_argument("groups", nargs="*", type=_group, metavar="GROUP",
-                   help=f"only these groups ({', '.join(ALL_GROUPS)}); default: all")
+                   help=f"only these groups ({', '.join(all_groups())}); default: all")
     p.set_defaults(func=cmd_plugins)
     # -- campaigns (saltation.campaign.cli) --
     from .campaign.cli import add_parser as add_campaign_parser

@@ -174,7 +174,7 @@ def test_short_coupled_run_by_registered_name():
     assert sim.module.flow_kernel is fixed_top_kernel and sim.module.CACHEABLE
     j_wall = int(round(sim.z_bed / sim.dz))
     assert abs(j_wall * sim.dz - sim.z_bed) < 1e-9 * sim.dz  # z_b is a node (bed_surface)
-    assert s.si["fluid.viscosity"] == NU and sim.coupler.mixing == MIX  # the constants particle_free_profile uses
+    assert s.si["fluid.viscosity"] == NU and sim.coupler.mixing_length == MIX  # the constants particle_free_profile uses
     u_free, _ = particle_free_profile(sim.nz, sim.dz, sim.u_star, j_wall)
     top = sim.u_initial[-1]
     # the two computations of the same discrete profile differ by round-off, summed over 1000 cells (measured

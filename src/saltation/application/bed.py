@@ -36,30 +36,40 @@ import time as _time
 from importlib import resources
 from pathlib import Path
 
+import attrs
 import numpy as np
 
 from ..core.errors import SceneError, SimulationError
 from ..core.paths import cache_dir
 from ..core.version import __version__
+from ..engine.coupler import Coupler
+from ..engine.settings import RunSettings
 from ..engine.simulation import Simulation
 from ..io.bedfile import read_bed, write_bed
 from ..io.grainfile import read_grain_file
+from ..kernels.integrators import VelocityVerlet
 from ..kernels.layout import VX, VZ
 from ..kernels.state import Grains
-from ..scene.loader import load_scene
+from ..laws.drag import NoDrag
+from ..laws.flow import NoFlow
+from ..laws.slots import SLOTS
 from .compose import checked_time_step, coupler_for, settings_for
 
 #: Scene keys that define a bed sample (its cache key).
 SAMPLE_KEYS = ("domain.length", "domain.gravity", "fluid.density", "fluid.viscosity", "grains.count",
                "grains.density", "grains.seed", "bed.fixed_count", "bed.fixed_diameter", "bed.placement_height",
                "bed.rest_speed", "bed.min_settle_time", "bed.max_settle_time", "bed.medium", "bed.keep_velocities")
-SAMPLE_SECTIONS = ("grains.size", "contact", "drag")
+
+#: how a bed settles (step 3): a fixed fraction of the smallest contact time, velocity Verlet, a fixed list
+#: skin (it orders the force sums), one thread: the settling numerics are part of the sample, not of the run
+SETTLING_TIME_STEP = ("fraction", 0.05)
+SETTLING_SKIN = 1e-4
 
 
 #: The modules whose code settles a bed (with every module of the kernel and law layers): a change in
 #: any of them gives every bed a new key, so a cached or shipped bed made by other code is not used.
 SETTLING_MODULES = ("saltation.application.bed", "saltation.application.compose", "saltation.engine.coupler",
-                    "saltation.engine.simulation")
+                    "saltation.engine.simulation", "saltation.engine.settings")
 SETTLING_PACKAGES = ("saltation.kernels", "saltation.laws")
 
 
@@ -97,12 +107,14 @@ def sample_key(scene) -> str:
         return v
 
     items = {k: norm(scene.si[k]) for k in SAMPLE_KEYS}
-    for sec in SAMPLE_SECTIONS:
+    for slot in SLOTS:  # the laws that shape the bed (the slots marked sample): their names and parameters
+        if not slot.sample:
+            continue
+        sec = slot.section
         for k, v in sorted(scene.si.items()):
             if k.startswith(sec + "."):
                 items[k] = norm(v)
-        name_key = "distribution" if sec == "grains.size" else "law"
-        items[f"{sec}.{name_key}"] = _lookup(scene.tree, sec)[name_key]
+        items[slot.scene_key] = _lookup(scene.tree, sec)[slot.name_key]
     items["grains.rotation"] = scene.tree["grains"]["rotation"]
     items["contact.floor"] = scene.tree["contact"]["floor"]
     items["settling_code"] = settling_code()
@@ -216,21 +228,27 @@ def unsettled_sample(scene) -> Grains:
                     ("x", "z", "d", "vx", "vz", "omega", "fixed")))
 
 
+def settling_coupler(scene) -> Coupler:
+    """The composition a bed settles with: the laws of the slots that shape the bed (contact, drag; none for
+    ``bed.medium = "vacuum"``), every other slot's default law, no flow, velocity Verlet, one thread."""
+    laws = {s.name: scene.laws[s.name] if s.sample else s.default() for s in SLOTS}
+    laws["flow"] = NoFlow()
+    if scene.tree["bed"]["medium"] == "vacuum":
+        laws["drag"] = NoDrag()
+    return coupler_for(scene, threads=1, laws=laws, integrator=VelocityVerlet)
+
+
+def settling_settings(scene, d_min: float) -> RunSettings:
+    """The run settings a bed settles with: the scene's, with the settling time step and skin, in still air."""
+    settings = settings_for(scene, d_min, time_step_choice=SETTLING_TIME_STEP)
+    return attrs.evolve(settings, skin=SETTLING_SKIN, shear_velocity=0.0)
+
+
 def settle(scene, grains: Grains, progress: bool = True) -> tuple[Grains, float]:
     """Step 3: settle in still air (``bed.medium``: or in vacuum, no drag) until at rest; returns the bed and the
     settling time [s]. The velocities are zeroed unless ``bed.keep_velocities``."""
-    tree = scene.to_dict()
-    tree["flow"] = {"model": "none", "shields": 0.0}
-    if scene.tree["bed"]["medium"] == "vacuum":
-        tree["drag"] = {"law": "none"}
-    tree["run"]["time_step"] = 0.05
-    tree["run"]["integrator"] = "velocity-verlet"  # settling numerics are part of the sample, not of the run
-    tree["run"]["threads"] = 1
-    tree["run"]["skin"] = "100 um"  # the list skin orders the force sums: fix it so that the key decides the bed
-    tree["grains"]["file"] = ""
-    settle_scene = load_scene(tree)
     d_min = float(grains.d.min()) if grains.count else scene.si["bed.fixed_diameter"]
-    sim = Simulation(coupler_for(settle_scene, threads=1), grains, settings_for(settle_scene, d_min), observers=[],
+    sim = Simulation(settling_coupler(scene), grains, settling_settings(scene, d_min), observers=[],
                      prepare_flow=False)
     si = scene.si
     chunk = max(1, int(round(0.01 / sim.dt)))

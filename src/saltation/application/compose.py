@@ -5,7 +5,7 @@ Example
 >>> from saltation import load_scene
 >>> from saltation.application.compose import coupler_for, threads_of
 >>> scene = load_scene(overrides=["drag.law=none"])
->>> coupler_for(scene).has_drag, threads_of(scene)
+>>> dict(coupler_for(scene).composition().flags)["HAS_DRAG"], threads_of(scene)
 (False, 1)
 """
 
@@ -18,7 +18,8 @@ import numba
 from ..core.errors import SceneError
 from ..core.version import __version__
 from ..engine.coupler import Coupler, time_step
-from ..engine.simulation import InitialFlow, RunSettings
+from ..engine.settings import InitialFlow, RunSettings
+from ..observe.fluxes import FluxAverages
 from ..observe.observers import ProfileRecorder, ProgressReporter, SnapshotRecorder
 
 
@@ -32,21 +33,22 @@ def threads_of(scene, grains: int | None = None) -> int:
     return t
 
 
-def coupler_for(scene, threads: int | None = None) -> Coupler:
-    """The scene's laws and integrator, composed (the threaded step when more than one thread is used)."""
+def coupler_for(scene, threads: int | None = None, laws: dict | None = None, integrator: type | None = None) -> Coupler:
+    """The scene's laws (every slot's; ``laws`` replaces some of them) and integrator (or ``integrator``),
+    composed (the threaded step when more than one thread is used)."""
     threads = threads_of(scene) if threads is None else threads
     tree = scene.tree
-    return Coupler(scene.laws["contact"], scene.laws["drag"], scene.laws["flow"], scene.laws["mixing_length"],
-                   scene.integrator, tree["grains"]["rotation"], tree["contact"]["floor"], threads > 1,
-                   scene.laws.get("turbulence"), bool(tree["run"]["fuse_passes"]))
+    return Coupler({**scene.laws, **(laws or {})}, integrator or scene.integrator, tree["grains"]["rotation"],
+                   tree["contact"]["floor"], threads > 1, bool(tree["run"]["fuse_passes"]))
 
 
-def checked_time_step(scene, contact, d_min: float) -> tuple[float, float, float]:
-    """(dt, t_c, limit) of ``run.time_step`` for the smallest diameter present; a SceneError if unstable."""
-    kind, value = scene.si["run.time_step"]
+def checked_time_step(scene, contact, d_min: float, choice: tuple | None = None) -> tuple[float, float, float]:
+    """(dt, t_c, limit) of ``run.time_step`` (or of ``choice``, a (kind, value) pair as the key resolves to)
+    for the smallest diameter present; a SceneError if unstable."""
+    kind, value = scene.si["run.time_step"] if choice is None else choice
     dt, tc, limit = time_step(contact, d_min, scene.si["grains.density"], kind, value)
     if not dt <= limit or not math.isfinite(dt):
-        raise SceneError("run.time_step", scene.tree["run"]["time_step"],
+        raise SceneError("run.time_step", scene.tree["run"]["time_step"] if choice is None else value,
                          f"expected a time step below the stability limit {limit:.3g} s of the smallest grains "
                          f"(d = {d_min * 1e6:.1f} um, t_c = {tc:.3g} s); gives dt = {dt:.3g} s")
     return dt, tc, limit
@@ -59,10 +61,22 @@ def grid_of(scene) -> tuple[int, float]:
     return nz, Lz / nz
 
 
-def settings_for(scene, d_min: float, contact=None) -> RunSettings:
-    """The engine's numbers for a scene whose smallest grain (fixed ones included) is ``d_min``."""
+def setting_names(scene) -> tuple:
+    """How the scene names the engine's settings (``RunSettings.names``): the engine's errors then name the
+    scene keys to change."""
+    names = {"dt": "run.time_step", "max_overlap": "run.max_overlap", "max_speed": "run.max_speed",
+             "flow_every": "flow.update_interval", "initial.tolerance": "flow.initial.tolerance",
+             "initial.max_time": "flow.initial.max_time"}
+    stiffness = type(scene.laws["contact"]).stiffness_parameter
+    names["stiffness"] = f"contact.{stiffness}" if stiffness else "the contact law's stiffness"
+    return tuple(names.items())
+
+
+def settings_for(scene, d_min: float, contact=None, time_step_choice: tuple | None = None) -> RunSettings:
+    """The engine's numbers for a scene whose smallest grain (fixed ones included) is ``d_min`` (the time
+    step of ``time_step_choice``, a (kind, value) pair, instead of ``run.time_step`` when given)."""
     si = scene.si
-    dt, tc, limit = checked_time_step(scene, contact or scene.laws["contact"], d_min)
+    dt, tc, limit = checked_time_step(scene, contact or scene.laws["contact"], d_min, time_step_choice)
     nz, dz = grid_of(scene)
     init = scene.tree["flow"]["initial"]
     windows = tuple((name, *si[f"output.windows.{name}"]) for name in scene.tree["output"]["windows"])
@@ -77,14 +91,14 @@ def settings_for(scene, d_min: float, contact=None) -> RunSettings:
         windows=windows,
         initial=InitialFlow(init["mode"], si["flow.initial.bed_fraction"], int(si["flow.initial.spinup_steps"]),
                             si["flow.initial.time_step"], si["flow.initial.tolerance"], si["flow.initial.max_time"]),
-        t_c=tc, dt_limit=limit, seed=int(si["grains.seed"]))
+        t_c=tc, dt_limit=limit, seed=int(si["grains.seed"]), names=setting_names(scene))
 
 
 def scene_observers(scene, progress: bool | None = None) -> list:
-    """The observers of a run: profiles and snapshots at the scene's intervals, progress when asked, then
-    every ``[[observers]]`` entry of the scene (new instances each call)."""
+    """The observers of a run: the Eq. 14 fluxes, profiles and snapshots at the scene's intervals, progress
+    when asked, then every ``[[observers]]`` entry of the scene (new instances each call)."""
     si = scene.si
-    obs = [ProfileRecorder(interval=si["output.profile_interval"]),
+    obs = [FluxAverages(), ProfileRecorder(interval=si["output.profile_interval"]),
            SnapshotRecorder(interval=si["output.snapshot_interval"])]
     if scene.tree["run"]["progress"] if progress is None else progress:
         obs.append(ProgressReporter())

@@ -1,4 +1,4 @@
-"""The Coupler: a scene's laws and integrator composed into one compiled step (built once, memoised).
+"""The Coupler: a run's laws, one per slot, and its integrator, composed into one compiled step (built once).
 
 Example
 -------
@@ -8,9 +8,12 @@ Example
 >>> from saltation.laws.flow import NoFlow
 >>> from saltation.laws.mixing import Duran2012MixingLength
 >>> from saltation.kernels.integrators import VelocityVerlet
->>> c = Coupler(LinearSpringDashpot(), NoDrag(), NoFlow(), Duran2012MixingLength(), VelocityVerlet)
->>> dict(c.composition().flags)["HAS_DRAG"], c.flow_kind
+>>> c = Coupler({"contact": LinearSpringDashpot(), "drag": NoDrag(), "flow": NoFlow(),
+...              "mixing_length": Duran2012MixingLength()}, VelocityVerlet)
+>>> dict(c.composition().flags)["HAS_DRAG"], dict(c.composition().flags)["FLOW_KIND"]
 (False, 0)
+>>> c.composition().params()
+('sp', 'cp', 'dp', 'fp', 'mp')
 """
 
 from __future__ import annotations
@@ -24,83 +27,78 @@ from ..kernels import codegen
 from ..kernels.layout import GrainLayout
 from ..kernels.params import SimParams
 from ..kernels.state import Grains, RunState
-from ..laws.flow import semi_implicit_kernel
+from ..laws.base import StepEnvironment
+from ..laws.slots import SLOTS
 
-FLOW_KINDS = {"none": 0, "frozen": 1, "dynamic": 2}
+
+def _checked_laws(laws) -> dict:
+    """slot name -> law, each an instance of its slot's interface; every required kernel slot filled."""
+    laws = dict(laws)
+    for name, law in laws.items():
+        slot = SLOTS[name]  # KeyError naming the slots for an unknown one
+        if not isinstance(law, slot.interface):
+            raise TypeError(f"the {name} slot takes a {slot.interface.__name__}, not {type(law).__name__}")
+    missing = [s.name for s in SLOTS.kernel_slots() if not s.optional and s.name not in laws]
+    if missing:
+        raise TypeError(f"a Coupler needs a law in the slots {', '.join(missing)}")
+    return laws
 
 
 @attrs.frozen
 class Coupler:
-    """The laws of one run and the integrator, composed into a compiled step (built once, memoised).
+    """The laws of one run (``laws``: slot name -> law, :data:`saltation.laws.slots.SLOTS`) and the integrator,
+    composed into a compiled step (built once, memoised by composition).
 
-    Swapping a law means building a new Coupler: the compiled step is
-    immutable. Laws a run does not use (a drag law named ``none``, a flow
-    model of kind ``none``, ``rotation=False``, ``floor=False``, no
-    turbulence model or the one named ``none``) are left out of the compiled
-    code. ``parallel`` compiles the threaded step. ``turbulence`` (a
-    :class:`~saltation.laws.turbulence.TurbulenceModel`, optional) fills the
-    optional kernel slot of the same name (``kernels.codegen.OPTIONAL_SLOTS``).
-    ``fused`` compiles the fused step (three passes over the grains per step instead of one per stage, the same
-    results bit for bit; ``run.fuse_passes``, kernels/loops.py); False gives the stage loops, the reference.
+    Swapping a law means building a new Coupler: the compiled step is immutable. What a run does not use is
+    left out of the compiled code: a law's capabilities decide it (a drag law that is not ``active``, a flow
+    model of kind ``none``, an optional slot whose law has no kernel), and so do ``rotation=False`` and
+    ``floor=False``. ``parallel`` compiles the threaded step; ``fused`` the fused step (three passes over the
+    grains per step instead of one per stage, the same results bit for bit; ``run.fuse_passes``,
+    kernels/loops.py), False the stage loops, the reference. ``coupler.contact`` (any slot's name) is the law
+    in that slot, None for an empty one.
     """
 
-    contact: object
-    drag: object
-    flow: object
-    mixing: object
-    integrator: type
+    laws: dict = attrs.field(converter=_checked_laws)
+    integrator: type = attrs.field(kw_only=False)
     rotation: bool = True
     floor: bool = True
     parallel: bool = False
-    turbulence: object = None
     fused: bool = True
 
-    @property
-    def flow_kind(self) -> int:
-        return FLOW_KINDS[type(self.flow).kind]
+    def __getattr__(self, name):
+        if name != "laws" and name in SLOTS:
+            return self.laws.get(name)
+        raise AttributeError(f"{type(self).__name__!s} has no attribute {name!r}")
 
-    @property
-    def has_drag(self) -> bool:
-        return type(self.drag).name != "none"
-
-    @property
-    def has_turbulence(self) -> bool:
-        """A turbulence model with a kernel is named (``none`` has none): the optional slot is filled."""
-        return self.turbulence is not None and getattr(type(self.turbulence), "kernel", None) is not None
-
-    def laws(self) -> dict:
-        """Kernel slot -> law object (the optional turbulence slot only when filled)."""
-        out = {"contact": self.contact, "drag": self.drag, "flow": self.flow, "mixing": self.mixing}
-        if self.has_turbulence:
-            out["turbulence"] = self.turbulence
+    def filled(self) -> list[tuple[str, object, object]]:
+        """(slot, law, kernel) of every kernel slot the composition fills, in table order."""
+        out = []
+        for s in SLOTS.kernel_slots():
+            law = self.laws.get(s.name)
+            kernel = None if law is None else law.step_kernel()
+            if kernel is not None:
+                out.append((s.name, law, kernel))
         return out
 
     @property
     def layout(self) -> GrainLayout:
         """The grain rows of this composition (base rows plus the state its laws declare)."""
-        return GrainLayout.of_laws(self.laws())
+        return GrainLayout.of_laws({slot: law for slot, law, _ in self.filled()})
 
     def composition(self) -> codegen.Composition:
-        flow_kernel = type(self.flow).kernel if self.flow_kind == 2 else semi_implicit_kernel
-        kernels = (("contact", type(self.contact).kernel), ("drag", type(self.drag).kernel),
-                   ("flow", flow_kernel), ("mixing", type(self.mixing).kernel))
-        if self.has_turbulence:
-            kernels += (("turbulence", type(self.turbulence).kernel),)
-        flags = (("HAS_DRAG", self.has_drag), ("FLOW_KIND", self.flow_kind), ("HAS_ROTATION", bool(self.rotation)),
-                 ("HAS_FLOOR", bool(self.floor)), ("PARALLEL", bool(self.parallel)))
-        return codegen.Composition(kernels, tuple(self.integrator.stages), flags, self.layout, bool(self.fused))
+        filled = self.filled()
+        flags = {}
+        for _, law, _ in filled:
+            flags.update(law.compile_flags())
+        flags.update({"HAS_ROTATION": bool(self.rotation), "HAS_FLOOR": bool(self.floor),
+                      "PARALLEL": bool(self.parallel)})
+        return codegen.Composition(tuple((slot, kernel) for slot, _, kernel in filled), tuple(self.integrator.stages),
+                                   tuple(flags.items()), self.layout, bool(self.fused))
 
-    def law_parameters(self, rho_f: float, nu: float, u_star: float, dz: float, seed: int = 0) -> tuple:
-        """(cp, dp, fp, mp): the kernel parameter arrays of the contact, drag, flow and mixing laws.
-
-        With a turbulence model, its parameters ``tp = turbulence.kernel_parameters(seed)`` (``seed``: the
-        scene's ``grains.seed``) and their number follow the flow model's in ``fp``.
-        """
-        fp = self.flow.kernel_parameters(rho_f, nu, u_star, dz)
-        if self.has_turbulence:
-            tp = self.turbulence.kernel_parameters(seed)
-            fp = np.concatenate((fp, tp, [float(tp.size)]))
-        return (self.contact.parameters(), self.drag.kernel_parameters(rho_f, nu), fp, self.mixing.parameters())
+    def parameter_arrays(self, env: StepEnvironment) -> tuple:
+        """The parameter array of every filled slot (``law.step_parameters(env)``), in the order of
+        ``composition().params()`` after ``sp``."""
+        return tuple(np.asarray(law.step_parameters(env), dtype=np.float64) for _, law, _ in self.filled())
 
     def build(self):
         """The compiled module (``run_chunk``, ``forces``, ``spinup_flow`` ...)."""
@@ -118,7 +116,7 @@ def warm_up(module, coupler: Coupler):
     g = Grains(np.array([0.0, 0.5e-3]), np.zeros(2), np.full(2, 1e-4), np.zeros(2), np.zeros(2), np.zeros(2),
                np.zeros(2, bool))
     state = RunState.allocate(g.pack(1.0, coupler.layout), nm=2, nz=2, windows=np.array([[0.0, 1.0]]))
-    params = (SimParams().pack(), *coupler.law_parameters(1.0, 1e-5, 0.0, 1e-3))
+    params = (SimParams().pack(), *coupler.parameter_arrays(StepEnvironment(1.0, 1e-5, 0.0, 1e-3)))
     module.run_chunk(0, 0, *state.args(), *params)
     module.forces(*state.args(), *params)
     module.spinup_flow(*state.args(), *params, 1e-9, 0, True)

@@ -25,7 +25,6 @@ from ..core.atomic import write_atomic
 from ..core.errors import SceneError
 from ..observe.observers import Observer
 from ..observe.triggers import Periodic
-from ..scene import load_scene
 
 KEEP = 2
 
@@ -65,13 +64,23 @@ def write_run_info(folder: Path, scene, output: Path):
     write_atomic(folder / "run.json", lambda fh: fh.write(json.dumps(info).encode()))
 
 
-def read_run_info(folder: Path):
+def read_run_info(folder: Path) -> tuple[Path, Path]:
+    """(the run's scene file, its output file) of a run folder written by :func:`write_run_info`; a
+    SceneError naming the folder and what it lacks otherwise."""
     folder = Path(folder)
     if not (folder / "scene.toml").exists():
         raise SceneError("--resume", str(folder), "expected a run folder (with scene.toml) written by saltation run")
-    scene = load_scene(folder / "scene.toml")
-    info = json.loads((folder / "run.json").read_text())
-    return scene, Path(info["output"])
+    if not (folder / "run.json").exists():
+        raise SceneError("--resume", str(folder), "expected a run folder with run.json (it names the output file) "
+                                                  "beside scene.toml; this one has none")
+    try:
+        info = json.loads((folder / "run.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise SceneError("--resume", str(folder / "run.json"), f"cannot be read ({exc})") from None
+    if not isinstance(info, dict) or not isinstance(info.get("output"), str):
+        raise SceneError("--resume", str(folder / "run.json"), 'expected {"output": "<path of the run\'s output '
+                                                               'file>"}, as saltation run writes it')
+    return folder / "scene.toml", Path(info["output"])
 
 
 class CheckpointWriter(Observer):

@@ -15,7 +15,7 @@ from pathlib import Path
 import xarray as xr
 
 from ..core.atomic import replacing
-from ..engine.simulation import COORDINATES, CORE_OUTPUTS
+from ..engine.output import COORDINATES, CORE_OUTPUTS
 from ..observe.fluxes import FluxAverages
 from ..observe.observers import BUILTIN_OBSERVERS, Observer
 

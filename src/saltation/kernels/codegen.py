@@ -13,16 +13,20 @@ the rows of the grain state the laws declare and defines the entry points:
 - ``steady_residual(<state>, <params>)``: the momentum residual of the
   discrete steady flow and the bed drag (the steady start's test).
 
-A composition that fills an optional kernel slot (:data:`OPTIONAL_SLOTS`: the
-turbulence model) also gets that slot's module of loops, appended after the
-template without its ``# <template>`` block; its definitions replace the
-template's of the same name and its ``STAGE_KINDS`` the template stages of the
-same kind. A composition that fills none is generated as if the slots did not
-exist.
+The kernel slots are the rows of :data:`saltation.laws.slots.SLOTS` with a
+parameter array: the template calls slot ``s``'s kernel ``s_kernel`` with its
+parameter array (``cp`` for the contact law ...). A composition that fills an
+optional slot (one whose law may have no kernel: the turbulence model) also gets
+that slot's module of loops (the row's ``loops``), appended after the template
+without its ``# <template>`` block; its definitions replace the template's of the
+same name and its ``STAGE_KINDS`` the template stages of the same kind. A
+composition that fills none is generated as if the slots did not exist.
 
 ``<state>, <params>`` is the argument list of
-:data:`saltation.kernels.state.ARRAYS` and :data:`~saltation.kernels.state.PARAMS`,
-the same for every entry point, so callers pass ``*state.args(), *params``.
+:data:`saltation.kernels.state.ARRAYS`, then ``sp`` (the run's
+:class:`~saltation.kernels.params.SimParams`) and the parameter array of every
+slot the composition fills, in table order (:meth:`Composition.params`), the
+same for every entry point, so callers pass ``*state.args(), *params``.
 
 Flags are set between the ``# <flags>`` and ``# </flags>`` markers of the
 template, each ``NAME = value`` line replaced exactly once; a flag that is
@@ -58,7 +62,8 @@ from ..core.atomic import write_atomic
 from ..core.imports import path_of
 from ..core.paths import cache_dir
 from ..core.version import __version__
-from . import loops, turbulence_loops
+from ..laws.slots import SLOTS
+from . import loops
 from .integrators import STAGE_KINDS, fused_stage_code, stage_code
 from .layout import GrainLayout
 from .state import argument_list
@@ -72,17 +77,8 @@ LLVM_OPTIONS = ("-align-all-functions=6",)
 for _option in LLVM_OPTIONS:
     llvm.set_option("saltation", _option)
 
-#: the kernel slots of a composition, in the order the template names them (``<slot>_kernel``)
-KERNEL_SLOTS = ("contact", "drag", "flow", "mixing")
-
 FLAGS_BEGIN = "# <flags>\n"
 FLAGS_END = "# </flags>\n"
-
-#: optional kernel slots, each with the module of loops it brings: a composition that fills the slot gets that
-#: module's source appended to the template's (without its ``# <template>`` block), its ``STAGE_KINDS``
-#: replacing the template stages of the same kind, and the module's source in its key; a composition that
-#: does not fill it is generated exactly as if the slot did not exist
-OPTIONAL_SLOTS = {"turbulence": turbulence_loops}
 
 TEMPLATE_BEGIN = "# <template>\n"
 TEMPLATE_END = "# </template>\n"
@@ -92,7 +88,7 @@ TEMPLATE_END = "# </template>\n"
 class Composition:
     """What decides the compiled code: kernels by slot, integrator stages, flags, the grain layout."""
 
-    kernels: tuple  # ((slot, kernel), ...) in KERNEL_SLOTS order, then any OPTIONAL_SLOTS filled
+    kernels: tuple  # ((slot, kernel), ...) for every slot filled, in the order of the slot table
     stages: tuple
     flags: tuple  # ((NAME, value), ...): HAS_DRAG, FLOW_KIND, HAS_ROTATION, HAS_FLOOR, PARALLEL
     layout: GrainLayout = GrainLayout()
@@ -101,6 +97,10 @@ class Composition:
 
     def flag(self, name):
         return dict(self.flags)[name]
+
+    def params(self) -> tuple:
+        """The parameter arrays of the entry points: ``sp``, then each filled slot's (``cp``, ``dp`` ...)."""
+        return ("sp", *(SLOTS[slot].params for slot, _ in self.kernels))
 
 
 def set_flags(source: str, flags: dict) -> str:
@@ -128,10 +128,16 @@ def extension_source(module) -> str:
     return head + rest.split(TEMPLATE_END)[1]
 
 
+def required_slots() -> list[str]:
+    """The kernel slots every composition fills (the template calls their kernels), in table order."""
+    return [s.name for s in SLOTS.kernel_slots() if not s.optional]
+
+
 def extensions(comp) -> list:
-    """The modules of the optional slots ``comp`` fills, in :data:`OPTIONAL_SLOTS` order."""
+    """The modules of loops of the optional slots ``comp`` fills, in table order."""
     filled = {slot for slot, kernel in comp.kernels if kernel is not None}
-    return [module for slot, module in OPTIONAL_SLOTS.items() if slot in filled]
+    return [importlib.import_module(s.loops) for s in SLOTS.kernel_slots()
+            if s.optional and s.loops is not None and s.name in filled]
 
 
 def _package_imports(module) -> list:
@@ -185,8 +191,11 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
     footer = ["", "", "# ---- composition ----"]
     inject = {}
     cacheable = True
+    missing = [slot for slot in required_slots() if slot not in dict(comp.kernels)]
+    if missing:
+        raise ValueError(f"a composition must fill the kernel slots {', '.join(missing)}")
     for slot, kernel in comp.kernels:
-        name = f"{slot}_kernel"
+        name = SLOTS[slot].kernel_name
         if kernel is None:
             continue
         ref = path_of(kernel)
@@ -210,7 +219,7 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
         footer.append("# rows of the grain state declared by the laws (kernels.layout.GrainLayout)")
         footer += [f"{k} = {v}" for k, v in extra.items()]
     footer.append(f"NROWS = {comp.layout.nrows}")
-    args = argument_list()
+    args = argument_list(comp.params())
     footer += [
         "",
         "",

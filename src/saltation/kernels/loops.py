@@ -5,7 +5,7 @@ laws bound to the kernel names below). The code generator
 (:mod:`saltation.kernels.codegen`) copies its source into a generated
 module, sets the feature flags of the block between the ``# <flags>`` and
 ``# </flags>`` markers, rebinds the kernel names (``contact_kernel``,
-``drag_kernel``, ``flow_kernel``, ``mixing_kernel``) to what a scene names
+``drag_kernel``, ``flow_kernel``, ``mixing_length_kernel``) to what a scene names
 and appends the entry points (``run_chunk`` built from the integrator's
 stages). numba treats the flags as compile-time constants, so a feature a
 scene does not use (drag, flow, rotation, floor) is not in its compiled step
@@ -35,7 +35,7 @@ from saltation.kernels.slabs import deposit, slab_range, slab_volume
 from saltation.laws.contact import linear_spring_dashpot_kernel as contact_kernel
 from saltation.laws.drag import duran2012_kernel as drag_kernel
 from saltation.laws.flow import semi_implicit_kernel as flow_kernel
-from saltation.laws.mixing import duran2012_mixing_kernel as mixing_kernel
+from saltation.laws.mixing import duran2012_mixing_kernel as mixing_length_kernel
 
 # The feature flags: compile-time constants of the generated module, each set exactly once by the code
 # generator between the two markers (one "NAME = value" line per flag).
@@ -749,7 +749,7 @@ def flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dt_flow, sample
         ph = Phi[j] if Phi[j] < phimax else phimax
         Fd[j] = inv * Fx[j] / (1.0 - ph)
     flow_kernel(fp, u, l, Fd, beta, dt_flow, work)
-    mixing_kernel(mp, u, l, dz, sp[SP_NU], sp[SP_USTAR], False)
+    mixing_length_kernel(mp, u, l, dz, sp[SP_NU], sp[SP_USTAR], False)
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
@@ -999,7 +999,7 @@ def spinup(G, n, nm, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, dp, dt, nsteps, 
                 flow_kernel(fp, u, ltan, Fd, beta, dt, work)
             else:
                 flow_kernel(fp, u, l, Fd, beta, dt, work)
-            mixing_kernel(mp, u, l, sp[SP_DZ], sp[SP_NU], sp[SP_USTAR], False)
+            mixing_length_kernel(mp, u, l, sp[SP_DZ], sp[SP_NU], sp[SP_USTAR], False)
         else:
             body_and_fluid_forces(G, n, nm, 0.0, u, sp[SP_DZ], nz, sp[SP_ZTOP], dp)
             flow_update(G, n, u, l, Fx, Phi, Fd, zero, work, sp, fp, mp, dt, 1.0)
@@ -1023,7 +1023,7 @@ def flow_residual(G, n, nm, u, l, Fx, Phi, Fd, sp, fp, mp, dp):
     rho = fp[0]
     ustar = sp[SP_USTAR]
     _slab_drag(G, n, nm, u, Fx, Phi, Fd, sp, dp)
-    mixing_kernel(mp, u, l, dz, nu, ustar, False)
+    mixing_length_kernel(mp, u, l, dz, nu, ustar, False)
     worst = 0.0
     total = 0.0
     g = (u[1] - u[0]) / dz

@@ -162,9 +162,6 @@ ARRAYS = (
     Array("stats", ("nstats",), "int64", checkpoint=True, doc="status and counters (kernels.layout STATS)"),
 )
 
-#: the parameter arrays, after the state arrays: the run's SimParams and the laws' kernel parameters
-PARAMS = ("sp", "cp", "dp", "fp", "mp")
-
 
 #: bytes of a cache line
 CACHE_LINE = 64
@@ -185,9 +182,11 @@ def padded_columns(n: int) -> int:
     return lines * per_line
 
 
-def argument_list(extra=()) -> str:
-    """``"G, n, nm, ..., sp, cp, dp, fp, mp"``: the argument list of every generated entry point."""
-    return ", ".join([a.name for a in ARRAYS] + list(PARAMS) + list(extra))
+def argument_list(params, extra=()) -> str:
+    """``"G, n, nm, ..., sp, cp, dp, fp, mp"``: the argument list of every generated entry point, the state
+    arrays then the parameter arrays ``params`` (``Composition.params()``: the run's, then each filled law
+    slot's)."""
+    return ", ".join([a.name for a in ARRAYS] + list(params) + list(extra))
 
 
 class RunState:

@@ -25,9 +25,9 @@ generated module before numba compiles anything:
 A composition without the slot never sees this module: its generated
 source, and so its key, are what they were before the option existed.
 
-The parameters of the turbulence model travel at the end of the flow
-parameters ``fp``: ``fp = (flow model's ..., tp..., len(tp))``, ``tp =
-law.kernel_parameters(grains.seed)`` (``Coupler.law_parameters``).
+The parameters of the turbulence model are the slot's own array ``tp`` of the
+step's argument list, ``tp = law.step_parameters(env)`` =
+``law.kernel_parameters(grains.seed)`` (``Coupler.parameter_arrays``).
 """
 
 import math
@@ -66,7 +66,7 @@ SLIP_MIN = 1e-6
 STAGE_KINDS = {
     "force": _BASE_STAGES["force"] + (
         "if FLOW_KIND != 0 and step % every == 0:",
-        "    turbulence_update(G, nm, u, l, sp, dp, fp, step, every * dt)",
+        "    turbulence_update(G, nm, u, l, sp, dp, tp, step, every * dt)",
     ),
 }
 
@@ -163,14 +163,6 @@ def fluctuation(tp, dp, key, h, u, l, dz, nz, ztop, floor, ceiling, z, vx, vz, d
 
 
 @numba.njit(cache=CACHE, error_model="numpy")
-def turbulence_parameters(fp):
-    """The turbulence model's parameters ``tp`` at the end of ``fp`` (``fp[-1]`` is their number)."""
-    k = int(fp[fp.shape[0] - 1])
-    b = fp.shape[0] - 1 - k
-    return fp[b:b + k]
-
-
-@numba.njit(cache=CACHE, error_model="numpy")
 def active_from(u, l, dz, nz, floor):
     """The height [m] below which no grain sees a fluctuation: ``(j - 1/2) dz`` for the lowest half node ``j``
     whose eddy velocity exceeds ``floor`` (below it both neighbouring half nodes are at most ``floor``, so
@@ -182,11 +174,10 @@ def active_from(u, l, dz, nz, floor):
 
 
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
-def turbulence_update(G, nm, u, l, sp, dp, fp, step, h):
+def turbulence_update(G, nm, u, l, sp, dp, tp, step, h):
     """The fluctuation of every mobile grain for the next ``h`` [s] (rows TURBULENCE_*), random numbers keyed
     by (grains.seed, the law's seed, ``step``, row ID): the same for a grain whatever the grain order and the
     thread count. Grains in the bed (below :func:`active_from`) cost one comparison."""
-    tp = turbulence_parameters(fp)
     key = stream_key(tp[0], tp[1], step)
     dz = sp[SP_DZ]
     nz = int(sp[SP_NZ])

@@ -59,7 +59,35 @@ class Law(Declared):
 
     name: ClassVar[str] = ""
     grain_state: ClassVar[tuple] = ()
+    #: the numba kernel the compiled step calls for this law's slot (``None``: nothing to compile)
+    kernel: ClassVar = None
 
     def parameters(self) -> np.ndarray:
         """The kernel parameter array: SI floats in field order."""
         return np.array([float(getattr(self, f.name)) for f in self.parameter_fields()], dtype=np.float64)
+
+    # -- what the compiled step needs of a law (the Coupler asks every slot's law the same three things) --
+    def step_kernel(self):
+        """The kernel compiled into the step for this law's slot; ``None`` leaves an optional slot empty."""
+        return type(self).kernel
+
+    def step_parameters(self, env: "StepEnvironment") -> np.ndarray:
+        """The slot's parameter array in the compiled step (SI floats); by default :meth:`parameters`."""
+        return self.parameters()
+
+    def compile_flags(self) -> dict:
+        """Compile-time flags of the step this law sets (``kernels/loops.py``'s flag block); none by default."""
+        return {}
+
+
+@attrs.frozen
+class StepEnvironment:
+    """What a law's step parameters may depend on beyond the law itself (SI): the fluid's density
+    ``fluid_density`` [kg/m^3] and kinematic viscosity ``viscosity`` [m^2/s], the shear velocity
+    ``shear_velocity`` [m/s], the flow grid's spacing ``dz`` [m] and the scene's seed ``seed``."""
+
+    fluid_density: float = 1.225
+    viscosity: float = 1.4e-5
+    shear_velocity: float = 0.0
+    dz: float = 1e-3
+    seed: int = 0

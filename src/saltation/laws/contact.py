@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import abc
 import math
+from typing import ClassVar
 
 import attrs
 import numba
@@ -36,7 +37,13 @@ from .base import Law, param
 
 @attrs.frozen
 class ContactLaw(Law, abc.ABC):
-    """Interface: normal and tangential contact force from the contact geometry."""
+    """Interface: normal and tangential contact force from the contact geometry.
+
+    ``stiffness_parameter`` (class attribute): the parameter that makes the contact stiffer, named in the
+    advice of a run whose grains pass through each other (None: the law has no single one).
+    """
+
+    stiffness_parameter: ClassVar[str | None] = None
 
     kernel = None  # a numba-compiled function with the signature in the module docstring
 
@@ -82,6 +89,7 @@ class LinearSpringDashpot(ContactLaw):
     """
 
     name = "linear-spring-dashpot"
+    stiffness_parameter = "stiffness"
     kernel = linear_spring_dashpot_kernel
 
     stiffness: float = param("4.3 kg/s^2", "[mass]/[time]^2", "normal spring constant k (Table 1)", minimum=0.0,

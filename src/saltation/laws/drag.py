@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import abc
 import math
+from typing import ClassVar
 
 import attrs
 import numba
@@ -28,12 +29,23 @@ from .base import Law, param
 
 @attrs.frozen
 class DragLaw(Law, abc.ABC):
-    """Interface: drag force on a sphere from the slip velocity."""
+    """Interface: drag force on a sphere from the slip velocity.
+
+    ``active`` (a capability, class attribute): False for a law that exerts no drag at all, whose loop the
+    compiled step then leaves out (flag ``HAS_DRAG``).
+    """
 
     kernel = None
+    active: ClassVar[bool] = True
 
     def kernel_parameters(self, rho_f: float, nu: float) -> np.ndarray:
         return np.concatenate(([rho_f, nu], self.parameters()))
+
+    def step_parameters(self, env) -> np.ndarray:
+        return self.kernel_parameters(env.fluid_density, env.viscosity)
+
+    def compile_flags(self) -> dict:
+        return {"HAS_DRAG": bool(type(self).active)}
 
     def evaluate(self, rho_f, nu, wx, wz, d):
         """Plain-Python evaluation (the kernel's source run by the interpreter)."""
@@ -110,3 +122,4 @@ class NoDrag(DragLaw):
 
     name = "none"
     kernel = no_drag_kernel
+    active = False

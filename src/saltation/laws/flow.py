@@ -32,6 +32,10 @@ from .base import Law
 from .mixing import MixingLength
 
 
+#: ``kind`` -> the compiled step's flag ``FLOW_KIND`` (kernels/loops.py)
+FLOW_KINDS = {"none": 0, "frozen": 1, "dynamic": 2}
+
+
 @attrs.frozen
 class FlowModel(Law, abc.ABC):
     """Interface: how the wind evolves. ``kind`` tells the engine what to compile in.
@@ -55,6 +59,27 @@ class FlowModel(Law, abc.ABC):
 
     def kernel_parameters(self, rho_f: float, nu: float, u_star: float, dz: float) -> np.ndarray:
         return np.concatenate(([rho_f, nu, u_star, dz], self.parameters()))
+
+    def step_parameters(self, env) -> np.ndarray:
+        return self.kernel_parameters(env.fluid_density, env.viscosity, env.shear_velocity, env.dz)
+
+    def step_kernel(self):
+        """The model's kernel when it is dynamic; otherwise the semi-implicit kernel stands in for the name the
+        loops call, behind ``FLOW_KIND``, and is never called."""
+        return type(self).kernel if self.kind == "dynamic" else semi_implicit_kernel
+
+    def compile_flags(self) -> dict:
+        return {"FLOW_KIND": FLOW_KINDS[self.kind]}
+
+    @property
+    def evolves(self) -> bool:
+        """The wind changes during the run (two-way coupling, Eq. 9-12): ``kind`` dynamic."""
+        return self.kind == "dynamic"
+
+    @property
+    def has_grid(self) -> bool:
+        """There is a wind to start (Sec. 2.3): ``kind`` dynamic or frozen."""
+        return self.kind != "none"
 
 
 @numba.njit(cache=True, error_model="numpy")

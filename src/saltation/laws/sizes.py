@@ -41,6 +41,11 @@ class SizeDistribution(Law, abc.ABC):
     def sample(self, count: int, rng: np.random.Generator) -> np.ndarray:
         ...
 
+    def median_diameter(self) -> float | None:
+        """The sample's median diameter by volume, d50,b [m], where the law sets it (the reference diameter
+        of Eq. 16); None where it follows only from a draw. The built-in laws set it as their ``d50``."""
+        return None
+
 
 @attrs.frozen
 class LogNormalPhi(SizeDistribution):
@@ -59,6 +64,9 @@ class LogNormalPhi(SizeDistribution):
                        minimum=0.0, exclusive_minimum=True)
     sigma_phi: float = param(0.5, None, "standard deviation in phi units", minimum=0.0, maximum=4.0)
 
+    def median_diameter(self) -> float:
+        return self.d50
+
     def sample(self, count, rng):
         xi = rng.standard_normal(count)
         d_unit = 1e-3 * 2.0 ** (-self.sigma_phi * xi)
@@ -75,6 +83,9 @@ class Monodisperse(SizeDistribution):
     name = "monodisperse"
 
     d50: float = param("250 um", "[length]", "grain diameter", minimum=0.0, exclusive_minimum=True)
+
+    def median_diameter(self) -> float:
+        return self.d50
 
     def sample(self, count, rng):
         return np.full(count, self.d50)

@@ -93,6 +93,9 @@ class TurbulenceModel(Law, abc.ABC):
         own = [float(getattr(self, f.name)) for f in self.parameter_fields() if f.name not in ENGINE_PARAMETERS]
         return np.array(head + own, dtype=np.float64)
 
+    def step_parameters(self, env) -> np.ndarray:
+        return self.kernel_parameters(env.seed)
+
     def evaluate(self, h, ul, dul, lm, sx, sz, tau_p, un, wn, xi_u, xi_w, scene_seed=0):
         """Plain-Python evaluation (the kernel's source run by the interpreter)."""
         return type(self).kernel.py_func(self.kernel_parameters(scene_seed), h, ul, dul, lm, sx, sz, tau_p, un, wn,

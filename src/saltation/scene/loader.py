@@ -32,14 +32,24 @@ import tomli_w
 from ..core.errors import SceneError
 from ..core.spec import Spec, check
 from . import registry
-from .schema import LAW_SECTIONS, OPEN_SECTIONS, SCHEMA, SHORTHAND_SECTIONS
+from ..laws import shields
+from ..laws.slots import SLOTS
+from .schema import OPEN_SECTIONS, law_sections, schema_table, shorthand_sections
 
-ALL_SECTIONS = list(dict.fromkeys(list(SCHEMA) + list(LAW_SECTIONS)))
 EXCLUSIVE = ("flow.shields", "flow.shear_velocity")
 #: the top-level array of tables that names observers ([[observers]] name = "...", and their parameters)
 OBSERVERS = "observers"
-#: the scene key of each law section's name: a --set of it starts the section from the new law's defaults
-LAW_NAME_KEYS = {f"{section}.{key}": section for section, (key, _) in LAW_SECTIONS.items()}
+
+
+def all_sections() -> list[str]:
+    """Every section a scene may hold, fixed ones and law slots' (:func:`~saltation.scene.schema.schema_table`)."""
+    return list(schema_table())
+
+
+def law_name_keys() -> dict[str, str]:
+    """The scene key of each law section's name -> the section: a --set of it starts the section from the
+    new law's defaults."""
+    return {f"{section}.{key}": section for section, (key, _) in law_sections().items()}
 
 
 @attrs.frozen
@@ -78,21 +88,21 @@ def parse_override(item: str) -> tuple[str, Any]:
 
 
 def _expand_shorthands(tree: dict) -> dict:
-    """``flow.turbulence = "langevin"`` -> ``[flow.turbulence] model = "langevin"`` (SHORTHAND_SECTIONS), in place."""
-    for section in SHORTHAND_SECTIONS:
+    """``flow.turbulence = "langevin"`` -> ``[flow.turbulence] model = "langevin"`` (the slots' shorthands), in place."""
+    for section in shorthand_sections():
         *parents, last = section.split(".")
         node = tree
         for part in parents:
             node = node.get(part) if isinstance(node, dict) else None
         if isinstance(node, dict) and last in node and isinstance(node[last], str):
-            node[last] = {LAW_SECTIONS[section][0]: node[last]}
+            node[last] = {law_sections()[section][0]: node[last]}
     return tree
 
 
 def _shorthand_key(key: str, value) -> str:
     """An override of a shorthand section by a plain name sets its name key (``flow.turbulence.model``)."""
-    if key in SHORTHAND_SECTIONS and not isinstance(value, dict):
-        return f"{key}.{LAW_SECTIONS[key][0]}"
+    if key in shorthand_sections() and not isinstance(value, dict):
+        return f"{key}.{law_sections()[key][0]}"
     return key
 
 
@@ -122,6 +132,7 @@ def _del_path(tree: dict, key: str):
 def _split_sections(tree: dict) -> dict[str, dict[str, Any]]:
     """Nested TOML tables -> {section path: {key: value}}, refusing unknown sections."""
     out: dict[str, dict[str, Any]] = {}
+    sections = all_sections()
 
     def walk(node: dict, prefix: str):
         for key, val in node.items():
@@ -130,13 +141,13 @@ def _split_sections(tree: dict) -> dict[str, dict[str, Any]]:
             path = f"{prefix}.{key}" if prefix else key
             if path == OBSERVERS:
                 continue  # resolved by _observers
-            if isinstance(val, dict) and path in ALL_SECTIONS:
+            if isinstance(val, dict) and path in sections:
                 out.setdefault(path, {})
                 walk(val, path)
-            elif path in ALL_SECTIONS:
+            elif path in sections:
                 raise SceneError(path, val, f"expected a table of keys [{path}], not a value")
             elif prefix == "":
-                raise SceneError(path, val, f"unknown section; expected one of {', '.join(ALL_SECTIONS)}")
+                raise SceneError(path, val, f"unknown section; expected one of {', '.join(sections)}")
             else:
                 out.setdefault(prefix, {})[key] = val
 
@@ -149,8 +160,8 @@ def _split_sections(tree: dict) -> dict[str, dict[str, Any]]:
 class Scene:
     """A checked scene: ``tree`` (every default filled, values as written) and ``si`` (SI floats).
 
-    ``laws`` holds the law objects the scene names: ``contact``, ``drag``,
-    ``flow``, ``mixing_length``, ``turbulence``, ``size``; ``integrator`` the Integrator
+    ``laws`` holds the law object of every slot (:data:`saltation.laws.slots.SLOTS`), by slot name
+    (``laws["contact"]``); ``integrator`` the Integrator
     class of ``run.integrator``; ``observers`` the ``[[observers]]`` entries
     (:class:`NamedObserver`).
     """
@@ -199,10 +210,9 @@ def load_scene(source: str | Path | dict | None = None, overrides=(), *, text: s
     the embedded paper scene; ``text`` may give TOML text directly.
     ``overrides`` are ``"KEY=VALUE"`` strings (as ``--set``) or (key, value)
     pairs; an override of ``flow.shields`` replaces ``flow.shear_velocity``
-    and vice versa, and an override that switches a law (``contact.law``,
-    ``drag.law``, ``flow.model``, ``flow.mixing_length.law``,
-    ``flow.turbulence.model`` or its shorthand ``flow.turbulence``,
-    ``grains.size.distribution``) drops the old law's parameters of the scene,
+    and vice versa, and an override that switches a law (the name key of a
+    law slot's section, e.g. ``contact.law``, or a slot's shorthand such as
+    ``flow.turbulence``) drops the old law's parameters of the scene,
     so the new law starts from its own defaults plus what the overrides set.
     """
     base_dir = Path.cwd()
@@ -231,12 +241,13 @@ def load_scene(source: str | Path | dict | None = None, overrides=(), *, text: s
                          "give either flow.shields or flow.shear_velocity, not both")
     parsed = [parse_override(item) if isinstance(item, str) else tuple(item) for item in overrides]
     parsed = [(_shorthand_key(key, value), value) for key, value in parsed]
-    switched = {LAW_NAME_KEYS[key] for key, value in parsed
-                if key in LAW_NAME_KEYS and value != user.get(LAW_NAME_KEYS[key], {}).get(key.rpartition(".")[2])}
+    names = law_name_keys()
+    fixed_keys = schema_table()
+    switched = {names[key] for key, value in parsed
+                if key in names and value != user.get(names[key], {}).get(key.rpartition(".")[2])}
     for section in switched:  # a law switch: the old law's parameters go; fixed keys and sub-tables stay
-        name_key = LAW_SECTIONS[section][0]
         for key in list(user.get(section, {})):
-            if key != name_key and key not in SCHEMA.get(section, {}):
+            if key not in fixed_keys.get(section, {}):
                 _del_path(tree, f"{section}.{key}")
     for key, value in parsed:
         if key in EXCLUSIVE:
@@ -273,11 +284,11 @@ def _resolve(user: dict[str, dict], base_dir: Path, observer_entries=None) -> Sc
     resolved: dict[str, dict] = {}
     si: dict[str, Any] = {}
     laws: dict[str, Any] = {}
-    law_keys = {"contact": "contact", "drag": "drag", "flow": "flow", "flow.mixing_length": "mixing_length",
-                "flow.turbulence": "turbulence", "grains.size": "size"}
-    for section in ALL_SECTIONS:
+    table = schema_table()
+    sections = law_sections()
+    for section in table:
         given = dict(user.get(section, {}))
-        fixed = SCHEMA.get(section, {})
+        fixed = table[section]
         out: dict[str, Any] = {}
         for key, spec in fixed.items():
             path = f"{section}.{key}"
@@ -295,8 +306,8 @@ def _resolve(user: dict[str, dict], base_dir: Path, observer_entries=None) -> Sc
                 si[path] = check(path, raw, Spec("window", None, ""))
                 out[key] = raw
             given = {}
-        if section in LAW_SECTIONS:
-            name_key, group = LAW_SECTIONS[section]
+        if section in sections:
+            name_key, group = sections[section]
             cls = registry.resolve(group, out[name_key], f"{section}.{name_key}")
             fields = {f.name: f for f in cls.parameter_fields()}
             unknown = [k for k in given if k not in fields]
@@ -305,7 +316,7 @@ def _resolve(user: dict[str, dict], base_dir: Path, observer_entries=None) -> Sc
                 k = unknown[0]
                 raise SceneError(f"{section}.{k}", given[k], f"unknown key; expected one of {', '.join(expected)}")
             law = cls.from_scene(given, section)
-            laws[law_keys[section]] = law
+            laws[SLOTS.by_section(section).name] = law
             for name, default in cls.scene_defaults().items():
                 out[name] = given.get(name, default)
                 si[f"{section}.{name}"] = getattr(law, name)
@@ -324,23 +335,24 @@ def _resolve(user: dict[str, dict], base_dir: Path, observer_entries=None) -> Sc
         raise SceneError("grains.density", resolved["grains"]["density"],
                          f"expected a grain density above the fluid density ({resolved['fluid']['density']})")
     if "flow.shields" not in si and "flow.shear_velocity" not in si:
-        si["flow.shields"] = check("flow.shields", SCHEMA["flow"]["shields"].default, SCHEMA["flow"]["shields"])
-        resolved["flow"]["shields"] = SCHEMA["flow"]["shields"].default
-    # Eq. 16: Theta = rho_f u_*^2 / ((rho_p - rho_f) g d50,b)
-    d50 = getattr(laws["size"], "d50", si["bed.fixed_diameter"])
-    buoyant = (si["grains.density"] - si["fluid.density"]) * si["domain.gravity"] * d50
+        spec = table["flow"]["shields"]
+        si["flow.shields"] = check("flow.shields", spec.default, spec)
+        resolved["flow"]["shields"] = spec.default
+    # Eq. 16 (laws/shields.py), with the size law's d50,b (the fixed grains' diameter where the law sets none)
+    d50 = laws["size"].median_diameter()
+    d50 = si["bed.fixed_diameter"] if d50 is None else d50
+    dens = (si["grains.density"], si["fluid.density"], si["domain.gravity"], d50)
     if "flow.shields" in si:
-        if si["fluid.density"] <= 0 or buoyant <= 0:
-            if si["flow.shields"] != 0 and type(laws["flow"]).kind != "none":
+        u = shields.shear_velocity(si["flow.shields"], *dens)
+        if math.isnan(u):
+            if si["flow.shields"] != 0 and laws["flow"].has_grid:
                 raise SceneError("flow.shields", resolved["flow"]["shields"],
                                  "cannot be converted to a shear velocity with zero gravity or fluid density; "
                                  "give flow.shear_velocity")
-            si["flow.shear_velocity"] = 0.0
-        else:
-            si["flow.shear_velocity"] = math.sqrt(si["flow.shields"] * buoyant / si["fluid.density"])
+            u = 0.0
+        si["flow.shear_velocity"] = u
     else:
-        u = si["flow.shear_velocity"]
-        si["flow.shields"] = (si["fluid.density"] * u * u / buoyant) if buoyant > 0 else math.nan
+        si["flow.shields"] = shields.shields_number(si["flow.shear_velocity"], *dens)
     _cross_checks(resolved, si)
     integrator = registry.resolve("integrators", resolved["run"]["integrator"], "run.integrator")
     written, named = _observers([] if observer_entries is None else observer_entries)

@@ -1,20 +1,10 @@
 """Names of the implementations a scene can ask for: built-ins, entry points, import paths.
 
-One group per interface:
-
-============================  ==========================================  ============================
-group (entry-point group      interface                                   named by
-``saltation.<group>``)
-============================  ==========================================  ============================
-``contact_laws``              :class:`~saltation.laws.contact.ContactLaw`      ``contact.law``
-``drag_laws``                 :class:`~saltation.laws.drag.DragLaw`            ``drag.law``
-``flow_models``               :class:`~saltation.laws.flow.FlowModel`          ``flow.model``
-``mixing_lengths``            :class:`~saltation.laws.mixing.MixingLength`     ``flow.mixing_length.law``
-``turbulence_models``         :class:`~saltation.laws.turbulence.TurbulenceModel`  ``flow.turbulence``
-``size_distributions``        :class:`~saltation.laws.sizes.SizeDistribution`  ``grains.size.distribution``
-``integrators``               :class:`~saltation.kernels.integrators.Integrator`   ``run.integrator``
-``observers``                 :class:`~saltation.observe.observers.Observer`   ``[[observers]] name``
-============================  ==========================================  ============================
+One group per law slot (:data:`saltation.laws.slots.SLOTS`: each row names its group, its interface and
+the scene key that names its law), and two more: ``integrators``
+(:class:`~saltation.kernels.integrators.Integrator`, named by ``run.integrator``) and ``observers``
+(:class:`~saltation.observe.observers.Observer`, named by ``[[observers]] name``). ``saltation plugins``
+lists every group with its interface and scene key.
 
 A group holds the built-in implementations, the classes installed packages
 declare in the entry-point group ``saltation.<group>`` (``[project.entry-points."saltation.drag_laws"]
@@ -55,43 +45,30 @@ from ..core.units import si_unit
 from ..core.version import __version__
 from ..kernels import integrators
 from ..kernels.integrators import Integrator
-from ..laws import contact, drag, flow, mixing, sizes, turbulence
+from ..laws.slots import SLOTS
 from ..observe import observers
 from ..observe.observers import Observer
 
-#: The six law groups (each interface a subclass of ``laws.base.Law``).
-GROUPS = {
-    "contact_laws": contact.ContactLaw,
-    "drag_laws": drag.DragLaw,
-    "flow_models": flow.FlowModel,
-    "mixing_lengths": mixing.MixingLength,
-    "turbulence_models": turbulence.TurbulenceModel,
-    "size_distributions": sizes.SizeDistribution,
-}
+#: the groups that are not law slots: their interface and the scene key that names an implementation
+OTHER_GROUPS = {"integrators": (Integrator, "run.integrator"), "observers": (Observer, "observers[].name")}
 
-#: Every group, laws first; integrators and observers are not laws (no ``param`` fields).
-ALL_GROUPS = (*GROUPS, "integrators", "observers")
 
-#: The scene key that names an implementation of each group.
-SCENE_KEYS = {
-    "contact_laws": "contact.law",
-    "drag_laws": "drag.law",
-    "flow_models": "flow.model",
-    "mixing_lengths": "flow.mixing_length.law",
-    "turbulence_models": "flow.turbulence",
-    "size_distributions": "grains.size.distribution",
-    "integrators": "run.integrator",
-    "observers": "observers[].name",
-}
+def law_groups() -> dict[str, type]:
+    """Plugin group -> interface, one per law slot (each interface a subclass of ``laws.base.Law``)."""
+    return {s.group: s.interface for s in SLOTS}
 
-BUILTIN = {
-    "contact_laws": [contact.LinearSpringDashpot],
-    "drag_laws": [drag.Duran2012Drag, drag.NoDrag],
-    "flow_models": [flow.MixingLengthFlow, flow.FrozenFlow, flow.NoFlow],
-    "mixing_lengths": [mixing.Duran2012MixingLength],
-    "turbulence_models": [turbulence.NoTurbulence, turbulence.LangevinTurbulence],
-    "size_distributions": [sizes.LogNormalPhi, sizes.Monodisperse],
-}
+
+def all_groups() -> tuple[str, ...]:
+    """Every group, laws first; integrators and observers are not laws (no ``param`` fields)."""
+    return (*law_groups(), *OTHER_GROUPS)
+
+
+def scene_key(group: str) -> str:
+    """The scene key that names an implementation of ``group``."""
+    slot = SLOTS.by_group(group)
+    if slot is not None:
+        return slot.scene_key
+    return OTHER_GROUPS[group][1]
 
 
 class PluginWarning(UserWarning):
@@ -129,18 +106,18 @@ class Problem:
 
 def interface(group: str) -> type:
     """The base class every implementation of ``group`` derives from."""
-    if group in GROUPS:
-        return GROUPS[group]
-    if group == "integrators":
-        return Integrator
-    if group == "observers":
-        return Observer
-    raise KeyError(f"unknown plugin group {group!r}; expected one of {', '.join(ALL_GROUPS)}")
+    slot = SLOTS.by_group(group)
+    if slot is not None:
+        return slot.interface
+    if group in OTHER_GROUPS:
+        return OTHER_GROUPS[group][0]
+    raise KeyError(f"unknown plugin group {group!r}; expected one of {', '.join(all_groups())}")
 
 
 def _builtins(group: str) -> list[type]:
-    if group in BUILTIN:
-        return list(BUILTIN[group])
+    slot = SLOTS.by_group(group)
+    if slot is not None:
+        return list(slot.builtins)
     if group == "integrators":
         # every subclass with a name, in definition order; a second class under a taken name is kept
         # apart by Integrator.__init_subclass__ and reported here as a conflict
@@ -333,15 +310,14 @@ def _observer_lines(cls) -> list[str]:
 def listing(groups=None) -> tuple[str, bool]:
     """The text of ``saltation plugins``: every implementation per group with its origin and parameters,
     then the problems; and whether there were none."""
-    groups = list(ALL_GROUPS if groups is None else groups)
+    groups = list(all_groups() if groups is None else groups)
     out: list[str] = []
     trouble: list[str] = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PluginWarning)  # reported below instead
         for group in groups:
             base = interface(group)
-            key = SCENE_KEYS[group]
-            named = f"scene key {key}"
+            named = f"scene key {scene_key(group)}"
             out.append(f"saltation.{group}  (interface {base.__module__}.{base.__qualname__}; {named})")
             for name, impls in implementations(group).items():
                 for impl in impls:
@@ -350,7 +326,7 @@ def listing(groups=None) -> tuple[str, bool]:
                     out.append(f"      from {impl.describe_origin()}")
                     if _first_line(impl.cls):
                         out.append(f"      {_first_line(impl.cls)}")
-                    if group in GROUPS:
+                    if SLOTS.by_group(group) is not None:
                         details = _law_parameters(impl.cls) or ["no parameters"]
                     elif group == "integrators":
                         details = _integrator_lines(impl.cls)

@@ -1,15 +1,15 @@
 """The scene schema: every key, its default, its unit and its bounds (one :class:`~saltation.core.spec.Spec` each).
 
-Sections whose keys belong to a law (``contact``, ``drag``,
-``flow.mixing_length``, ``flow.turbulence``, ``grains.size``, and the model
-parameters in ``flow``) take their keys from the law class the section names, so a
-plugin's parameters are checked exactly like the built-in ones. Everything
-else is declared here. ``docs/scene.md`` documents the same table.
+The sections of the law slots (:data:`saltation.laws.slots.SLOTS`) take their name key from the slot's row
+and their other keys from the law class the section names, so a plugin's parameters are checked exactly
+like the built-in ones. Everything else is declared in :data:`SCHEMA`. ``docs/scene.md`` documents the
+same table.
 """
 
 from __future__ import annotations
 
 from ..core.spec import Spec
+from ..laws.slots import SLOTS
 
 
 def Q(default, dimension, doc, minimum=None, exclusive_minimum=False, maximum=None):
@@ -36,9 +36,6 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "overlap_limit": Spec("float", 0.05, "largest initial overlap, as a fraction of the smaller diameter",
                               minimum=0.0),
     },
-    "grains.size": {
-        "distribution": Spec("str", "lognormal-phi", "size distribution (registered name or module:Class)"),
-    },
     "bed": {
         "fixed_count": Spec("int", 100, "number of fixed grains in the row at z = 0", minimum=0),
         "fixed_diameter": Q("250 um", "[length]", "diameter of the fixed grains", 0.0, True),
@@ -55,14 +52,9 @@ SCHEMA: dict[str, dict[str, Spec]] = {
                                 "as the run's start, as the authors' code does; false: the bed starts at rest"),
     },
     "contact": {
-        "law": Spec("str", "linear-spring-dashpot", "contact law (registered name or module:Class)"),
         "floor": Spec("bool", True, "a flat floor at z = 0 pushes back grains whose bottom is below it"),
     },
-    "drag": {
-        "law": Spec("str", "duran2012", "drag law (registered name or module:Class); none = no drag"),
-    },
     "flow": {
-        "model": Spec("str", "mixing-length", "flow model: mixing-length | frozen | none (or module:Class)"),
         "shields": Spec("float", 0.04, "Shields number Theta of Eq. 16 (or give shear_velocity)", minimum=0.0,
                         optional=True),
         "shear_velocity": Spec("quantity", None, "shear velocity u_* (or give shields)", "[length]/[time]",
@@ -73,13 +65,6 @@ SCHEMA: dict[str, dict[str, Spec]] = {
                                 minimum=1),
         "phi_max": Spec("float", 0.95, "cap on the slab volume fraction in Eq. 9 (guards 1/(1 - Phi))",
                         minimum=0.0, exclusive_minimum=True, maximum=0.999),
-    },
-    "flow.mixing_length": {
-        "law": Spec("str", "duran2012", "mixing-length law (registered name or module:Class)"),
-    },
-    "flow.turbulence": {
-        "model": Spec("str", "none", "turbulent fluctuations of the wind seen by the grains (beyond the paper): "
-                      "none | langevin (or module:Class); flow.turbulence = \"langevin\" is short for this key"),
     },
     "flow.initial": {
         "mode": Spec("choice", "steady", "steady: integrate with the grains held until the wind is the steady state of "
@@ -141,19 +126,44 @@ SCHEMA: dict[str, dict[str, Spec]] = {
     },
 }
 
-#: Sections whose remaining keys are the parameters of the law they name.
-LAW_SECTIONS = {
-    "contact": ("law", "contact_laws"),
-    "drag": ("law", "drag_laws"),
-    "flow": ("model", "flow_models"),
-    "flow.mixing_length": ("law", "mixing_lengths"),
-    "flow.turbulence": ("model", "turbulence_models"),
-    "grains.size": ("distribution", "size_distributions"),
-}
-
-#: Law sections a scene may also give as a plain name: ``flow.turbulence = "langevin"`` is
-#: ``[flow.turbulence] model = "langevin"`` (in a file, a dict and an override alike).
-SHORTHAND_SECTIONS = ("flow.turbulence",)
-
 #: Sections that accept extra user-named entries (windows).
 OPEN_SECTIONS = {"output.windows"}
+
+
+def law_sections() -> dict[str, tuple[str, str]]:
+    """Section -> (its name key, its plugin group), one per law slot: the section's other keys are the
+    parameters of the law it names."""
+    return {s.section: (s.name_key, s.group) for s in SLOTS}
+
+
+def shorthand_sections() -> tuple[str, ...]:
+    """Law sections a scene may also give as a plain name: ``flow.turbulence = "langevin"`` is
+    ``[flow.turbulence] model = "langevin"`` (in a file, a dict and an override alike)."""
+    return tuple(s.section for s in SLOTS if s.shorthand)
+
+
+def schema_table() -> dict[str, dict[str, Spec]]:
+    """Every fixed key by section: :data:`SCHEMA` with the name key of every law slot's section first in it.
+
+    A slot section that :data:`SCHEMA` lacks is placed after its parent section (``grains.size`` after
+    ``grains``, behind the slot sections placed there before it), or, without a parent, after the section of
+    the slot before it in the table (``drag`` after ``contact``)."""
+    order = list(SCHEMA)
+    previous = None
+    placed_after: dict[str, str] = {}
+    for s in SLOTS:
+        if s.section not in order:
+            parent = s.section.rpartition(".")[0]
+            anchor = parent if parent in order else previous
+            at = order.index(placed_after.get(anchor, anchor)) + 1 if anchor in order else len(order)
+            order.insert(at, s.section)
+            placed_after[anchor] = s.section
+        previous = s.section
+    out = {}
+    for section in order:
+        keys = dict(SCHEMA.get(section, {}))
+        slot = SLOTS.by_section(section)
+        if slot is not None:
+            keys = {slot.name_key: Spec("str", slot.default.name, slot.doc), **keys}
+        out[section] = keys
+    return out

@@ -186,6 +186,7 @@ class HertzMindlin(ContactLaw):
     tangential damping capped by Coulomb friction (README: Eq. H1-H7)."""
 
     name = "hertz-mindlin"
+    stiffness_parameter = "youngs_modulus"
     kernel = hertz_mindlin_kernel
 
     youngs_modulus: float = param("1 MPa", "[mass]/[length]/[time]^2",
