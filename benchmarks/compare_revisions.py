@@ -1,6 +1,10 @@
 """``saltation bench`` of two source trees, side by side in one run: before/after ratios.
 
-Each tree runs in its own process (``PYTHONPATH=<tree>/src``, its own empty numba cache, warmed
+    python benchmarks/compare_revisions.py --before REV [--after REV] [--rounds 3] [--steps 3000] [--repeats 5]
+                                           [--threads 1 2] [--json FILE] [-- --set KEY=VALUE ...]
+
+Measures the paper scene's step (or the scene ``saltation bench`` is given after ``--``), static, at each
+thread count, in two revisions. Each tree runs in its own process (``PYTHONPATH=<tree>/src``, its own empty numba cache, warmed
 once), the two alternating ``--rounds`` times so that a change in the machine's load hits both
 alike; every round is one ``saltation bench`` (its own median over ``--repeats``). Reported: per
 tree and thread count the median over the rounds of those medians [us/step], the spread (min-max)
@@ -8,7 +12,8 @@ and the ratio after/before.
 
     python benchmarks/compare_revisions.py --before 5cfd5b8 --after HEAD --rounds 3
 
-A revision is checked out into a temporary git worktree; a path to a source tree (a folder with
+(the command of the function-alignment figure of docs/performance.md; a bed file of the older revision,
+``-- --set grains.file=BED``, keeps both on one bed when the bed key has changed between them). A revision is checked out into a temporary git worktree; a path to a source tree (a folder with
 ``src/saltation``) is used as it is.
 """
 

@@ -18,6 +18,9 @@ and the drag off. Counted, each on the same state, in user space only:
   ``kick``, ``drift``, and, where the revision has the fused step, its two passes ``fused_forces``, which
   includes the contacts, and ``after_pass``), per call and grain.
 
+docs/performance.md quotes ``--mode coupled`` and ``--mode dem`` (and the same run of three revisions on one
+``--bed``, each with its own ``PYTHONPATH``).
+
 Needs ``perf_event_open`` for the process's own counter (``/proc/sys/kernel/perf_event_paranoid`` at 2 or
 below, the default of most distributions).
 """
@@ -83,7 +86,10 @@ def count(sim, counter: InstructionCounter, steps: int, calls: int) -> dict:
 
     m = sim.module
     n, nm = sim.n, sim.nm
-    sp, cp, dp = sim.sp, sim.cp, sim.dp
+    from common import law_params
+
+    sp = sim.sp
+    cp, dp = law_params(sim)["cp"], law_params(sim)["dp"]
     Lx = sp[m.SP_LX]
     out = {"step": counter.per_call(lambda: sim.advance(steps), 3) / steps / n}
     engine = getattr(getattr(sim, "state", None), "G_engine", None)

@@ -19,7 +19,7 @@ LAMMPS' plane is x-y, so our z is its y; masses are set grain by grain to
 rho_p pi d^3/6, 3D spheres as in the paper). dt = 0.05 t_c of the smallest
 grain in both. Each side runs ``--steps`` steps ``--repeats`` times from the
 same state, one core; the medians of the process CPU time per step are
-compared.
+compared. docs/performance.md quotes ``--steps 3000 --repeats 5``.
 """
 
 from __future__ import annotations

@@ -1,18 +1,17 @@
-"""The benchmark table of docs/performance.md, in one command.
+"""The paper scene's benchmark table, its cheaper compositions, time split, compile time and memory, in one command.
 
     python benchmarks/run_all.py [--steps 3000] [--repeats 5] [--no-lammps] [--json FILE]
 
-For sigma_phi = 0 and 0.5, on the settled bed (static) and 0.3 s into the
-coupled run of the paper scene (transport), DEM only (no wind, no drag) and
-coupled (every term of the paper scene): the median over ``--repeats`` of
-``--steps`` compiled steps started from the same state, as us/step,
-ns/grain-step and grain-steps/s, one thread. Then the scene variants that
-compile a cheaper step (no rotation, no floor, no wind), the time share of
-each part of the coupled step in transport (benchmarks/parts.py), the
-compile time (cold and warm cache, fresh processes), the peak memory of this
-process, and, when LAMMPS is installed in its own environment, the DEM-only
-comparison (benchmarks/lammps_compare.py). Settings beside each figure:
-machine, versions, time step, flow update and sample intervals.
+Measures, one thread: for sigma_phi = 0 and 0.5, on the settled bed (static) and 0.3 s into the coupled
+run of the paper scene (transport; ``common.simulation_at``), DEM only (no wind, no drag) and coupled
+(every term of the paper scene), the median over ``--repeats`` of ``--steps`` compiled steps started from
+the same state, as us/step, ns/grain-step and grain-steps/s, and what the wind coupling adds over DEM only.
+Then the scene variants that compile a cheaper step (no rotation, no floor, a frozen wind), the time share
+of each stage of the coupled step in transport (``parts.py``), the compile time of the paper scene's step
+in a fresh process (cold and warm cache, ``saltation.bench.compile_times``), the peak memory of this
+process and, when LAMMPS is installed in its own environment, the DEM-only comparison
+(``lammps_compare.py``). docs/performance.md quotes ``--steps 3000 --repeats 5``. Printed beside the
+figures: the machine, the versions, the time step, the flow update and sample intervals.
 """
 
 from __future__ import annotations
@@ -21,14 +20,9 @@ import argparse
 import json
 import resource
 import statistics
-import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from common import simulation_at  # noqa: E402
-
-DEM_ONLY = ["flow.model=none", "drag.law=none"]
+from common import DEM_ONLY, simulation_at
 
 
 def state_for(sigma, state, overrides):

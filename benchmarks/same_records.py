@@ -1,5 +1,5 @@
-"""Are a campaign's records those of a reference campaign, bit for bit? (the timed campaign runs of
-docs/performance.md against ``results/paper``)
+"""Are a campaign's records those of a reference campaign, bit for bit? (the timed campaigns of
+docs/performance.md against ``results/paper``; a check, not a timing)
 
     python benchmarks/same_records.py /tmp/p42/records results/paper/records
 

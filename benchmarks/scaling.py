@@ -1,20 +1,25 @@
 """Cost per grain-step against the size of the scene: 1, 4 and 16 copies of a bed, 1 and 2 threads.
 
-    python benchmarks/scaling.py [--tiles 1 4 16] [--threads 1 2] [--sort on off] [--fuse on off] [--steps N]
-                                 [--repeats R] [--bed FILE]
+    python benchmarks/scaling.py [--tiles 1 4 16] [--threads 1 2] [--modes dem coupled] [--sort on off]
+                                 [--fuse on off] [--steps N] [--repeats R] [--bed FILE] [--json FILE]
 
-The bed (default: the paper scene's settled bed, sigma_phi = 0.5, 1500 mobile + 100 fixed grains
-over Lx = 2.5 cm) is tiled along x: ``k`` copies side by side in a domain ``k Lx`` long, so that
-every tile is the same bed and the physics per grain is the same at every size (1,600, 6,400 and
-25,600 grains). Each size runs DEM only (``flow.model = none``, ``drag.law = none``) and coupled
-(the paper scene's wind, Theta = 0.04, with its initial flow), on the static bed, for each thread
-count; the time of ``--steps`` compiled steps is the median over ``--repeats`` (``saltation bench``'s
-timing: each repeat from the same state, the list rebuilt first). Printed: us/step, ns/grain-step
-and the ratio of each size's ns/grain-step to the smallest one's, and two threads against one.
-``--sort on off`` measures every case with and without the renumbering of the grains in cell order
-(``run.sort_grains``), side by side in one run, and prints the ratio; ``--fuse on off`` the same for the
-fused step (``run.fuse_passes``) against the stage loops. The 2-thread rows always run the
-parallel step (``run.parallel_min_grains = 0``), also where the engine would choose the serial one.
+Measures: us/step and ns/grain-step of the compiled step, the ratio of each size's ns/grain-step to the
+smallest one's, and two threads against one (docs/performance.md quotes the one-thread step at 1,600 and
+25,600 grains and its growth with the size, from
+``--tiles 1 4 16 --threads 1 2 --steps 4000 --repeats 7``, and the fused step against the stage loops,
+from ``--fuse on off``).
+
+Configuration: the bed (default: the paper scene's settled bed, sigma_phi = 0.5, 1500 mobile + 100 fixed
+grains over Lx = 2.5 cm; ``--bed`` another, so that two revisions time one bed) tiled along x
+(``common.tiled_simulation``: 1,600, 6,400 and 25,600 grains), static. Each size runs DEM only
+(``flow.model = none``, ``drag.law = none``) and coupled (the paper scene's wind, Theta = 0.04, with its
+initial flow), for each thread count; the time of ``--steps`` compiled steps (divided by the number of
+tiles, so every size runs the same grain-steps) is the median over ``--repeats`` (``saltation bench``'s
+timing: each repeat from the same state, the list rebuilt first). ``--sort on off`` measures every case
+with and without the renumbering of the grains in cell order (``run.sort_grains``) and prints the ratio;
+``--fuse on off`` the same for the fused step (``run.fuse_passes``) against the stage loops. The
+2-thread rows always run the parallel step (``run.parallel_min_grains = 0``), also where the engine
+would choose the serial one.
 """
 
 from __future__ import annotations
@@ -26,37 +31,16 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
+from common import machine_line, paper_bed, tiled_simulation
 
-from saltation import build_simulation, load_scene
-from saltation.application.bed import bed_for_scene
 from saltation.bench import _machine, timed_steps
-from saltation.io.grainfile import read_grain_file
-from saltation.kernels.state import COLUMNS, Grains
-
-DEM_ONLY = ["flow.model=none", "drag.law=none"]
 
 
-def tiled(g: Grains, k: int, Lx: float) -> Grains:
-    """``k`` copies of the bed side by side along x (copy j shifted by j Lx)."""
-    parts = []
-    for j in range(k):
-        c = g.copy()
-        c.x = c.x + j * Lx
-        parts.append(c)
-    return Grains(*(np.concatenate([getattr(p, name) for p in parts]) for name in COLUMNS))
-
-
-def measure(base, grains: Grains, k: int, mode: str, threads: int, steps: int, repeats: int, sort: bool = True,
+def measure(base, grains, k: int, mode: str, threads: int, steps: int, repeats: int, sort: bool = True,
             fuse: bool = True) -> dict:
-    Lx = base.si["domain.length"]
-    overrides = [f"domain.length={k * Lx} m", f"bed.fixed_count={k * int(base.si['bed.fixed_count'])}",
-                 f"run.threads={threads}", "run.parallel_min_grains=0", "run.progress=false", "grains.file=",
-                 f"run.sort_grains={'true' if sort else 'false'}", f"run.fuse_passes={'true' if fuse else 'false'}"]
-    if mode == "dem":
-        overrides += DEM_ONLY
-    scene = load_scene(base.tree, overrides)
-    sim = build_simulation(scene, grains=tiled(grains, k, Lx), observers=[], progress=False)
+    sim = tiled_simulation(base, grains, k, mode, threads,
+                           [f"run.sort_grains={'true' if sort else 'false'}",
+                            f"run.fuse_passes={'true' if fuse else 'false'}"])
     times = timed_steps(sim, steps, repeats, force_rebuild=True)
     med = statistics.median(times)
     return {"tiles": k, "grains": sim.n, "mode": mode, "threads": threads, "sort": sort, "fuse": fuse, "steps": steps,
@@ -79,8 +63,7 @@ def main(argv=None) -> int:
     p.add_argument("--bed", default=None, help="a bed file (default: the paper scene's bed)")
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
-    base = load_scene(overrides=["run.progress=false"])
-    grains = read_grain_file(Path(args.bed)) if args.bed else bed_for_scene(base, progress=False)
+    base, grains = paper_bed(args.bed)
     rows = []
     t0 = time.perf_counter()
     for mode in args.modes:
@@ -95,7 +78,7 @@ def main(argv=None) -> int:
                                          f"{r['ns_per_grain_step']:.1f} ns/grain-step "
                                          f"({time.perf_counter() - t0:.0f} s)\n")
     m = _machine()
-    print(f"machine: {m['cpu']}, {m['cores']} cores; python {m['python']}, numpy {m['numpy']}, numba {m['numba']}")
+    print(machine_line())
     print(f"bed: {args.bed or 'the paper scene (sigma_phi = 0.5)'} tiled {args.tiles}; static; median of "
           f"{args.repeats} repeats")
     print(f"{'mode':>8} {'grains':>7} {'threads':>7} {'sort':>5} {'us/step':>9} {'ns/grain-step':>14} "

@@ -1,4 +1,4 @@
-"""Speed against error: the numerical settings of a run against a fine reference.
+"""Speed against error: the numerical settings of a run against a fine reference (the figures of docs/accuracy.md).
 
     python benchmarks/speed_vs_error.py collisions [-o DIR]
     python benchmarks/speed_vs_error.py runs [-o DIR] [--only NAME ...]
@@ -70,11 +70,10 @@ def _slug(name: str) -> str:
 
 # ---------------------------------------------------------------- collisions
 def collisions(out: Path):
-    from saltation import load_scene
-    from saltation.kernels import loops
-    from saltation import build_simulation
-from saltation.application.compose import checked_time_step
+    from saltation import build_simulation, load_scene
     from saltation.application.bed import sample_diameters
+    from saltation.application.compose import checked_time_step
+    from saltation.kernels import loops
     from saltation.kernels.state import Grains
 
     d_all = np.sort(sample_diameters(load_scene(None, ["grains.size.sigma_phi=0.5"])))

@@ -1,15 +1,20 @@
 """The cost of the turbulence model (flow.turbulence = "langevin"): the paper scene with and without it, alternating.
 
-For each of ``--rounds`` rounds and each state (``static``: the settled bed under its initial wind, what
-``saltation bench`` times; ``transport``: 0.3 s into the coupled run, grains in flight, benchmarks/common.py),
-the scene is timed without and then with the model (``saltation bench``'s timing: ``--steps`` compiled steps
-from the same state, median of ``--repeats``), so that a change in the machine's load hits both alike. Both
-start from the same state: the transport state is the one without the model, the model's rows starting at
-zero (its first update draws for every grain above the bed, as every later one does). Reported: per state the
-median over the rounds of the medians [us/step], their spread, the ratio with/without, and how many grains
-the model updates (those above the bed surface: the cost scales with them).
+    python benchmarks/turbulence_cost.py [--rounds 3] [--steps 2000] [--repeats 5] [--states static transport]
+                                         [--set KEY=VALUE ...]
 
-    python benchmarks/turbulence_cost.py --rounds 3 --steps 2000 --repeats 5 [--set KEY=VALUE ...]
+Measures the step with the model against the step without it (docs/performance.md quotes
+``--rounds 5 --steps 2000 --repeats 5``), and how many grains the model updates (those above the bed
+surface: its cost scales with them).
+
+Configuration: the paper scene, one thread (``--set`` overrides it). For each of ``--rounds`` rounds and
+each state (``static``: the settled bed under its initial wind, what ``saltation bench`` times;
+``transport``: 0.3 s into the coupled run, grains in flight; ``common.simulation_at``), the scene is timed
+without and then with the model (``saltation bench``'s timing: ``--steps`` compiled steps from the same
+state, median of ``--repeats``), so that a change in the machine's load hits both alike. Both start from
+the same state: the transport state is the one without the model, the model's rows starting at zero (its
+first update draws for every grain above the bed, as every later one does). Printed: per state the median
+over the rounds of the medians [us/step], their spread and the ratio with/without.
 """
 
 from __future__ import annotations

@@ -1,7 +1,12 @@
 """A user's drag law, written outside the package as a user would: a subclass of DragLaw with its own
-numba kernel (the same formula as the built-in Eq. 3-5 law, typed out again). ``saltation bench
---compare-user-law`` runs the default scene with it and with the built-in law to show that a user's
-kernel is compiled into the step exactly like a built-in one."""
+numba kernel (the same formula as the built-in Eq. 3-5 law, typed out again).
+
+    saltation bench --steps 3000 --repeats 5 --compare-user-law
+
+runs the default scene (static bed, one thread) with it and with the built-in law, three interleaved
+rounds, and prints the ratio of the medians: a user's kernel is compiled into the step exactly like a
+built-in one (docs/performance.md). Not run on its own; ``saltation bench`` imports it by name
+(``drag.law = "user_law:UserDrag"``), as a scene can name any law by import path."""
 
 import math
 
