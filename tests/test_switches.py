@@ -7,6 +7,7 @@ not only that the run goes through.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import subprocess
 import sys
@@ -206,7 +207,14 @@ def test_published_start_with_no_spinup_steps_is_the_particle_free_profile():
 
 
 # -- 1c. a law switched by one --set ----------------------------------------------------------------------------
+# The switch is shown with the Hertz-Mindlin plugin of plugins/ (installed by .ci/run, not by the README's install
+# line): without it these tests are skipped, saying so.
+needs_hertz_mindlin = pytest.mark.skipif(
+    importlib.util.find_spec("saltation_hertz_mindlin") is None,
+    reason="needs the plugin plugins/saltation-hertz-mindlin (python -m pip install ./plugins/saltation-hertz-mindlin)")
 
+
+@needs_hertz_mindlin
 def test_contact_law_switch_drops_the_paper_keys_and_starts_from_the_new_defaults():
     from saltation_hertz_mindlin import HertzMindlin
 
@@ -221,6 +229,7 @@ def test_contact_law_switch_drops_the_paper_keys_and_starts_from_the_new_default
     assert sc.tree["contact"]["friction"] == HertzMindlin.scene_defaults()["friction"]
 
 
+@needs_hertz_mindlin
 @pytest.mark.parametrize("order", ["switch first", "parameter first"])
 def test_contact_law_switch_with_a_parameter_reaches_the_law_and_the_kernel(order):
     from saltation_hertz_mindlin import HertzMindlin
@@ -243,6 +252,7 @@ def test_contact_law_switch_with_a_parameter_reaches_the_law_and_the_kernel(orde
     assert np.all(np.isfinite(sim.G[[layout.X, layout.Z, layout.VX, layout.VZ, layout.OM], : sim.n]))
 
 
+@needs_hertz_mindlin
 def test_a_stale_parameter_of_the_old_law_is_refused_after_a_switch():
     """The linear law's stiffness given with the switch is not silently ignored: it is an unknown key of the
     new law."""
@@ -252,6 +262,7 @@ def test_a_stale_parameter_of_the_old_law_is_refused_after_a_switch():
     assert "youngs_modulus" in str(info.value)
 
 
+@needs_hertz_mindlin
 def test_contact_law_switch_on_the_command_line(tmp_path):
     from saltation_hertz_mindlin import HertzMindlin
 

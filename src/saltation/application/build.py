@@ -26,6 +26,7 @@ from ..engine.simulation import Simulation
 from ..io.grainfile import check_grains
 from ..kernels.layout import D, X, Z
 from ..kernels.state import Grains
+from ..observe.fluxes import FluxAverages
 from .bed import bed_for_scene, refuse_unstable_time_step, sample_key, settling_code
 from .compose import coupler_for, metadata_of, scene_observers, settings_for, threads_of
 
@@ -61,7 +62,9 @@ def build_simulation(scene, grains: Grains | None = None, coupler: Coupler | Non
 
     ``grains`` overrides the bed of the scene (otherwise ``grains.file`` or a
     prepared, cached bed is used); ``observers`` replaces the scene's
-    (profiles, snapshots, progress and its ``[[observers]]``); ``resume`` is a
+    (profiles, snapshots, progress and its ``[[observers]]``); the Eq. 14 fluxes
+    (:class:`~saltation.observe.fluxes.FluxAverages`) come first in every run of a
+    scene, whatever the observers; ``resume`` is a
     checkpoint's state (:func:`saltation.io.checkpoint.newest`);
     ``prepare_flow=False`` skips the initial flow of Sec. 2.3.
     """
@@ -79,8 +82,7 @@ def build_simulation(scene, grains: Grains | None = None, coupler: Coupler | Non
         numba.set_num_threads(threads)
     d_min = float(grains.d.min()) if grains.count else scene.si["bed.fixed_diameter"]
     settings = settings_for(scene, d_min, coupler.contact)
-    if observers is None:
-        observers = scene_observers(scene, progress)
+    observers = [FluxAverages(), *(scene_observers(scene, progress) if observers is None else observers)]
     limit = scene.si["grains.overlap_limit"]
     metadata = metadata_of(scene)
     metadata["threads"] = threads if coupler.parallel else 1

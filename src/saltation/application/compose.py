@@ -19,7 +19,6 @@ from ..core.errors import SceneError
 from ..core.version import __version__
 from ..engine.coupler import Coupler, time_step
 from ..engine.settings import InitialFlow, RunSettings
-from ..observe.fluxes import FluxAverages
 from ..observe.observers import ProfileRecorder, ProgressReporter, SnapshotRecorder
 
 
@@ -95,10 +94,11 @@ def settings_for(scene, d_min: float, contact=None, time_step_choice: tuple | No
 
 
 def scene_observers(scene, progress: bool | None = None) -> list:
-    """The observers of a run: the Eq. 14 fluxes, profiles and snapshots at the scene's intervals, progress
-    when asked, then every ``[[observers]]`` entry of the scene (new instances each call)."""
+    """The observers of a run: profiles and snapshots at the scene's intervals, progress when asked, then
+    every ``[[observers]]`` entry of the scene (new instances each call). :func:`saltation.application.build.
+    build_simulation` puts the Eq. 14 fluxes (:class:`~saltation.observe.fluxes.FluxAverages`) before them."""
     si = scene.si
-    obs = [FluxAverages(), ProfileRecorder(interval=si["output.profile_interval"]),
+    obs = [ProfileRecorder(interval=si["output.profile_interval"]),
            SnapshotRecorder(interval=si["output.snapshot_interval"])]
     if scene.tree["run"]["progress"] if progress is None else progress:
         obs.append(ProgressReporter())

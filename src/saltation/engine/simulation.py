@@ -75,6 +75,8 @@ class Simulation:
         env = StepEnvironment(settings.fluid_density, settings.viscosity, self.u_star, self.dz, settings.seed)
         #: the parameter arrays of the compiled step after ``sp``: one per filled law slot, in table order
         self.law_params = coupler.parameter_arrays(env)
+        #: the same by their names in the step's argument list (``sim.cp`` is the contact law's)
+        self.param_arrays = dict(zip(coupler.composition().params()[1:], self.law_params))
         self.window_names = [w[0] for w in settings.windows]
         windows = np.array([[w[1], w[2]] for w in settings.windows], dtype=float).reshape(-1, 2)
         self.state = RunState.allocate(G, grains.mobile_count, self.nz, windows)
@@ -94,6 +96,12 @@ class Simulation:
             self.initial_flow()
         if resume is not None:
             self.restore(resume)
+
+    def __getattr__(self, name):
+        arrays = self.__dict__.get("param_arrays", {})
+        if name in arrays:
+            return arrays[name]
+        raise AttributeError(f"{type(self).__name__!s} has no attribute {name!r}")
 
     # -- state ------------------------------------------------------------------------
     @property

@@ -74,7 +74,7 @@ def fused_stage_code(stages, kinds=None) -> tuple[list[str], list[str], list[str
 
 def stage_code(stages, kinds=None) -> list[str]:
     """The straight-line code of one step from a stage sequence (templates of :data:`STAGE_KINDS`, or of
-    ``kinds``: an optional slot's loops replace the force stage, see ``kernels.codegen.OPTIONAL_SLOTS``)."""
+    ``kinds``: the loops of an optional law slot, its row's ``loops`` in ``laws.slots.SLOTS``, replace the force stage)."""
     kinds = STAGE_KINDS if kinds is None else kinds
     lines = []
     for st in stages:
