@@ -120,7 +120,9 @@ def median_call(fn, calls: int, repeats: int = 5) -> float:
 
 def law_params(sim) -> dict:
     """The parameter arrays of the compiled step after ``sp``, by their names in its argument list."""
-    if hasattr(sim, "law_params"):  # one array per filled law slot (saltation.laws.slots.SLOTS)
+    if "param_arrays" in vars(sim):  # one array per filled law slot (saltation.laws.slots.SLOTS)
+        return dict(sim.param_arrays)
+    if "law_params" in vars(sim):
         return dict(zip(sim.coupler.composition().params()[1:], sim.law_params))
     return {k: getattr(sim, k) for k in ("cp", "dp", "fp", "mp")}  # an older revision's Simulation
 
