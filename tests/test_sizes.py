@@ -42,3 +42,64 @@ def test_unplaceable_sample_is_refused():
 
     with pytest.raises(SceneError, match="grains.count = 5000: cannot place these grains"):
         unsettled_sample(load_scene(overrides=["grains.count=5000", "bed.placement_height=5 mm"]))
+
+
+# -- the same sample on every machine ----------------------------------------------------------------
+
+def _reference_power(y: float) -> float:
+    """2**y correctly rounded to a double, from 60-digit decimal arithmetic (an independent computation)."""
+    import decimal
+
+    ctx = decimal.Context(prec=60)
+    return float(ctx.power(decimal.Decimal(2), decimal.Decimal(float(y))))
+
+
+def test_the_portable_power_is_the_correctly_rounded_one():
+    """exp2 of laws/sizes.py (30 digits, exp(y ln 2)) against 2**y at 60 digits: the same double for every value
+    of a sample's exponents (a misrounding needs a value within 1e-30 of a midpoint: none in 20,000)."""
+    from saltation.laws.sizes import exp2
+
+    y = np.random.default_rng(7).standard_normal(20000) * -0.7
+    got = exp2(y)
+    want = np.array([_reference_power(v) for v in y])
+    assert np.array_equal(got, want)
+
+
+def test_the_sample_does_not_depend_on_numpy_simd_kernels(tmp_path):
+    """The draw in a process whose numpy may use none of its optional SIMD kernels is the draw here, bit for bit
+    (numpy's own power would differ between kernels: the shipped bed of an AVX-512 machine did in 61 of 1,500
+    diameters)."""
+    import os
+    import subprocess
+    import sys
+
+    import numpy
+
+    code = ("import numpy as np; from saltation import load_scene; from saltation.application.bed import "
+            "sample_diameters; np.save(r'%s', sample_diameters(load_scene(overrides=['grains.seed=3'])))"
+            % (tmp_path / "d.npy"))
+    optional = [f for f, on in numpy._core._multiarray_umath.__cpu_features__.items()
+                if on and f in numpy._core._multiarray_umath.__cpu_dispatch__]
+    env = dict(os.environ, NPY_DISABLE_CPU_FEATURES=" ".join(optional))
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=120)
+    here = sample_diameters(load_scene(overrides=["grains.seed=3"]))
+    assert np.array_equal(np.load(tmp_path / "d.npy"), here)
+
+
+def test_the_volume_median_is_a_fixed_order_computation():
+    """volume_median against a plain-Python computation of the same definition (cumulative volume to each
+    grain's middle, linear interpolation at one half) with exact fractions for the shares."""
+    from fractions import Fraction
+
+    d = np.random.default_rng(2).lognormal(np.log(250e-6), 0.3, 301)
+    s = sorted(float(x) for x in d)
+    v = [Fraction(x) ** 3 for x in s]
+    total = sum(v)
+    run = Fraction(0)
+    mids = []
+    for vi in v:
+        mids.append((run + vi / 2) / total)
+        run += vi
+    k = next(i for i, m in enumerate(mids) if m >= Fraction(1, 2))
+    want = s[k - 1] + float((Fraction(1, 2) - mids[k - 1]) / (mids[k] - mids[k - 1])) * (s[k] - s[k - 1])
+    assert volume_median(d) == pytest.approx(want, rel=1e-14)  # exact shares vs floating ones: round-off only

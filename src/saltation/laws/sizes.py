@@ -10,6 +10,7 @@ the middle of each grain, reaches one half (:func:`volume_median`).
 from __future__ import annotations
 
 import abc
+import decimal
 import math
 
 import attrs
@@ -18,13 +19,44 @@ import numpy as np
 from .base import Law, param
 
 
+#: decimal arithmetic (libmpdec: integers only) for the powers and logarithms of a sample draw, 30 digits
+_DECIMAL = decimal.Context(prec=30)
+_LN2 = _DECIMAL.ln(decimal.Decimal(2))
+
+
+def exp2(y) -> np.ndarray:
+    """``2**y`` [-] elementwise, the same bits on every machine.
+
+    numpy's power dispatches to SIMD kernels chosen by the CPU (an AVX-512 machine and an AVX2 machine
+    round 2**y differently in the last bit for about 4 % of a sample), so a bed drawn with it differs from
+    machine to machine. Here each power is ``exp(y ln 2)`` in 30-digit decimal arithmetic, rounded once to
+    the nearest double: no floating-point unit or libm is involved, so the bits are the same everywhere (and
+    those of the exact 2**y correctly rounded, but for a value within 1e-30 of a rounding midpoint).
+
+    >>> float(exp2(0.5)[0]) == 1.4142135623730951, float(exp2(-3.0)[0])
+    (True, 0.125)
+    """
+    y = np.asarray(y, dtype=float).reshape(-1)
+    ctx = _DECIMAL
+    return np.array([float(ctx.exp(ctx.multiply(_LN2, decimal.Decimal(float(v))))) for v in y], dtype=float)
+
+
+def log2(x: float) -> float:
+    """``log2(x)`` of a positive float, in decimal arithmetic rounded once (the same bits on every machine)."""
+    return float(_DECIMAL.divide(_DECIMAL.ln(decimal.Decimal(float(x))), _LN2))
+
+
 def volume_median(d) -> float:
-    """d50 by volume [m] of a discrete sample of sphere diameters ``d`` [m]."""
+    """d50 by volume [m] of a discrete sample of sphere diameters ``d`` [m].
+
+    The volumes are ``d*d*d`` and their total a correctly rounded sum (``math.fsum``): plain IEEE products
+    and sums in a fixed order, the same on every machine (numpy's ``d**3`` is a SIMD power that is not).
+    """
     d = np.sort(np.asarray(d, dtype=float))
     if d.size == 0:
         return math.nan
-    v = d**3
-    mid = (np.cumsum(v) - 0.5 * v) / v.sum()
+    v = d * d * d
+    mid = (np.cumsum(v) - 0.5 * v) / math.fsum(v)
     return float(np.interp(0.5, mid, d))
 
 
@@ -69,11 +101,11 @@ class LogNormalPhi(SizeDistribution):
 
     def sample(self, count, rng):
         xi = rng.standard_normal(count)
-        d_unit = 1e-3 * 2.0 ** (-self.sigma_phi * xi)
+        d_unit = 1e-3 * exp2(-self.sigma_phi * xi)  # portable powers (exp2): the same sample on every machine
         if count == 0:
             return d_unit
-        phi0 = -math.log2(self.d50 / volume_median(d_unit))
-        return d_unit * 2.0 ** (-phi0)
+        phi0 = -log2(self.d50 / volume_median(d_unit))
+        return d_unit * exp2(-phi0)[0]
 
 
 @attrs.frozen
