@@ -1,4 +1,5 @@
-"""Contact law (Sec. 2.2): closed forms, Newton's third law, no energy gain, rolling sign."""
+"""Contact law (Sec. 2.2): closed forms, Newton's third law, no energy gain, the angular momentum budget
+with each grain's lever arm, rolling sign."""
 
 import math
 
@@ -29,6 +30,110 @@ def momentum(sim):
 
 def energy(sim):
     return sim.kinetic_energy()
+
+
+LX = 0.025  # the domain length of the default scene: positions are periodic in it
+EPS = np.finfo(float).eps
+
+
+def _image(dx):
+    """The periodic x separation brought into [-LX/2, LX/2] without rounding it (exact for |dx| < 1.5 LX)."""
+    return np.where(dx > 0.5 * LX, dx - LX, np.where(dx < -0.5 * LX, dx + LX, dx))
+
+
+class AngularBudget:
+    """The angular momentum about y of two grains in vacuum, and what the contact law says it must gain.
+
+    ``L = sum m (z v_x - x v_z) + I w`` about a fixed point (the first grain's start), ``I = m d^2/10``
+    (docs/physics.md, Sec. 2), with x unwrapped across the periodic boundary. The sign is that of the spin:
+    a positive w turns +z towards +x, as ``z p_x - x p_z`` does.
+
+    Between two grains (i, j) the force on i is ``fn n + ft t`` and both get the torque ``(d/2) ft``, each with
+    its own diameter. The orbital torque of the pair is ``(r_i - r_j) x F_i = -r ft`` (r the distance of the
+    centres), the spin torques add up to ``(d_i + d_j)/2 ft``, so ``dL/dt = delta ft``: a lever arm of d/2 is
+    not the distance to the contact point while the grains overlap, and L drifts by the integral of
+    ``delta ft``. A drift (``x += h v``) leaves each ``r x p`` unchanged, a kick changes L by ``dt`` times the
+    torque at the positions where the force was evaluated, so in the discrete scheme the drift is exactly
+    ``sum over steps of dt delta ft`` with delta and ft at those positions. Position Verlet (the scene
+    default, named in each test) evaluates the force at ``x_mid = x_end - (dt/2) v_end``; ``ft`` is read
+    back from the force on grain 0 as ``F_0 . t`` with ``t`` from ``n = (r_0 - r_1)/r``, the same value for
+    either order of the pair in the list.
+
+    Each grain's spin gains ``(d_k/2) sum dt ft`` and its torque row holds ``(d_k/2) ft``: a lever arm taken
+    from the other grain breaks both, and shifts the drift of L by ``(d_i - d_j)/2 sum dt ft``.
+    """
+
+    def __init__(self, sim):
+        # the reconstruction of x_mid below is position Verlet's
+        assert tuple(sim.coupler.integrator.stages) == (("drift", 0.5), ("force",), ("kick", 1.0), ("drift", 0.5))
+        self.sim = sim
+        G = in_user_order(sim.G)
+        self.d = G[loops.D, :2].copy()
+        self.m = RHO * math.pi / 6 * self.d**3
+        self.inertia = self.m * self.d**2 / 10
+        self.origin = (G[loops.X, 0], G[loops.Z, 0])
+        self.x = G[loops.X, :2].copy()  # unwrapped
+        self.xprev = self.x.copy()
+        self.w0 = G[loops.OM, :2].copy()
+        self.L0 = self.angular_momentum(G)
+        self.drift = 0.0  # sum dt delta ft
+        self.bound = 0.0  # sum dt delta |ft|
+        self.impulse = 0.0  # sum dt ft
+        self.force = 0.0  # sum dt |F_0|
+        self.wmax = np.abs(self.w0)
+        self.steps = 0
+        self.lever_error = 0.0  # largest |TQ_k - (d_k/2) ft| over d_k |F_0|
+        self.scale = self._scale(G)
+
+    def _scale(self, G):
+        """The size of what round-off touches in one step: the momenta times the positions they multiply
+        (positions near LX are rounded to eps LX, hence LX + |r|), and the spins."""
+        r = np.hypot(self.x - self.origin[0], G[loops.Z, :2] - self.origin[1])
+        v = np.hypot(G[loops.VX, :2], G[loops.VZ, :2])
+        return float(np.sum(self.m * (LX + r) * v) + np.sum(np.abs(self.inertia * G[loops.OM, :2])))
+
+    def angular_momentum(self, G):
+        x0, z0 = self.origin
+        return float(np.sum(self.m * ((G[loops.Z, :2] - z0) * G[loops.VX, :2] - (self.x - x0) * G[loops.VZ, :2])
+                            + self.inertia * G[loops.OM, :2]))
+
+    def step(self):
+        """Advance one step; returns the grains in the user's order."""
+        sim = self.sim
+        sim.advance(1)
+        G = in_user_order(sim.G)
+        x = G[loops.X, :2]
+        self.x = self.x + _image(x - self.xprev)
+        self.xprev = x.copy()
+        h = 0.5 * sim.dt
+        xm = self.x - h * G[loops.VX, :2]
+        zm = G[loops.Z, :2] - h * G[loops.VZ, :2]
+        r = math.hypot(xm[0] - xm[1], zm[0] - zm[1])
+        tx, tz = -(zm[0] - zm[1]) / r, (xm[0] - xm[1]) / r
+        delta = 0.5 * (self.d[0] + self.d[1]) - r
+        ft = G[loops.FX, 0] * tx + G[loops.FZ, 0] * tz
+        if delta > 0.0:
+            self.drift += sim.dt * delta * ft
+            self.bound += sim.dt * delta * abs(ft)
+            self.impulse += sim.dt * ft
+            self.force += sim.dt * math.hypot(G[loops.FX, 0], G[loops.FZ, 0])
+            # relative to |F_0|: t is rebuilt from positions rounded to eps LX, an angle error of about
+            # eps LX / r, so ft is known to that times |F_0| (the normal force is most of it)
+            err = np.abs(G[loops.TQ, :2] - 0.5 * self.d * ft) / (np.hypot(G[loops.FX, 0], G[loops.FZ, 0]) * self.d)
+            self.lever_error = max(self.lever_error, float(err.max()))
+        self.steps += 1
+        self.scale = max(self.scale, self._scale(G))
+        self.wmax = np.maximum(self.wmax, np.abs(G[loops.OM, :2]))
+        return G
+
+    def change(self, G):
+        return self.angular_momentum(G) - self.L0
+
+    def roundoff(self):
+        """What round-off can do to L over the run: each step rounds the positions twice (two drifts) and the
+        velocities and spins once (the kick), each by at most eps of ``scale``; 8 eps scale per step covers
+        those roundings twice over, added up as if they never cancelled."""
+        return 8 * EPS * self.scale * (self.steps + 1)
 
 
 def test_closed_forms_of_docs_physics():
@@ -101,9 +206,9 @@ def collision(draw):
     return d1, d2, angle, speed, w1, w2, tang
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(collision())
-def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
+def test_isolated_collision_conserves_momentum_and_never_gains_energy_and_keeps_the_angular_budget(p):
     """For any collision the soft spring can represent (peak overlap below a quarter of the smaller
     diameter; with Table 1's k a 5 m/s head-on impact of two 0.5 mm grains would overlap by more than
     their radii, and such tunnelling is a hard case of its own).
@@ -114,7 +219,11 @@ def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
     that touches must have reversed its normal relative velocity (approaching when the overlap
     appears, separating after it) and exchanged a repulsive normal impulse; a pair that misses
     must feel no force at all. Grazing cases, 0.9 R <= b <= R, where the touch may last only a
-    step or two, are left out."""
+    step or two, are left out.
+
+    Angular momentum (AngularBudget): with lever arms d/2 it is not conserved while the grains overlap; it
+    changes by exactly sum dt delta ft (to round-off), so by at most sum dt delta |ft|, and each spin by
+    (d_k/2) sum dt ft. 100 examples: about a quarter of a second each."""
     d1, d2, angle, speed, w1, w2, tang = p
     m_eff = mass(d1) * mass(d2) / (mass(d1) + mass(d2))
     assume(speed * math.sqrt(m_eff / LAW.stiffness) < 0.25 * min(d1, d2))
@@ -133,7 +242,8 @@ def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
     touches = b < R
     event("touch" if touches else "miss")
     g = grains([x1, x2 % 0.025], [z1, z2], [d1, d2], vx=vx, vz=vz, omega=[w1, w2])
-    sim = simulation(g, "run.time_step=0.05")
+    sim = simulation(g, "run.time_step=0.05", "run.integrator=position-verlet")
+    budget = AngularBudget(sim)
     p0 = momentum(sim)
     e0 = energy(sim)
     v2_0 = np.array([vx[1], vz[1]])
@@ -142,8 +252,7 @@ def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
     steps = int(4 * (tc + 2e-6 / max(speed, 1e-3)) / sim.dt) + 10
     overlap, v_normal, normal = [], [], []
     for _ in range(steps):
-        sim.advance(1)
-        G = in_user_order(sim.G)  # the engine keeps the grains in cell order
+        G = budget.step()  # in the user's order (the engine keeps the grains in cell order)
         rx = (G[loops.X, 1] - G[loops.X, 0] + 0.0125) % 0.025 - 0.0125  # minimum image, periodic x
         rz = G[loops.Z, 1] - G[loops.Z, 0]
         dist = math.hypot(rx, rz)
@@ -157,6 +266,14 @@ def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
     assert np.all(np.abs(p1 - p0) <= 1e-12 * (scale + np.abs(p0).max()))
     assert energy(sim) <= e0 * (1 + 1e-12)
     impulse = m2 * (in_user_order(sim.G)[[loops.VX, loops.VZ], 1] - v2_0)  # on grain 1, from grain 0
+    change = budget.change(G)
+    assert abs(change - budget.drift) <= budget.roundoff()
+    assert abs(change) <= budget.bound + budget.roundoff()
+    spin = budget.inertia * (G[loops.OM, :2] - budget.w0)
+    # tolerances of test_oblique_collision_of_unequal_spinning_grains_keeps_the_angular_momentum_budget
+    assert budget.lever_error < 1e-11
+    allowed = 0.5 * budget.d * 1e-11 * budget.force + 2 * EPS * budget.steps * budget.inertia * budget.wmax
+    assert np.all(np.abs(spin - 0.5 * budget.d * budget.impulse) <= allowed)
     if touches:
         inside = np.flatnonzero(overlap > 0)
         assert inside.size > 0, "the grains should have touched"
@@ -168,6 +285,54 @@ def test_isolated_collision_conserves_momentum_and_never_gains_energy(p):
     else:
         assert np.all(overlap <= 0)
         assert np.all(impulse == 0)  # no contact, no force: the velocities are untouched to the bit
+
+
+def test_oblique_collision_of_unequal_spinning_grains_keeps_the_angular_momentum_budget():
+    """Two mobile grains, 400 um and 150 um, spinning, meet obliquely in vacuum (Eq. 2 with lever arms d/2).
+
+    What the contact law says (AngularBudget): L changes by exactly ``sum dt delta ft``, at most
+    ``sum dt delta |ft|``; each spin by ``(d_k/2) sum dt ft``; each torque row holds ``(d_k/2) ft``.
+    Tolerances: the identities hold to round-off. For L, AngularBudget.roundoff. For the lever arms, 1e-11 of
+    |F| d: ft is rebuilt from positions known to eps LX, an angle of eps LX / r = 2e-14 at r = 275 um, times
+    ten, while a wrong lever arm is off by (d0 - d1)/2 / d_k >= 0.3 of ft, itself a few per cent of |F| here.
+    For the spins, that 1e-11 of (d_k/2) sum dt |F| plus the rounding of I w, 2 eps I |w| per step.
+
+    The mutant that gives grain j the lever arm of grain i (``tq[j] += 0.5 * d[i] * ft`` in
+    ``kernels/loops.py: _contact_range``) adds ``(d_i - d_j)/2 sum dt ft`` to the drift of L; the last
+    assertion shows that this is more than ten times the whole allowed drift, so the mutant fails the
+    bound on |dL| as well as the exact identities (it was run: docs/testing.md)."""
+    d0, d1 = 400e-6, 150e-6
+    R = 0.5 * (d0 + d1)
+    gap = R + 2e-6
+    angle = 0.6  # the line of centres, from grain 0 to grain 1, 34 degrees above +x
+    c, s = math.cos(angle), math.sin(angle)
+    x0, z0 = 0.0125, 0.05
+    # approach at 0.3 + 0.3 m/s along the line of centres; grain 0 also slides across it at 0.4 m/s
+    g = grains([x0, x0 + gap * c], [z0, z0 + gap * s], [d0, d1], vx=[0.3 * c - 0.4 * s, -0.3 * c],
+               vz=[0.3 * s + 0.4 * c, -0.3 * s], omega=[3000.0, -1000.0])
+    sim = simulation(g, "run.time_step=0.01", "run.integrator=position-verlet")
+    budget = AngularBudget(sim)
+    m0, m1 = mass(d0), mass(d1)
+    tc = LAW.collision_time(m0 * m1 / (m0 + m1))
+    steps = int((3 * tc + 2e-6 / 0.6) / sim.dt)  # closing the 2 um gap at 0.6 m/s, then the contact, thrice
+    for _ in range(steps):
+        G = budget.step()
+    r = math.hypot(budget.x[1] - budget.x[0], G[loops.Z, 1] - G[loops.Z, 0])
+    assert r > R, "the grains should have separated"
+    assert budget.bound > 0 and abs(budget.impulse) > 0, "the grains should have touched, with friction"
+    change = budget.change(G)
+    # the exact budget of the scheme, and the bound the brief states
+    assert abs(change - budget.drift) <= budget.roundoff()
+    assert abs(change) <= budget.bound + budget.roundoff()
+    assert budget.roundoff() < 1e-3 * budget.bound  # the round-off allowance is not what lets it pass
+    # each grain's own lever arm: in its torque and in its spin
+    assert budget.lever_error < 1e-11
+    spin = budget.inertia * (G[loops.OM, :2] - budget.w0)
+    allowed = 0.5 * budget.d * 1e-11 * budget.force + 2 * EPS * budget.steps * budget.inertia * budget.wmax
+    assert np.all(np.abs(spin - 0.5 * budget.d * budget.impulse) <= allowed)
+    assert np.all(allowed < 1e-6 * np.abs(spin))  # and that allowance is no licence
+    # the mutant's extra drift, (d0 - d1)/2 |sum dt ft|, is far outside what is allowed
+    assert 0.5 * (d0 - d1) * abs(budget.impulse) > 10 * budget.bound
 
 
 def test_contact_forces_are_equal_and_opposite(rng):
