@@ -27,7 +27,7 @@ def test_csv_grains_are_used_as_given(tmp_path):
 
 @pytest.mark.parametrize("rows,header,match", [
     ([(0.001, 0.001, 2e-4, 0, 0, 0)], "x,z,d,vx,vz,omega\n", "missing fixed"),
-    ([(0.001, "nan", 2e-4, 0, 0, 0, 0)], HEADER, "expected finite values; column z"),
+    ([(0.001, "nan", 2e-4, 0, 0, 0, 0)], HEADER, "row 1: expected finite values, got z = nan"),
     ([(0.001, 0.001, -2e-4, 0, 0, 0, 0)], HEADER, "expected a positive diameter"),
     ([(0.03, 0.001, 2e-4, 0, 0, 0, 0)], HEADER, "expected 0 <= x < domain.length"),
     ([(0.001, 0.001, 2e-4, 0, 0, 0, 0), (0.00105, 0.001, 2e-4, 0, 0, 0, 0)], HEADER, "start overlapping by 75.0%"),

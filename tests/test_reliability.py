@@ -218,7 +218,8 @@ def test_full_disk_fails_early_and_clearly(tmp_path, monkeypatch):
 
     usage = namedtuple("usage", "total used free")
     monkeypatch.setattr(shutil, "disk_usage", lambda p: usage(10**9, 10**9 - 10**6, 10**6))
-    with pytest.raises(SceneError, match="expected at least .* MB free for the output and its checkpoints; 1 MB"):
+    with pytest.raises(SceneError, match="expected at least .* MB free for the output and its checkpoints of "
+                                         "grains.count = 1500 grains; 1 MB"):
         _check_writable(tmp_path / "out.nc", load_scene())
 
 

@@ -46,6 +46,7 @@ def cmd_scene(args):
 def cmd_run(args):
     from pathlib import Path
 
+    from .application.build import check_checkpoint, refuse_grain_counts
     from .application.runs import run_to_file
     from .core.errors import SceneError
     from .io import checkpoint
@@ -60,13 +61,15 @@ def cmd_run(args):
         if args.output:
             out = Path(args.output)
         path, state = checkpoint.newest(Path(args.resume))
+        check_checkpoint(scene, state)  # refused before the line below when scene.toml was edited
         sys.stderr.write(f"resuming from {path.name} (t = {int(state['step'])} steps)\n")
     else:
         scene = _load(args)
         out = Path(args.output or scene.tree["output"]["path"])
+        refuse_grain_counts(scene)  # before the disk check, whose need grows with the count
         _check_writable(out, scene)
         state = None
-    result = run_to_file(scene, out, resume=state)
+    result = run_to_file(scene, out, resume=state, notify=lambda line: sys.stderr.write(f"note: {line}\n"))
     ds, sim, path = result.dataset, result.simulation, result.path
     if result.vtk is not None:
         print(f"{result.vtk}: {ds.sizes.get('snapshot', 0)} snapshots for ParaView")
@@ -152,7 +155,8 @@ def _check_writable(path, scene=None):
         free = shutil.disk_usage(folder).free
         if free < need:
             raise SceneError("output.path", str(path), f"expected at least {need / 1e6:.0f} MB free for the output "
-                                                       f"and its checkpoints; {free / 1e6:.0f} MB are free")
+                                                       "and its checkpoints of grains.count = "
+                                                       f"{int(si['grains.count'])} grains; {free / 1e6:.0f} MB are free")
 
 
 def build_parser():

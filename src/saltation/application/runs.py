@@ -24,6 +24,7 @@ Example
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -83,13 +84,28 @@ def resumable_state(scene, out):
         return None
 
 
-def run_to_file(scene, out, *, grains=None, resume=None, progress: bool | None = None) -> RunResult:
+def duration_note(sim, written=None) -> str | None:
+    """One line when ``run.duration`` (``written``: as the scene writes it) is not a whole number of time
+    steps: the duration simulated instead (``round(duration / dt)`` steps; the output attribute
+    ``simulated_time_s``); None when it is."""
+    simulated = sim.total_steps * sim.dt
+    if abs(simulated - sim.duration) <= 1e-9 * max(sim.duration, sim.dt):
+        return None
+    asked = json.dumps(written) if isinstance(written, str) else f"{sim.duration:.10g} s"
+    return (f"run.duration = {asked} is not a whole number of time steps dt = {sim.dt:.4g} s; simulating "
+            f"{sim.total_steps} steps = {simulated:.7g} s ({(simulated - sim.duration) * 1e6:+.3g} us; output "
+            "attribute simulated_time_s)")
+
+
+def run_to_file(scene, out, *, grains=None, resume=None, progress: bool | None = None, notify=None) -> RunResult:
     """Run ``scene`` and write its netCDF to ``out``.
 
     ``resume`` is a checkpoint state (``True``: the newest checkpoint of this
     scene in ``OUT.checkpoints`` if there is one); ``grains`` overrides the
     scene's bed. With ``output.checkpoint_interval > 0`` a checkpoint and the
     results so far (``complete = 0``) are written at that interval.
+    ``notify(line)`` is given what the user should know before the run starts
+    (the duration simulated, when ``run.duration`` is not a whole number of steps).
     """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -104,6 +120,9 @@ def run_to_file(scene, out, *, grains=None, resume=None, progress: bool | None =
     sim = build_simulation(scene, grains=grains, resume=resume, progress=progress,
                            on_failure=failure_saver(out.with_name(out.name + ".failure.npz")))
     resumed = float(sim.time) if resume is not None else None
+    note = duration_note(sim, scene.tree["run"]["duration"])
+    if notify is not None and note is not None:
+        notify(note)
     writer = NetCDFWriter(out)
     if use_ckpt:
         if resume is None:

@@ -79,6 +79,25 @@ def _bounds(path: str, raw, value: float, spec: Spec) -> None:
         raise SceneError(path, raw, f"expected {what}<= {hi:g}{unit}")
 
 
+def _not_finite(path: str, raw, reason: str, name: str, expected: str) -> SceneError:
+    """The SceneError of a value pint reads as nan or inf (``reason``, as :func:`~saltation.core.units.to_si`
+    gives it): NaN is not ``name`` (``"a length"``); ``expected`` a finite one (``"length [length] > 0 m"``)."""
+    if reason == "nan":
+        return SceneError(path, raw, f"NaN is not {name}; expected a finite {expected}")
+    return SceneError(path, raw, f"expected a finite {expected}, not an infinite one")
+
+
+def _bounds_text(spec: Spec) -> str:
+    """`` > 0 m``, `` >= 0 m/s^2`` ... of a quantity Spec (empty without bounds)."""
+    unit = f" {si_unit(spec.dimension)}"
+    text = ""
+    if spec.minimum is not None:
+        text += f" {'>' if spec.exclusive_minimum else '>='} {spec.minimum:g}{unit}"
+    if spec.maximum is not None:
+        text += f"{',' if text else ''} <= {spec.maximum:g}{unit}"
+    return text
+
+
 def check(path: str, raw, spec: Spec):
     """The SI value of ``raw`` at scene path ``path``, or a SceneError naming the key, value and expectation."""
     kind = spec.kind
@@ -89,7 +108,11 @@ def check(path: str, raw, spec: Spec):
                                         f"e.g. \"{example}\"")
         try:
             value = to_si(raw, spec.dimension)
-        except UnitParseError:
+        except UnitParseError as exc:
+            if str(exc) in ("nan", "inf"):
+                name = describe(spec.dimension)  # "a length [length]"
+                raise _not_finite(path, raw, str(exc), name.split(" [")[0],
+                                  name.split(" ", 1)[1] + _bounds_text(spec)) from None
             raise SceneError(path, raw, f"expected {describe(spec.dimension)}") from None
     elif kind in ("int", "float"):
         if isinstance(raw, bool) or not isinstance(raw, (int, float)):
@@ -120,7 +143,10 @@ def check(path: str, raw, spec: Spec):
         if isinstance(raw, str):
             try:
                 value = to_si(raw, "[time]")
-            except UnitParseError:
+            except UnitParseError as exc:
+                if str(exc) in ("nan", "inf"):
+                    raise _not_finite(path, raw, str(exc), "a time",
+                                      "time [time] > 0 s or a fraction 0 < f <= 1 of the smallest contact time") from None
                 raise SceneError(path, raw, "expected a time [time] or a fraction of the contact time") from None
             if not value > 0:
                 raise SceneError(path, raw, "expected a positive time step")
@@ -134,7 +160,10 @@ def check(path: str, raw, spec: Spec):
         try:
             t0 = to_si(raw[0], "[time]")
             t1 = math.inf if raw[1] == "end" else to_si(raw[1], "[time]")
-        except UnitParseError:
+        except UnitParseError as exc:
+            if str(exc) in ("nan", "inf"):
+                raise _not_finite(path, raw, str(exc), "a time", "time [time] >= 0 s for start and end (end may be "
+                                                       "\"end\")") from None
             raise SceneError(path, raw, "expected [start, end], two times [time] (end may be \"end\")") from None
         if not (0 <= t0 < t1):
             raise SceneError(path, raw, "expected 0 <= start < end")

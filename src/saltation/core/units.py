@@ -78,7 +78,7 @@ def to_si(value, dimension: str) -> float:
     except (TypeError, ValueError):
         raise UnitParseError("not a scalar") from None
     if not math.isfinite(mag):
-        raise UnitParseError("not finite")
+        raise UnitParseError("nan" if math.isnan(mag) else "inf")  # the reason names the value (spec.py)
     return mag
 
 
