@@ -70,6 +70,19 @@ def test_fixed_other_than_0_or_1_in_a_bed_netcdf_is_refused(tmp_path):
                                "got fixed = 3")
 
 
+@pytest.mark.parametrize("line,expected", [
+    ("0.002,0.001,2e-4,0,0,0,true", 'row 2: expected fixed = 0 (mobile) or 1 (fixed), got "true"'),
+    ("0.002,0.001,2e-4,0,,0,0", 'row 2: expected a number for vz, got ""'),
+    ("0.002,0.001,2e-4,0,0,0", "row 2: expected 7 values, got 6"),
+])
+def test_an_unreadable_row_is_named_as_the_checks_name_rows(tmp_path, line, expected):
+    f = tmp_path / "g.csv"
+    f.write_text(HEADER + "0.001,0.001,2e-4,0,0,0,0\n\n# a comment line, not a row\n" + line + "\n")
+    with pytest.raises(SceneError) as info:
+        build_simulation(load_scene(overrides=BASE + [f"grains.file={f}"]), observers=[], prepare_flow=False)
+    assert str(info.value) == f'grains.file = "{f}": {expected}'
+
+
 @pytest.mark.parametrize("column,row", [("vx", 1), ("z", 3), ("omega", 2)])
 def test_nan_in_a_grain_file_names_the_file_the_row_and_the_column(tmp_path, column, row, capsys):
     rows = [mobile(k) for k in range(3)]

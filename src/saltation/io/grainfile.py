@@ -7,6 +7,7 @@ row (CSV: rows count from 1 below the header) or grain (bed netCDF: its index al
 
 from __future__ import annotations
 
+import json
 import warnings
 from pathlib import Path
 
@@ -50,7 +51,8 @@ def read_grain_file(path: Path, key: str = "grains.file", length: float | None =
     except SceneError:
         raise
     except Exception as exc:
-        raise SceneError(key, str(path), f"cannot be read as CSV ({type(exc).__name__}: {exc})") from None
+        where = _first_unreadable_row(path, header)
+        raise SceneError(key, str(path), where or f"cannot be read as CSV ({type(exc).__name__}: {exc})") from None
     if data.size == 0:
         raise SceneError(key, str(path), "expected at least one grain row below the header")
     if data.shape[1] != len(header):
@@ -59,6 +61,31 @@ def read_grain_file(path: Path, key: str = "grains.file", length: float | None =
     _check_rows({c: cols[c] for c in COLUMNS[:-1]}, cols["fixed"], path, key, length, lambda i: f"row {i + 1}")
     g = Grains(*(np.asarray(cols[c], dtype=float) for c in COLUMNS[:-1]), cols["fixed"] != 0)
     return g
+
+
+def _first_unreadable_row(path: Path, header: list) -> str | None:
+    """What makes the first unreadable row of a CSV unreadable (rows counted from 1 below the header, blank
+    lines and ``#`` comments skipped, as numpy reads them); None when no row is to blame."""
+    try:
+        lines = path.read_text().splitlines()[1:]
+    except (OSError, UnicodeDecodeError):
+        return None
+    row = 0
+    for line in lines:
+        content = line.split("#")[0].strip()
+        if not content:
+            continue
+        row += 1
+        values = [v.strip() for v in content.split(",")]
+        if len(values) != len(header):
+            return f"row {row}: expected {len(header)} values, got {len(values)}"
+        for name, v in zip(header, values):
+            try:
+                float(v)
+            except ValueError:
+                what = "fixed = 0 (mobile) or 1 (fixed)" if name == "fixed" else f"a number for {name}"
+                return f"row {row}: expected {what}, got {json.dumps(v)}"
+    return None
 
 
 def _check_rows(cols: dict, fixed: np.ndarray, path: Path, key: str, length: float | None, where) -> None:
