@@ -92,7 +92,7 @@ def test_campaign_members(mini):
 def test_shipped_paper_campaigns_have_seeds(tmp_path, capsys):
     """paper: the 42 members with seeds 1, 2, 3 (126 runs, one bed per sigma_phi and seed), seed 1 being the runs of
     the single-seed campaign; paper-onset: seeds 4 ... 8 of the onset cells, with paper's settings."""
-    from saltation.campaign.ensemble import _settings
+    from saltation.campaign.combine import campaign_settings as _settings
     from saltation.cli import main
 
     paper = load_campaign("paper")
@@ -126,11 +126,12 @@ def test_shipped_paper_campaigns_have_seeds(tmp_path, capsys):
 
 
 def test_the_turbulence_companions_add_new_seeds_to_its_cells_with_its_scenes():
-    """turbulence-seeds, turbulence-langevin-seeds and turbulence-none-seeds (-2, -3) are joined with
-    turbulence along seed (docs/dispersion.md): each of their members is a cell of turbulence whose scene is the
-    same but for the seed, no member (cell and seed) is in two of them, and seed 24 (a bed the engine refuses at
-    sigma_phi = 0.5) is in none."""
-    from saltation.campaign.ensemble import _settings
+    """turbulence-seeds, turbulence-langevin-seeds and turbulence-none-seeds (with its batches of seeds 52-81 and
+    82-121 at Theta = 0.04, run into results/turbulence-none-seeds-2 and -3) are joined with turbulence along seed
+    (docs/dispersion.md): each of their members is a cell of turbulence whose scene is the same but for the seed, no
+    member (cell and seed) is in two of them, and seed 24 (a bed the engine refuses at sigma_phi = 0.5) is in none."""
+    from saltation.campaign.combine import campaign_settings as _settings
+    from saltation.campaign.spec import for_folder, parse_seeds
 
     base = load_campaign("turbulence")
 
@@ -142,13 +143,19 @@ def test_the_turbulence_companions_add_new_seeds_to_its_cells_with_its_scenes():
 
     cells = {cell(m): scene(m) for m in base.members}
     seen = {(cell(m), m.params["seed"]) for m in base.members}
+    batches = {"turbulence-none-seeds-2": "52-81", "turbulence-none-seeds-3": "82-121"}
     for name, runs in [("turbulence-seeds", 20), ("turbulence-langevin-seeds", 10), ("turbulence-none-seeds", 80),
                        ("turbulence-none-seeds-2", 30), ("turbulence-none-seeds-3", 40)]:
-        extra = load_campaign(name)
-        assert len(extra.members) == runs, name
+        if name in batches:  # run turbulence-none-seeds --seeds 52-81 --only shields=0.04 (no folder: no other seeds)
+            extra, members = for_folder("turbulence-none-seeds", Path("no-such-folder"),
+                                        seeds=parse_seeds(batches[name]), only=["shields=0.04"], check=False)
+        else:
+            extra = load_campaign(name)
+            members = extra.members
+        assert len(members) == runs, name
         assert _settings(xr.Dataset(attrs={"campaign_toml": extra.text})) == \
             _settings(xr.Dataset(attrs={"campaign_toml": base.text})), name
-        for m in extra.members:
+        for m in members:
             assert cell(m) in cells and scene(m) == cells[cell(m)], (name, m.params)
             assert m.scene.si["grains.seed"] == m.params["seed"] != 24, (name, m.params)
             key = (cell(m), m.params["seed"])
@@ -426,7 +433,7 @@ def test_seeds_are_a_dimension(cache, tmp_path, capsys):
     """Three seeds of one member make a dimension seed; summary.nc's ensemble statistics are those computed here
     from the seeds' own values; a fourth seed run as a campaign of its own joins along seed (other grain sizes: the
     union of the diameter bins); the figures, findings and tables are drawn from the four."""
-    from saltation.campaign import make_figures
+    from saltation.studies.paper.figures import make_figures
     from saltation.campaign.sources import open_summaries
     from saltation.cli import main
 
@@ -609,7 +616,7 @@ NAMES = ["total Q depends on Theta", "d50,t falls as sigma_phi grows", "d50,t fa
 
 
 def test_findings_all_hold_on_a_summary_made_to_agree(tmp_path):
-    from saltation.campaign.findings import findings_table, measure
+    from saltation.studies.paper.findings import findings_table, measure
 
     rows = measure(_synthetic_summary(tmp_path / "agree"))
     assert [r["finding"][: len(n)] for r, n in zip(rows, NAMES)] == NAMES and len(rows) == 5
@@ -673,7 +680,7 @@ def test_findings_all_hold_on_a_summary_made_to_agree(tmp_path):
                                               "transporting (Q* > 1e-4): sigma_phi = 0.3, 0.5"]),
 ])
 def test_a_finding_that_fails_is_measured_and_disagrees(tmp_path, change, fails, measured):
-    from saltation.campaign.findings import findings_table, measure
+    from saltation.studies.paper.findings import findings_table, measure
 
     rows = measure(_synthetic_summary(tmp_path / "one-fails", **change))
     assert [r["agree"] for r in rows] == [i != fails for i in range(5)]
@@ -687,9 +694,10 @@ def test_a_finding_that_fails_is_measured_and_disagrees(tmp_path, change, fails,
 def test_one_definition_of_transport_decides_the_onset(tmp_path, qstar, moves):
     """A member transports when its steady Q* exceeds 1e-4: sigma_phi = 0.5 at Theta = 0.01 just below or just above
     it is counted as still or moving by the onset fraction, the finding and the tables alike."""
-    from saltation.campaign.ensemble import TRANSPORT_THRESHOLD, ensemble_tables, onset
+    from saltation.studies.paper.statistics import TRANSPORT_THRESHOLD, onset
+    from saltation.studies.paper.tables import ensemble_tables
     from saltation.campaign.sources import open_summaries
-    from saltation.campaign.findings import measure
+    from saltation.studies.paper.findings import measure
 
     assert TRANSPORT_THRESHOLD == 1e-4
     folder = _synthetic_summary(tmp_path / "edge", at_001=(0.0, 0.0, 0.0, qstar * SCALE))
@@ -706,7 +714,7 @@ def test_layer_integral_runs_from_exactly_the_bed_surface_to_exactly_2_cm():
     """The share of Q in the lowest 2 cm integrates q(z), linear between nodes, from the bed surface itself to 2 cm
     above it: with nodes at -0.5, 0.5 ... mm and q = h, the integral is 0.02^2 / 2 = 2e-4 m^2 (the nodes inside
     alone, 0.5 ... 19.5 mm, would give (19.5^2 - 0.5^2) / 2 mm^2 = 1.9e-4)."""
-    from saltation.campaign.findings import layer_integral
+    from saltation.studies.paper.profiles import layer_integral
 
     h = (np.arange(-1, 60) + 0.5) * 1e-3
     assert layer_integral(h, h, 0.0, 0.02) == pytest.approx(2e-4, rel=1e-12)
@@ -726,7 +734,8 @@ def test_ensemble_statistics_known_by_hand(tmp_path):
     """Three seeds: Q times 0.9, 1.0, 1.1 everywhere; at (sigma_phi = 0.5, Theta = 0.01) Q = 2e-6, 4e-6 and 0 (the
     third seed does not move). Onset fractions, the means over all and over the moving seeds and their standard
     errors std(ddof = 1) / sqrt(n) are known by hand; summary.nc's ensemble variables and the tables hold them."""
-    from saltation.campaign.ensemble import ensemble_tables, mean_all, mean_moving, onset
+    from saltation.studies.paper.statistics import mean_all, mean_moving, onset
+    from saltation.studies.paper.tables import ensemble_tables
     from saltation.campaign.sources import open_summaries
 
     per_seed = [dict(factor=(m,) * 4, at_001=(0.0, 0.0, 0.0, a)) for m, a in zip((0.9, 1.0, 1.1), (2e-6, 4e-6, 0.0))]
@@ -786,8 +795,8 @@ def test_decision_helpers_known_values():
     """chi-square about the weighted mean, z-scores, falls(), mean_se() on numbers worked out by hand."""
     from scipy.special import erfc
 
-    from saltation.campaign.ensemble import mean_se
-    from saltation.campaign.findings import falls, homogeneity, zscore
+    from saltation.studies.paper.statistics import mean_se
+    from saltation.studies.paper.findings import falls, homogeneity, zscore
 
     chi2, dof, p = homogeneity([1.0, 3.0], [1.0, 1.0])  # weighted mean 2: 1 + 1
     assert (chi2, dof) == (2.0, 1) and p == pytest.approx(erfc(1.0), rel=1e-12)  # P(chi2_1 > 2) = erfc(1)
@@ -838,7 +847,7 @@ def test_findings_decided_by_the_ensemble(tmp_path):
     """Three seeds made to agree: every verdict agrees, on the statistic it names, whose value is known by hand."""
     from scipy import stats
 
-    from saltation.campaign.findings import findings_table, measure
+    from saltation.studies.paper.findings import findings_table, measure
 
     folder = _ensemble_summary(tmp_path / "agree", _seeds())
     rows = measure(folder)
@@ -927,7 +936,7 @@ def test_findings_decided_by_the_ensemble(tmp_path):
 def test_an_ensemble_finding_decided_by_its_statistic(tmp_path, override, finding, agree, check):
     """One change to the agreeing seeds: the finding it concerns agrees or not (the others agree), and the statistic
     that decided has the value known by hand."""
-    from saltation.campaign.findings import measure
+    from saltation.studies.paper.findings import measure
 
     rows = measure(_ensemble_summary(tmp_path / "one-change", _seeds(**override)))
     assert [r["agree"] for r in rows] == [agree if i == finding else True for i in range(5)]
@@ -938,7 +947,7 @@ def test_the_ensemble_decides_where_one_seed_would_not(tmp_path):
     """Q differing over sigma_phi by 20 % (coefficient of variation 14 %) passes the single-seed tolerance (20 %) in
     every seed alone, but not the ensemble: the differences are 3.5 standard errors. A near-bed drop of d50,t that
     one seed shows clearly (excess 90 um) is not shown by three whose excesses are -30, 30 and 90 um."""
-    from saltation.campaign.findings import measure
+    from saltation.studies.paper.findings import measure
 
     seeds = _seeds(factor=lambda k, d: (0.8 + 0.1 * d, 1.0 + 0.1 * d, 1.2 + 0.1 * d, 1.0 + 0.1 * d),
                    d50_at=lambda k, d: (300 + 60 * d, 250, 230))
@@ -954,9 +963,9 @@ def test_summaries_combine_along_seed(tmp_path):
     """A main summary (seeds 1-3, every cell) and an onset one (seeds 4, 5 on sigma_phi <= 0.1, Theta <= 0.02) join
     into one along seed: the onset cells get five seeds, the others keep three; an overlapping member must be the
     same run; summaries of campaigns with other settings, or without a seed, are refused."""
-    from saltation.campaign.ensemble import combine, onset
+    from saltation.studies.paper.statistics import combine, onset
     from saltation.campaign.sources import open_summaries
-    from saltation.campaign.findings import measure
+    from saltation.studies.paper.findings import measure
     from saltation.cli import main
 
     main_ds = _ensemble_dataset(_seeds(), campaign="main")
@@ -1001,7 +1010,7 @@ def test_summaries_combine_along_seed(tmp_path):
 def test_findings_on_the_campaign_summary(proc_dir):
     """The synthetic summaries above have the real one's layout; on the real one every finding is measured,
     and the Theta = 0.01 one (the nearest Theta of the mini campaign: 0.03) quotes its steady Q as written."""
-    from saltation.campaign.findings import measure
+    from saltation.studies.paper.findings import measure
 
     folder, _ = proc_dir
     with xr.open_dataset(folder / "summary.nc") as ds:
@@ -1170,7 +1179,7 @@ def test_sensitivity_compares_each_variant_with_the_reference_in_se_units():
     of the onset fractions; equal values without spread are 'equal', one seed a side gives no verdict."""
     from scipy.stats import fisher_exact
 
-    from saltation.campaign.sensitivity import compare, sensitivity_table
+    from saltation.studies.paper.sensitivity import compare, sensitivity_table
 
     q = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],          # reference: no seed moves
                   [0.02, 0.03, 0.025, 0.028, 0.031]])  # variant: every seed moves
@@ -1203,7 +1212,7 @@ def test_straight_line_fit_recovers_slope_and_threshold():
     """Points on Q* = a (Theta - Theta_t) give a and Theta_t back; their SEs are those of an independent
     weighted least-squares computation (numpy's polyfit with the unscaled covariance, propagated to
     Theta_t = -b / a by the delta method)."""
-    from saltation.campaign.flux_level import fit_line
+    from saltation.studies.paper.flux_level import fit_line
 
     theta = np.array([0.02, 0.03, 0.04, 0.05, 0.06, 0.07])
     a, t0 = 0.62, 0.0045
@@ -1222,7 +1231,7 @@ def test_straight_line_fit_recovers_slope_and_threshold():
 def test_the_wind_tunnel_data_scaled_by_hand():
     """Theta and Q* of one data point (u* = 0.4928 m/s, 31.62 g/m/s, d = 242 um), computed here from
     Eq. 16 and the Fig. 4 scaling, for the two densities in use for the data."""
-    from saltation.campaign.flux_level import reference_scaled
+    from saltation.studies.paper.flux_level import reference_scaled
 
     d, g, rho_f = 242e-6, 9.81, 1.225
     for rho_p in (2650.0, 2500.0):
@@ -1238,7 +1247,7 @@ def test_flux_level_pools_the_moving_runs_and_measures_the_near_bed_share(tmp_pa
     transports, the data are interpolated to that Theta, and the share of Q within 1 mm of the bed surface is
     that of the tent of :func:`_synthetic_dataset` (q rises linearly from the node 0.75 mm above the bed
     surface to its peak 9 nodes higher: the integral from 0.75 to 1 mm is peak * 0.25^2 / 18 mm)."""
-    from saltation.campaign.flux_level import flux_level, reference_scaled
+    from saltation.studies.paper.flux_level import flux_level, reference_scaled
     from saltation.cli import main
 
     per_seed = [dict(factor=(0.9, 1.0, 1.1, 1.0)), dict(factor=(0.8, 1.0, 1.2, 1.1)),
@@ -1278,7 +1287,7 @@ def test_flux_level_pools_the_moving_runs_and_measures_the_near_bed_share(tmp_pa
 def test_height_bins_weight_the_node_medians_by_the_flux():
     """Nodes every 1 mm from 0.5 mm below the bed: a 2.5 mm bin holds the nodes inside it, its d50,t is the
     q-weighted mean of theirs (a node without flux or without a median does not count), its q their mean."""
-    from saltation.campaign.height_profiles import bin_profile
+    from saltation.studies.paper.height_profiles import bin_profile
 
     zb = 0.0105
     z = zb - 0.0005 + np.arange(60) * 1e-3
@@ -1296,7 +1305,7 @@ def test_height_bins_weight_the_node_medians_by_the_flux():
 def test_resolved_height_is_the_top_of_the_bins_below_the_limit_from_the_bed_up():
     """Bins 2.5 mm wide: relative SEs 1 %, 4 %, 6 %, 2 %: resolved up to 5 mm (the third bin breaks the run, the
     fourth does not count); a bin without a value (NaN) breaks it too; all below: the top of the range."""
-    from saltation.campaign.height_profiles import BIN, resolved_height
+    from saltation.studies.paper.height_profiles import BIN, resolved_height
 
     h = (np.arange(4) + 0.5) * BIN
     d = np.full(4, 200e-6)
@@ -1307,7 +1316,7 @@ def test_resolved_height_is_the_top_of_the_bins_below_the_limit_from_the_bed_up(
 
 
 def _seeded_profiles(shape, n=6, noise=2e-6, seed=3):
-    from saltation.campaign.height_profiles import BIN, TOP
+    from saltation.studies.paper.height_profiles import BIN, TOP
 
     h = np.arange(BIN / 2, TOP, BIN)
     rng = np.random.default_rng(seed)
@@ -1318,7 +1327,7 @@ def test_minimum_found_where_the_profile_has_one():
     """d50,t falling to a minimum at 2 cm and rising again (a parabola above an exponential near-bed drop), and a
     V-shaped minimum at 1 cm, with seed noise of 2 um: the test finds each within one bin, rise and fall beyond
     Student's critical value."""
-    from saltation.campaign.height_profiles import BIN, minimum_test
+    from saltation.studies.paper.height_profiles import BIN, minimum_test
 
     h, p = _seeded_profiles(lambda h: 130e-6 + 60e-6 * np.exp(-h / 2e-3) + 0.05 * (h - 0.02) ** 2)
     t = minimum_test(h, p)
@@ -1337,7 +1346,7 @@ def test_no_minimum_for_a_profile_that_only_flattens():
     400 ensembles of 3 seeds with 2 um noise on a steep near-bed drop that then goes flat, a minimum is called in
     at most 6 % of them (the test is one-sided at 2.5 %, its height chosen leaving the tested seed out; the
     binomial spread of the rate at 2.5 % over 400 trials is 0.8 %)."""
-    from saltation.campaign.height_profiles import minimum_test
+    from saltation.studies.paper.height_profiles import minimum_test
 
     h, p = _seeded_profiles(lambda h: 130e-6 + 60e-6 * np.exp(-h / 8e-3))
     t = minimum_test(h, p)
@@ -1353,7 +1362,7 @@ def test_no_minimum_for_a_profile_that_only_flattens():
 def test_d50_profile_cli_on_an_ensemble(tmp_path, capsys):
     """The synthetic summary's d50,t(z) is 300, 250 and 230 um flat around 0, 1 and 3 cm above the bed: per cell
     a row, the bins' d50,t within the steps it was made with, no minimum (it only falls), and a figure."""
-    from saltation.campaign.height_profiles import cell_profiles
+    from saltation.studies.paper.height_profiles import cell_profiles
     from saltation.cli import main
 
     folder = _ensemble_summary(tmp_path / "ens", [{}, {}, {}])
@@ -1475,7 +1484,7 @@ def test_records_command_writes_only_the_missing_records(proc_dir, proc_referenc
 def test_combining_a_summary_of_light_records_keeps_the_variables_it_lacks():
     """A summary made from light records has no variables over grains; combined with one that has them, in either
     order, the variable is kept, with its values for the seeds that had it and NaN for the others."""
-    from saltation.campaign.ensemble import combine
+    from saltation.studies.paper.statistics import combine
 
     full = _ensemble_dataset([{}, {}], seeds=[1, 2])
     x = np.arange(full.sizes["sigma_phi"] * full.sizes["shields"] * 2 * 5, dtype=float).reshape(
@@ -1493,7 +1502,7 @@ def test_d50_profile_reports_the_flux_profile_shape(tmp_path):
     """The synthetic q(z) above 2 cm is (1 - low_share) Q / L exp(-(h - 2 cm) / L) from 2.1 cm up: its share of Q
     above 2 cm is 1 - low_share less the slice from 2 to 2.1 cm (q linear between the nodes there: zero at the node
     below 2.1 cm), its e-folding height L."""
-    from saltation.campaign.height_profiles import cell_profiles
+    from saltation.studies.paper.height_profiles import cell_profiles
 
     folder = _ensemble_summary(tmp_path / "ens", [{}, {}, {}])
     r = next(r for r in cell_profiles(folder) if r["cell"] == {"sigma_phi": 0.5, "shields": 0.04})
@@ -1545,3 +1554,157 @@ def test_verify_reruns_a_member_and_finds_it_identical_or_names_what_differs(pro
     assert "DIFFERENT: total_flux" in out and "identical" not in out
     assert main(["campaign", "verify", str(folder), "--member", "sigma_phi=0.7"]) == 2  # no such member: refused
     assert "--member" in capsys.readouterr().err
+
+
+# ---- seeds and members asked for on the command line (campaign run --seeds / --only) ----
+
+def _seeded_file(tmp_path, name, seeds):
+    """The mini campaign over one cell with ``seeds = [...]`` written in its file (none: without the line)."""
+    text = MINI.read_text().replace('"flow.shields" = [0.03, 0.06]', '"flow.shields" = [0.06]')
+    if seeds is not None:
+        text = text.replace('description = ', f'seeds = {list(seeds)}\ndescription = ')
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return path
+
+
+class _Refuser:
+    """An executor that settles every bed at once and fails every member at once: no simulation; it records what was
+    submitted."""
+
+    slots = 1
+
+    def __init__(self):
+        self.submitted = []
+
+    def describe(self):
+        return "refuser"
+
+    def submit(self, fn, arg, key=None):
+        import concurrent.futures as cf
+
+        self.submitted.append(arg.get("digest") or arg["sample"])
+        fut = cf.Future()
+        fut.set_result({"ok": False, "error": "not run", "wall_s": 0.0} if "digest" in arg else
+                       {"ok": True, "wall_s": 0.0, "where": "here"})
+        return fut
+
+    def as_completed(self, futures):
+        return list(futures)
+
+    def close(self, cancel=False):
+        pass
+
+
+def test_seeds_option_is_the_campaign_file_listing_those_seeds(tmp_path):
+    """load_campaign(..., seeds=[...]) and ``saltation campaign show --seeds``: the members, dimensions and digests of
+    the same file with ``seeds = [...]`` written in it; one seed is a fixed seed (no dimension), as in a file."""
+    from saltation.campaign.spec import parse_seeds
+
+    assert parse_seeds("52-55,7,53") == [52, 53, 54, 55, 7] and parse_seeds("3") == [3]
+    for bad in ("", "a", "5-2", "-1"):
+        with pytest.raises(SceneError) as err:
+            parse_seeds(bad)
+        assert err.value.path == "--seeds"
+    plain = _seeded_file(tmp_path, "plain", [1, 2])
+    for seeds in ([2, 3, 5], [4]):
+        listed = load_campaign(_seeded_file(tmp_path, f"listed{len(seeds)}", seeds))
+        asked = load_campaign(plain, seeds=seeds)
+        assert [(d.name, d.values) for d in asked.dims] == [(d.name, d.values) for d in listed.dims]
+        assert [m.digest for m in asked.members] == [m.digest for m in listed.members]
+        assert [m.params for m in asked.members] == [m.params for m in listed.members]
+        assert asked.index()["seeds"] == seeds and asked.index()["members"] == listed.index()["members"]
+    assert [d.name for d in load_campaign(plain, seeds=[4]).dims] == ["sigma_phi", "shields"]
+
+
+def test_first_look_runs_the_one_seed_members_of_the_paper(tmp_path, monkeypatch, capsys):
+    """``saltation campaign run paper -o DIR --seeds 1``: the 42 members of seed 1, whose digests are those of the
+    paper campaign's file with ``seeds = [1]``; ``--only seed=1`` runs the same 42 with the whole campaign (126) in the
+    index. The run itself is replaced here by one that records what it was given."""
+    from saltation.campaign import runner
+    from saltation.campaign.cli import run_campaign_command
+
+    paper = load_campaign("paper", check=False)
+    one = tmp_path / "paper-seed-1.toml"
+    one.write_text(paper.text.replace("seeds = [1, 2, 3]\n", "seeds = [1]\n"))
+    listed = [m.digest for m in load_campaign(one, check=False).members]
+    given = []
+
+    def fake_run(campaign, folder, members=None, **kwargs):
+        given.append((campaign, list(members)))
+        return {"done": [], "skipped": list(members), "failed": [], "beds": []}
+
+    monkeypatch.setattr(runner, "run_campaign", fake_run)
+    assert run_campaign_command(["run", "paper", "-o", str(tmp_path / "look"), "--seeds", "1"]) == 0
+    campaign, members = given[-1]
+    assert len(members) == len(campaign.members) == 42 and [d.name for d in campaign.dims] == ["sigma_phi", "shields"]
+    assert [m.digest for m in members] == listed
+    assert "0 run, 42 already complete, 0 failed, of 42 members" in capsys.readouterr().out
+    assert run_campaign_command(["run", "paper", "-o", str(tmp_path / "look2"), "--only", "seed=1"]) == 0
+    campaign, members = given[-1]
+    assert len(campaign.members) == 126 and [m.digest for m in members] == listed
+    assert "of 42 members (the folder's campaign: 126)" in capsys.readouterr().out
+
+
+def test_seeds_added_to_a_folder_extend_its_index_and_leave_its_members(tmp_path):
+    """A folder of the campaign with seeds 1, 2; ``--seeds 3`` adds the members of seed 3: the index becomes the
+    campaign's with seeds 1, 2, 3 (digests of a file listing them), only the seed-3 members are submitted, and the
+    folder's records (here stand-ins) are not touched. A plain re-run keeps the three seeds; adding seeds to a folder
+    whose members are not the campaign's (its file changed) is refused."""
+    from saltation.campaign.spec import for_folder, read_index, write_index
+
+    path = _seeded_file(tmp_path, "study", [1, 2])
+    folder = tmp_path / "study"
+    write_index(folder, load_campaign(path))
+    stand_in = folder / "records" / "stand-in.nc"
+    stand_in.parent.mkdir(parents=True)
+    stand_in.write_bytes(b"a record")
+    before = stand_in.stat().st_mtime_ns
+    campaign, members = for_folder(path, folder, seeds=[3])
+    listed = load_campaign(_seeded_file(tmp_path, "listed", [1, 2, 3]))
+    assert [m.digest for m in campaign.members] == [m.digest for m in listed.members]
+    assert [m.digest for m in members] == [m.digest for m in listed.members if m.params["seed"] == 3]
+    refuser = _Refuser()
+    run_campaign(campaign, folder, executor=refuser, members=members, summary=False, stream=open(os.devnull, "w"))
+    assert set(refuser.submitted) - {m.sample for m in members} == {m.digest for m in members}
+    index = read_index(folder)
+    assert index["seeds"] == [1, 2, 3] and index["members"] == listed.index()["members"]
+    assert stand_in.read_bytes() == b"a record" and stand_in.stat().st_mtime_ns == before
+    again, todo = for_folder(path, folder)  # the file still says 1, 2: the folder's campaign has 1, 2, 3
+    assert [m.digest for m in again.members] == [m.digest for m in listed.members] == [m.digest for m in todo]
+    _, only = for_folder(path, folder, only=["seed=3", "seed=2", "sigma_phi=0.5"])
+    assert [m.params for m in only] == [{"sigma_phi": 0.5, "shields": 0.06, "seed": k} for k in (2, 3)]
+    for bad in (["seeds=1"], ["seed=7"], ["seed"]):
+        with pytest.raises(SceneError) as err:
+            for_folder(path, folder, only=bad)
+        assert err.value.path == "--only"
+    changed = tmp_path / "changed"
+    changed.mkdir()
+    (changed / "study.toml").write_text(path.read_text().replace('"run.duration" = "4 ms"', '"run.duration" = "3 ms"'))
+    with pytest.raises(SceneError) as err:
+        for_folder(changed / "study.toml", folder, seeds=[3])
+    assert err.value.path == "--seeds" and "changed" in err.value.expected
+
+
+def test_the_none_batches_are_seeds_added_to_turbulence_none_seeds(tmp_path):
+    """The members of the kept folders results/turbulence-none-seeds-2 and -3 (run from campaign files of their own,
+    no longer shipped) are those that ``saltation campaign run turbulence-none-seeds --seeds 52-81 --only
+    shields=0.04`` (and 82-121) runs, digest for digest; added to a copy of results/turbulence-none-seeds, they extend
+    its index, which keeps every member it had."""
+    from saltation.campaign.spec import for_folder, parse_seeds, read_index
+
+    results = Path(__file__).resolve().parents[1] / "results"
+    folder = tmp_path / "none-seeds"
+    folder.mkdir()
+    shutil.copy2(results / "turbulence-none-seeds" / "campaign.json", folder / "campaign.json")
+    held = {m["digest"] for m in read_index(folder)["members"]}
+    campaign, members = for_folder("turbulence-none-seeds", folder, seeds=parse_seeds("52-81"), only=["shields=0.04"],
+                                   check=False)
+    assert [m.digest for m in members] == [m["digest"] for m in read_index(results / "turbulence-none-seeds-2")
+                                           ["members"]]
+    assert held <= {m.digest for m in campaign.members}
+    assert campaign.seeds == sorted(set(range(11, 82)) - {24})
+    _, members = for_folder("turbulence-none-seeds", tmp_path / "new", seeds=parse_seeds("82-121"),
+                            only=["shields=0.04"], check=False)  # a new folder: these seeds alone
+    assert [m.digest for m in members] == [m["digest"] for m in read_index(results / "turbulence-none-seeds-3")
+                                           ["members"]]

@@ -1,38 +1,50 @@
-"""Campaigns: a parameter study as a file, run on local processes or a Dask cluster, summarised, plotted.
+"""Campaigns: a parameter study as a file, run on local processes or a Dask cluster, summarised.
 
 A campaign is a base scene, scene keys to sweep (the full product of their
-values), optional seeds and fixed overrides (docs/campaigns.md). The shipped
-``paper`` campaign is the paper's 6 x 7 study: ``sigma_phi`` in 0 ... 0.5 and
-Theta in 0.01 ... 0.07, 5 s each, with three seeds of every bed sample;
-``paper-onset`` adds seeds 4 ... 8 where the onset is decided (sigma_phi <= 0.2,
-Theta <= 0.05). The statistics over the seeds are in :mod:`.ensemble`.
+values), optional seeds and variants, and fixed overrides (docs/campaigns.md);
+its members are named by the digest of their resolved scene. This package runs
+any such sweep into a folder (skipping what is done, resuming what was
+interrupted), keeps a small record of each member and builds ``summary.nc``
+along the campaign's dimensions. What the summary is read by, the statistics,
+figures and tables of a study, plugs in through :class:`~.study.Study`, named
+by the campaign file (``[campaign] study``; the package's own is the paper's,
+``saltation.studies.paper``) and never imported here but by name.
 
+>>> import tempfile
+>>> from pathlib import Path
 >>> from saltation.campaign import load_campaign
->>> paper = load_campaign("paper")
->>> [d.name for d in paper.dims], [len(d.values) for d in paper.dims], len(paper.members)
-(['sigma_phi', 'shields', 'seed'], [6, 7, 3], 126)
->>> m = paper.members[0]
+>>> tmp = tempfile.TemporaryDirectory()
+>>> path = Path(tmp.name) / "friction.toml"
+>>> _ = path.write_text('[campaign]\\nname = "friction"\\nseeds = [1, 2]\\n'
+...                     '[sweep]\\n"contact.friction" = [0.3, 0.6]\\n[set]\\n"run.duration" = "1 s"\\n')
+>>> c = load_campaign(path)
+>>> [d.name for d in c.dims], [len(d.values) for d in c.dims], len(c.members)
+(['friction', 'seed'], [2, 2], 4)
+>>> m = c.members[0]
 >>> m.params, m.file == f"runs/{m.digest}.nc"
-({'sigma_phi': 0.0, 'shields': 0.01, 'seed': 1}, True)
->>> len({m.sample for m in paper.members})  # one bed per (sigma_phi, seed), shared by its seven Theta
-18
->>> len(load_campaign("paper-onset").members)  # 3 sigma_phi x 5 Theta x 5 seeds
-75
+({'friction': 0.3, 'seed': 1}, True)
+>>> one = load_campaign(path, seeds=[2])     # as if the file said seeds = [2]: the seed-2 members, file for file
+>>> [x.digest for x in one.members] == [x.digest for x in c.members if x.params["seed"] == 2]
+True
+>>> c.study                                   # the study its summary is made for ([campaign] study)
+'paper'
+>>> tmp.cleanup()
 
-Running it (hours on a workstation)::
+Running it (hours for the shipped ``paper`` campaign on a workstation)::
 
-    from saltation.campaign import run_campaign, build_summary, make_figures
-    run_campaign(paper, "paper-study")            # or dask="tcp://scheduler:8786", or dask="local"
-    ds = build_summary("paper-study")             # also written as paper-study/summary.nc
-    make_figures("paper-study", "paper-figures")  # Figures 1-8, PNG and PDF, error bars over the seeds
-    make_figures(["paper-study", "onset-study"], "paper-figures")  # with paper-onset's seeds added
+    from saltation.campaign import load_campaign, run_campaign, build_summary
+    run_campaign(load_campaign("paper"), "paper-study")   # or dask="tcp://scheduler:8786", or dask="local"
+    ds = build_summary("paper-study")                    # also written as paper-study/summary.nc
+    load_study(ds.attrs["study"]).figures(["paper-study"], "paper-figures")   # the study's figures
 """
 
 from .executors import DaskExecutor, ProcessExecutor, make_executor
-from .figures import make_figures
 from .runner import run_campaign, status
-from .spec import Campaign, Member, load_campaign, member_digest, read_index
+from .sources import open_summaries
+from .spec import Campaign, Member, for_folder, load_campaign, member_digest, read_index
+from .study import Command, Coordinate, Study, load_study
 from .summary import build_summary, write_summary
 
-__all__ = ["Campaign", "Member", "load_campaign", "member_digest", "read_index", "run_campaign", "status",
-           "ProcessExecutor", "DaskExecutor", "make_executor", "build_summary", "write_summary", "make_figures"]
+__all__ = ["Campaign", "Member", "load_campaign", "for_folder", "member_digest", "read_index", "run_campaign",
+           "status", "ProcessExecutor", "DaskExecutor", "make_executor", "build_summary", "write_summary",
+           "open_summaries", "Study", "Command", "Coordinate", "load_study"]

@@ -1,16 +1,15 @@
 """``saltation campaign ...``: run, inspect, summarise and plot a parameter study.
 
-    saltation campaign run CAMPAIGN -o DIR [--dask ADDRESS | --dask local] [--workers N]
-    saltation campaign show CAMPAIGN
+    saltation campaign run CAMPAIGN -o DIR [--seeds 1-3,7] [--only NAME=VALUE ...] [--dask ADDRESS | --dask local]
+                                           [--workers N]
+    saltation campaign show CAMPAIGN [--seeds 1-3,7]
     saltation campaign status DIR
-    saltation campaign summary DIR
+    saltation campaign summary DIR [--study NAME]
     saltation campaign records DIR
-    saltation campaign figures DIR [DIR ...] -o FIGDIR [--format png pdf]
-    saltation campaign findings DIR [DIR ...]
-    saltation campaign tables DIR [DIR ...]
-    saltation campaign flux-level DIR [DIR ...] [--grain-density KG_M3]
-    saltation campaign d50-profile DIR [DIR ...] [--figure PATH] [--top CM]
-    saltation campaign sensitivity DIR [--reference VARIANT]
+    saltation campaign figures DIR [DIR ...] -o FIGDIR [--format png pdf] [--study NAME]
+    saltation campaign verify DIR [--member NAME=VALUE,...] [--work W]
+    saltation campaign doc-blocks PAGE [--check]
+    saltation campaign COMMAND ...        (the commands of the installed studies: campaign/study.py)
 
 CAMPAIGN is a campaign TOML file or the name of a shipped one (``paper``). Several DIRs
 (e.g. ``runs/paper runs/paper-onset``) are summaries of one study with other seeds, combined
@@ -38,15 +37,22 @@ def cmd_run(args):
         signal.signal(signal.SIGTERM, previous)
 
 
+def _seeds(args):
+    from .spec import parse_seeds
+
+    return None if args.seeds is None else parse_seeds(args.seeds)
+
+
 def _run(args):
     from .runner import run_campaign
-    from .spec import load_campaign
+    from .spec import for_folder
 
-    campaign = load_campaign(args.campaign)
-    report = run_campaign(campaign, args.output, dask=args.dask, workers=args.workers)
+    campaign, members = for_folder(args.campaign, args.output, seeds=_seeds(args), only=args.only)
+    report = run_campaign(campaign, args.output, dask=args.dask, workers=args.workers, members=members)
     failed = report["failed"]
+    whole = "" if len(members) == len(campaign.members) else f" (the folder's campaign: {len(campaign.members)})"
     print(f"{args.output}: {len(report['done'])} run, {len(report['skipped'])} already complete, "
-          f"{len(failed)} failed, of {len(campaign.members)} members")
+          f"{len(failed)} failed, of {len(members)} members{whole}")
     for m, err in failed:
         sys.stderr.write(f"saltation: member {m.label} failed: {err}\n")
     return 1 if failed else 0
@@ -55,7 +61,7 @@ def _run(args):
 def cmd_show(args):
     from .spec import load_campaign
 
-    c = load_campaign(args.campaign)
+    c = load_campaign(args.campaign, seeds=_seeds(args))
     print(f"campaign {c.name}: {len(c.members)} members over "
           + " x ".join(f"{d.name} ({d.key}, {len(d.values)})" for d in c.dims)
           + f"; base scene {c.base or 'paper (embedded)'}")
@@ -91,7 +97,7 @@ def cmd_status(args):
 def cmd_summary(args):
     from .summary import write_summary
 
-    path = write_summary(args.dir)
+    path = write_summary(args.dir, study=args.study)
     print(path)
     return 0
 
@@ -107,43 +113,11 @@ def cmd_records(args):
 
 
 def cmd_figures(args):
-    from .figures import make_figures
+    from .study import study_of_sources
 
-    paths = make_figures(args.dir, args.output, formats=args.format)
+    paths = study_of_sources(args.dir, args.study).figures(args.dir, args.output, formats=args.format)
     for p in paths:
         print(p)
-    return 0
-
-
-def cmd_findings(args):
-    from .findings import findings_table
-
-    print(findings_table(args.dir))
-    return 0
-
-
-def cmd_tables(args):
-    from .ensemble import ensemble_tables
-    from .sources import open_summaries
-
-    print(ensemble_tables(open_summaries(args.dir)))
-    return 0
-
-
-def cmd_flux_level(args):
-    from .flux_level import flux_level_table
-
-    print(flux_level_table(args.dir, rho_p_ref=args.grain_density))
-    return 0
-
-
-def cmd_d50_profile(args):
-    from .height_profiles import minimum_table, profile_figure
-
-    top = args.top * 1e-2
-    print(minimum_table(args.dir, top=top))
-    if args.figure:
-        print(profile_figure(args.dir, args.figure, top=top))
     return 0
 
 
@@ -185,16 +159,34 @@ def cmd_doc_blocks(args):
     return 0
 
 
-def cmd_sensitivity(args):
-    from .sources import open_summaries
-    from .sensitivity import sensitivity_table
+#: the commands of the campaign machinery (a study's command of one of these names is skipped)
+COMMANDS = ("run", "show", "status", "summary", "records", "figures", "verify", "doc-blocks")
 
-    print(sensitivity_table(open_summaries(args.dir), args.reference))
-    return 0
+
+def _study_commands(cs, taken: dict):
+    """Add the commands of every installed study to the subparsers ``cs`` (a name taken already is skipped, with a
+    StudyWarning naming both)."""
+    import warnings
+
+    from .study import StudyWarning, available_studies
+
+    for study in available_studies():
+        for cmd in study.commands():
+            if cmd.name in taken:
+                warnings.warn(f"the command {cmd.name!r} of study {study.name!r} is taken by {taken[cmd.name]}; "
+                              "it is skipped", StudyWarning, stacklevel=2)
+                continue
+            taken[cmd.name] = f"study {study.name!r}"
+            s = cs.add_parser(cmd.name, help=cmd.help)
+            cmd.add_arguments(s)
+            s.set_defaults(func=cmd.run)
 
 
 def add_parser(sub):
-    """Add ``campaign`` and its subcommands to the ``saltation`` parser's subparsers ``sub``."""
+    """Add ``campaign`` and its subcommands (with those of the installed studies) to the ``saltation`` parser's
+    subparsers ``sub``."""
+    from .study import available_studies
+
     p = sub.add_parser("campaign", help="run a parameter study (e.g. the paper's 126 runs), summarise it, plot it",
                        description=__doc__.split("\n\n")[0])
     cs = p.add_subparsers(dest="campaign_command", required=True)
@@ -202,6 +194,13 @@ def add_parser(sub):
                                   "then write DIR/summary.nc")
     r.add_argument("campaign", help="campaign TOML file, or a shipped campaign: paper")
     r.add_argument("-o", "--output", required=True, metavar="DIR", help="campaign folder")
+    r.add_argument("--seeds", default=None, metavar="SEEDS",
+                   help="the campaign with these seeds instead of its file's (e.g. 1, 1-3,7 or 52-81: the members, "
+                        "digests and files as if the file listed them); added to the seeds DIR holds of it already, "
+                        "whose members stay")
+    r.add_argument("--only", action="append", default=None, metavar="NAME=VALUE",
+                   help="run only the members with this value of a dimension (repeatable: values of one NAME are "
+                        "alternatives, NAMEs all apply), e.g. --only seed=1; the index lists the whole campaign")
     r.add_argument("--dask", default=None, metavar="ADDRESS",
                    help="run on the Dask cluster at ADDRESS (\"local\": a new LocalCluster)")
     r.add_argument("--workers", type=int, default=None, metavar="N",
@@ -209,54 +208,38 @@ def add_parser(sub):
     r.set_defaults(func=cmd_run)
     s = cs.add_parser("show", help="list a campaign's members, their output files and bed samples")
     s.add_argument("campaign")
+    s.add_argument("--seeds", default=None, metavar="SEEDS", help="the campaign with these seeds instead of its "
+                                                                  "file's (as run --seeds)")
     s.set_defaults(func=cmd_show)
     s = cs.add_parser("status", help="done / left of a campaign folder")
     s.add_argument("dir")
     s.set_defaults(func=cmd_status)
     s = cs.add_parser("summary", help="(re)build DIR/summary.nc from the complete member outputs")
     s.add_argument("dir")
+    s.add_argument("--study", default=None, metavar="NAME", help="the study whose variables it gets (default: the "
+                                                                 "one its campaign names)")
     s.set_defaults(func=cmd_summary)
     s = cs.add_parser("records", help="write DIR/records/<digest>.nc for every complete member that has none (the "
                                       "small reduction that stands for the member: docs/campaigns.md)")
     s.add_argument("dir")
     s.set_defaults(func=cmd_records)
     several = "campaign folder or summary.nc; several: summaries of one study with other seeds, combined along seed"
-    s = cs.add_parser("figures", help="Figures 1-8 of the paper from DIR/summary.nc (PNG and PDF)")
+    drawn = "; ".join(f"{st.name}: {st.figures_help}" for st in available_studies() if st.figures_help)
+    s = cs.add_parser("figures", help="the figures of the campaign's study from DIR/summary.nc (PNG and PDF)"
+                                      + (f" ({drawn})" if drawn else ""))
     s.add_argument("dir", nargs="+", help=several)
     s.add_argument("-o", "--output", required=True, metavar="FIGDIR", help="folder for the figures")
     s.add_argument("--format", nargs="+", default=["png", "pdf"], choices=["png", "pdf", "svg"])
+    s.add_argument("--study", default=None, metavar="NAME", help="the study that draws them (default: the one the "
+                                                                 "campaigns name)")
     s.set_defaults(func=cmd_figures)
-    s = cs.add_parser("findings", help="the paper's findings measured on DIR/summary.nc, as a Markdown table")
-    s.add_argument("dir", nargs="+", help=several)
-    s.set_defaults(func=cmd_findings)
-    s = cs.add_parser("tables", help="onset fractions, steady flux and d50,t per (sigma_phi, Theta), mean +- 1 SE "
-                                     "over the seeds, as Markdown tables")
-    s.add_argument("dir", nargs="+", help=several)
-    s.set_defaults(func=cmd_tables)
-    s = cs.add_parser("flux-level", help="the steady Q* per Theta of the runs that transport against the wind-tunnel "
-                                         "data of Creyssels et al. (2009), mean +- 1 SE, and straight-line fits")
-    s.add_argument("dir", nargs="+", help=several)
-    s.add_argument("--grain-density", type=float, default=2650.0, metavar="KG_M3",
-                   help="grain density assumed for the data's scaling (not in the data; default 2650)")
-    s.set_defaults(func=cmd_flux_level)
-    s = cs.add_parser("d50-profile", help="steady d50,t(z) and q(z) per cell, binned above the bed, mean +- 1 SE over "
-                                          "the seeds, and the test for a minimum of d50,t(z) up to 5 cm")
-    s.add_argument("dir", nargs="+", help=several)
-    s.add_argument("--figure", default=None, metavar="PATH", help="also draw the profiles (PNG or PDF)")
-    s.add_argument("--top", type=float, default=5.0, metavar="CM", help="top of the height range [cm] (default 5)")
-    s.set_defaults(func=cmd_d50_profile)
-    s = cs.add_parser("sensitivity", help="a campaign with [variants]: each variant against the reference (the "
-                                          "first), per cell, in units of the seed noise, as a Markdown table")
-    s.add_argument("dir", nargs="+", help=several)
-    s.add_argument("--reference", default=None, metavar="VARIANT", help="the variant compared with (default: the "
-                                                                       "first)")
-    s.set_defaults(func=cmd_sensitivity)
+    _study_commands(cs, {name: "saltation campaign" for name in COMMANDS})
     s = cs.add_parser("verify", help="run members of DIR again with this engine and compare their records with the "
                                      "stored ones, bit for bit (exit 1 when any differs)")
     s.add_argument("dir", help="campaign folder with records (e.g. results/paper)")
     s.add_argument("--member", action="append", default=None, metavar="NAME=VALUE,...",
-                   help="a member by its parameters, e.g. sigma_phi=0.3,shields=0.01,seed=1 (repeatable; default: "
-                        "the cheapest member with a record)")
+                   help="a member by its parameters (each dimension and its value, e.g. variant=none,seed=3; "
+                        "repeatable; default: the cheapest member with a record)")
     s.add_argument("--work", default=None, metavar="W", help="scratch folder for the runs (default: a temporary one)")
     s.set_defaults(func=cmd_verify)
     s = cs.add_parser("doc-blocks", help="rewrite (or --check) the blocks of a Markdown page that are the output of "

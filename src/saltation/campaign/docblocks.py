@@ -10,8 +10,9 @@ A page (docs/reproduction.md, say) marks a block with the command that makes it:
 output between the markers; ``--check`` changes nothing and exits with status 1 when a block differs from
 what its command prints now, naming the block. So a page's numbers are, by test
 (tests/test_reproduction_page.py), what the kept records compute, on any clone. Only the read-only
-commands are allowed: ``tables``, ``findings``, ``flux-level``, ``d50-profile`` (without ``--figure``),
-``sensitivity``, ``status``.
+commands are allowed: ``status`` and the commands a study declares read-only
+(:attr:`.study.Command.read_only`; the paper's ``tables``, ``findings``, ``flux-level``,
+``d50-profile`` without ``--figure``, ``sensitivity``).
 
 Example::
 
@@ -31,8 +32,21 @@ from ..core.errors import SceneError
 
 BEGIN = re.compile(r"^<!-- saltation campaign (?P<cmd>.+?) -->\s*$")
 END = "<!-- end -->"
-#: subcommands that only read a campaign folder and print text
-ALLOWED = ("tables", "findings", "flux-level", "d50-profile", "sensitivity", "status")
+#: the subcommands of the campaign machinery that only read a campaign folder and print text (the studies' read-only
+#: commands are allowed too: :func:`allowed`)
+ALLOWED = ("status",)
+
+
+def allowed() -> dict[str, tuple[str, ...]]:
+    """The read-only commands a block may run -> the options that would make them write (refused)."""
+    from .study import available_studies
+
+    out = {name: () for name in ALLOWED}
+    for study in available_studies():
+        for cmd in study.commands():
+            if cmd.read_only:
+                out.setdefault(cmd.name, tuple(cmd.writing_options))
+    return out
 
 
 def blocks(text: str) -> list[tuple[int, int, str]]:
@@ -62,9 +76,11 @@ def command_output(command: str, run) -> str:
     command is not allowed or fails. ``run(args)`` runs a campaign command line and returns its exit status
     (``campaign.cli.run_campaign_command``)."""
     args = shlex.split(command)
-    if not args or args[0] not in ALLOWED or (args[0] == "d50-profile" and "--figure" in args):
-        raise SceneError("PAGE", command, f"expected a read-only campaign command: {', '.join(ALLOWED)} "
-                                          "(d50-profile without --figure)")
+    ok = allowed()
+    writes = ok.get(args[0], ()) if args else ()
+    if not args or args[0] not in ok or any(a == w or a.startswith(w + "=") for a in args for w in writes):
+        named = ", ".join(name + "".join(f" without {w}" for w in opts) for name, opts in ok.items())
+        raise SceneError("PAGE", command, f"expected a read-only campaign command: {named}")
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         rc = run(args)

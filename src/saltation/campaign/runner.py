@@ -7,7 +7,7 @@ The folder ``DIR``::
     beds/<sample>.nc       the settled bed of each sample, shared by the members of that sample
     runs/<digest>.nc       the output of each member (docs/output.md); complete = 1 when finished
     runs/<digest>.nc.checkpoints/   the run folder of a member that is running or was interrupted
-    summary.nc             every member's results along the study's dimensions (summary.py)
+    summary.nc             every member's results along the campaign's dimensions (summary.py)
 
 A member whose output has ``complete = 1`` is skipped; any other member is run,
 resuming from its checkpoints when its run folder holds one.
@@ -87,8 +87,9 @@ class Progress:
 
 
 def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = None, workers: int | None = None,
-                 stream=None, summary: bool = True) -> dict:
-    """Run every member of ``campaign`` that is not complete in ``folder``; returns a report.
+                 stream=None, summary: bool = True, members=None) -> dict:
+    """Run every member of ``campaign`` (or of ``members``, some of them) that is not complete in ``folder``;
+    returns a report.
 
     Without ``executor``, one is made when there is work, by
     :func:`executors.make_executor` from ``dask`` (an address or ``"local"``),
@@ -96,6 +97,10 @@ def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = N
     end; an ``executor`` given is used and left open. The
     report holds ``done`` (members run now), ``skipped`` (complete before),
     ``failed`` (``[(member, error)]``) and ``beds`` (samples prepared now).
+    The folder's index is the whole campaign's (:func:`.spec.for_folder` makes
+    the campaign and the members of a folder that holds other seeds of it), and
+    so is the summary written at the end, with the hooks of the campaign's study
+    (campaign/study.py).
     """
 
     folder = Path(folder).resolve()
@@ -105,8 +110,9 @@ def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = N
     log = Log(folder)
     stream = sys.stderr if stream is None else stream
 
+    members = campaign.members if members is None else list(members)
     todo, skipped = [], []
-    for m in campaign.members:
+    for m in members:
         (skipped if member_complete(folder, m) else todo).append(m)
     for m in skipped:
         log.write("skipped", digest=m.digest, params=m.params, reason="complete")
@@ -120,12 +126,12 @@ def run_campaign(campaign: Campaign, folder, executor=None, dask: str | None = N
     t0 = time.perf_counter()
     try:
         if todo:
-            stream.write(f"campaign {campaign.name}: {len(todo)} of {len(campaign.members)} members to run "
+            stream.write(f"campaign {campaign.name}: {len(todo)} of {len(members)} members to run "
                          f"({len(skipped)} complete) on {executor.describe()}\n")
-            _run(campaign, folder, todo, executor, log, report, Progress(campaign.name, len(campaign.members),
+            _run(campaign, folder, todo, executor, log, report, Progress(campaign.name, len(members),
                                                                          len(skipped), executor.slots, stream))
         else:
-            stream.write(f"campaign {campaign.name}: all {len(campaign.members)} members complete\n")
+            stream.write(f"campaign {campaign.name}: all {len(members)} members complete\n")
     except BaseException:  # an interrupt: drop what has not started (started members keep their checkpoints)
         if own and executor is not None:
             executor.close(cancel=True)

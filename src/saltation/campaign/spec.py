@@ -3,13 +3,14 @@
 A campaign is a TOML file (docs/campaigns.md)::
 
     [campaign]
-    name = "paper"
+    name = "friction"
     scene = "paper"        # "paper" (or absent): the embedded scene; else a scene file, relative to this file
     seeds = [1, 2]         # optional: values of grains.seed (a dimension `seed` when more than one)
+    study = "paper"        # optional: the study its summary is made for (campaign/study.py; default "paper")
 
     [sweep]                # scene keys -> lists of values; the members are the full product, in this order
-    "grains.size.sigma_phi" = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]
-    "flow.shields" = [0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07]
+    "contact.friction" = [0.3, 0.5, 0.7]
+    "run.duration" = ["1 s", "5 s"]
 
     [set]                  # optional: overrides applied to every member
     "run.duration" = "5 s"
@@ -23,12 +24,14 @@ A campaign is a TOML file (docs/campaigns.md)::
     address = "tcp://10.0.0.1:8786"   # dask: a scheduler address, or "local"
     workers = 0            # processes (0: all cores)
 
-Keys may also be written as nested tables (``[sweep.flow] shields = [...]``).
+Keys may also be written as nested tables (``[sweep.contact] friction = [...]``).
 Every member scene is loaded and checked when the campaign is loaded, so an
 unknown key or a bad value stops everything before any work, with one
 :class:`~saltation.core.errors.SceneError` naming the key. Members are
 identified by :func:`member_digest`, a hash of the resolved scene, which
-names their output file ``runs/<digest>.nc``.
+names their output file ``runs/<digest>.nc``; ``load_campaign(..., seeds=[...])`` gives the campaign as
+if its file listed those seeds (the same digests), and :func:`for_folder` the campaign of a folder
+that already holds other seeds of it.
 """
 
 from __future__ import annotations
@@ -48,7 +51,8 @@ from ..core.atomic import write_atomic
 from ..core.errors import SceneError
 from ..core.units import parse
 from ..core.version import __version__
-from ..scene.loader import Scene, load_scene
+from ..scene.loader import EXCLUSIVE, Scene, load_scene
+from .study import DEFAULT_STUDY, Study, load_study
 
 #: Keys every member gets (a campaign's members never draw progress bars in parallel).
 MEMBER_FIXED = (("run.progress", False),)
@@ -60,15 +64,12 @@ DIGEST_IGNORED = ("output.path", "run.progress", "run.fuse_passes")
 DIGEST_OMITTED_AT_DEFAULT = {"flow.turbulence": {"model": "none"}}
 DIGEST_LENGTH = 20
 
-#: Names and descriptions of the dimensions the paper's figures use.
-KNOWN_DIMS = {
-    "grains.size.sigma_phi": ("sigma_phi", "1", "standard deviation of the bed's log-normal size distribution "
-                                                "in phi units (sigma_phi, Sec. 2.4)"),
-    "flow.shields": ("shields", "1", "Shields number Theta of the wind (Eq. 16)"),
-    "flow.shear_velocity": ("shear_velocity", "m/s", "shear velocity u_* of the wind"),
-    "grains.seed": ("seed", "1", "random seed of the bed sample (grains.seed)"),
-}
-_SECTIONS = {"campaign": ("name", "description", "scene", "seeds"), "sweep": None, "set": None,
+#: The scene key of the seeds (``campaign.seeds``) and the name, units and description of their dimension; other
+#: dimensions are named and described by the campaign's study (campaign/study.py), or after their key.
+SEED_KEY = "grains.seed"
+SEED = "seed"
+SEED_DIM = (SEED, "1", "random seed of the bed sample (grains.seed)")
+_SECTIONS = {"campaign": ("name", "description", "scene", "seeds", "study"), "sweep": None, "set": None,
              "variants": None, "executor": ("kind", "address", "workers")}
 #: The dimension of the [variants] section.
 VARIANT = "variant"
@@ -153,6 +154,7 @@ class Campaign:
     seeds: list[int] | None
     executor: dict[str, Any]
     members: list[Member]
+    study: str = DEFAULT_STUDY  # the study its summary is made for (campaign/study.py)
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -163,7 +165,8 @@ class Campaign:
 
         return {
             "name": self.name, "description": self.description, "source": self.source,
-            "saltation_version": __version__, "campaign_toml": self.text,
+            "saltation_version": __version__, "campaign_toml": self.text, "study": self.study,
+            "seeds": None if self.seeds is None else list(self.seeds),
             "dims": [{"name": d.name, "key": d.key, "values": list(d.values), "coords": list(d.coords),
                       "units": d.units, "long_name": d.long_name} for d in self.dims],
             "members": [{"digest": m.digest, "file": m.file, "index": list(m.index), "params": m.params,
@@ -172,13 +175,13 @@ class Campaign:
         }
 
 
-def _flatten(node: dict, prefix: str = "") -> dict[str, Any]:
+def flatten(node: dict, prefix: str = "") -> dict[str, Any]:
     """Nested tables -> dotted keys (a quoted key "a.b" and a table [a] b = ... are the same)."""
     out = {}
     for key, val in node.items():
         path = f"{prefix}.{key}" if prefix else key
         if isinstance(val, dict):
-            out.update(_flatten(val, path))
+            out.update(flatten(val, path))
         else:
             out[path] = val
     return out
@@ -203,12 +206,14 @@ def _read(source) -> tuple[str, str, Path | None]:
     return res.read_text(), f"shipped campaign {s}", None
 
 
-def load_campaign(source="paper", check: bool = True) -> Campaign:
+def load_campaign(source="paper", check: bool = True, seeds=None) -> Campaign:
     """Read a campaign (a TOML file, or the name of a shipped one such as ``"paper"``) and make its members.
 
     Every member scene is loaded (and, with ``check``, its time step is
     checked against the sample's smallest grain), so every error appears here,
-    as one :class:`SceneError` naming the key.
+    as one :class:`SceneError` naming the key. ``seeds`` (a list of integers)
+    replaces the file's ``campaign.seeds``: the campaign is the one its file
+    would be with ``seeds = [...]`` written in it.
     """
     text, where, folder = _read(source)
     try:
@@ -225,11 +230,18 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
             for k, v in val.items():
                 if k not in allowed:
                     raise SceneError(f"{sec}.{k}", v, f"unknown key; expected one of {', '.join(allowed)}")
-    head = doc.get("campaign", {})
+    head = dict(doc.get("campaign", {}))
+    if seeds is not None:
+        head["seeds"] = list(seeds)
     name = head.get("name", Path(where).stem if folder is not None else str(source))
     if not isinstance(name, str) or not name:
         raise SceneError("campaign.name", name, "expected a non-empty string")
     description = head.get("description", "")
+    study_name = head.get("study", DEFAULT_STUDY)
+    if not isinstance(study_name, str) or not study_name:
+        raise SceneError("campaign.study", study_name, "expected the name of a study or an import path "
+                                                       "'module:Class'")
+    study = load_study(study_name, "campaign.study")
     base = head.get("scene", "paper")
     if not isinstance(base, str):
         raise SceneError("campaign.scene", base, "expected \"paper\" or the path of a scene file")
@@ -242,8 +254,8 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
             raise SceneError("campaign.scene", base, "expected an existing scene file (or \"paper\")")
         base_path = str(p)
 
-    sweep = _flatten(doc.get("sweep", {}))
-    fixed = _flatten(doc.get("set", {}))
+    sweep = flatten(doc.get("sweep", {}))
+    fixed = flatten(doc.get("set", {}))
     variants = _variants(doc.get("variants"), sweep, fixed)
     if not sweep and not variants:
         raise SceneError("sweep", {}, "expected at least one scene key with a list of values")
@@ -255,18 +267,19 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
             raise SceneError(key, values, "expected distinct values to sweep")
         if key in fixed:
             raise SceneError(key, values, "is both swept and set; give it in one of [sweep] and [set]")
-    shear = [k for k in sweep if k in ("flow.shields", "flow.shear_velocity")]
-    if len(shear) > 1:
-        raise SceneError("flow.shear_velocity", sweep["flow.shear_velocity"],
-                         "sweep either flow.shields or flow.shear_velocity, not both")
+    exclusive = [k for k in EXCLUSIVE if k in sweep]  # keys of which a scene holds one (scene/loader.py)
+    if len(exclusive) > 1:
+        raise SceneError(exclusive[-1], sweep[exclusive[-1]], f"sweep either {' or '.join(exclusive)}, not both")
     seeds = head.get("seeds")
+    if seeds is not None and not isinstance(seeds, list) and isinstance(seeds, (tuple, range)):
+        seeds = list(seeds)
     if seeds is not None:
         if (not isinstance(seeds, list) or not seeds or
                 not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)):
             raise SceneError("campaign.seeds", seeds, "expected a non-empty list of integers >= 0")
         if len(set(seeds)) != len(seeds):
             raise SceneError("campaign.seeds", seeds, "expected distinct seeds")
-        if "grains.seed" in sweep or "grains.seed" in fixed:
+        if SEED_KEY in sweep or SEED_KEY in fixed:
             raise SceneError("campaign.seeds", seeds, "give the seeds either here or as grains.seed, not both")
 
     executor = dict(doc.get("executor", {}))
@@ -293,17 +306,17 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
             load(list(fixed.items()) + list(table.items()) + list(MEMBER_FIXED), f"[variants.{vname}]")
         axes.append((VARIANT, list(variants)))
     if seeds is not None and len(seeds) > 1:
-        axes.append(("grains.seed", list(seeds)))
+        axes.append((SEED_KEY, list(seeds)))
     fixed_all = dict(fixed)
     if seeds is not None and len(seeds) == 1:
-        fixed_all["grains.seed"] = seeds[0]
+        fixed_all[SEED_KEY] = seeds[0]
     for key, values in axes:
         if key == VARIANT:
             continue
         for v in values:
             load(list(fixed_all.items()) + [(key, v)] + list(MEMBER_FIXED), f"[sweep] {key}")
 
-    names = _dim_names([k for k, _ in axes])
+    names = _dim_names([k for k, _ in axes], study)
     members: list[Member] = []
     for idx in itertools.product(*(range(len(v)) for _, v in axes)):
         overrides = list(fixed_all.items())
@@ -336,7 +349,7 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
         for m in members:
             seen.setdefault(m.index[a], m.coords[dname])
         coords = tuple(seen[i] for i in range(len(values)))
-        units, long_name = _dim_meta(key, values)
+        units, long_name = _dim_meta(key, values, study)
         dims.append(Dim(dname, key, tuple(values), coords, units, long_name))
     digests = [m.digest for m in members]
     if len(set(digests)) != len(digests):
@@ -344,7 +357,8 @@ def load_campaign(source="paper", check: bool = True) -> Campaign:
         same = [m.label for m in members if m.digest == dup]
         raise SceneError("sweep", {k: v for k, v in sweep.items()},
                          f"expected distinct member scenes; {' and '.join(same)} resolve to the same scene")
-    return Campaign(name, description, where, text, base_path, dims, fixed_all, seeds, executor, members)
+    return Campaign(name, description, where, text, base_path, dims, fixed_all, seeds, executor, members,
+                    study_name)
 
 
 def member_cost(scene: Scene) -> float:
@@ -375,7 +389,7 @@ def _variants(node, sweep: dict, fixed: dict) -> dict[str, dict[str, Any]]:
         if not isinstance(table, dict):
             raise SceneError(f"variants.{vname}", table, "expected a table of scene keys -> values "
                                                          "({} for the reference)")
-        flat = _flatten(table)
+        flat = flatten(table)
         for key, val in flat.items():
             if key in sweep:
                 raise SceneError(f"variants.{vname}.{key}", val, "is also swept; give it in one of [sweep] "
@@ -383,22 +397,32 @@ def _variants(node, sweep: dict, fixed: dict) -> dict[str, dict[str, Any]]:
             if key in fixed:
                 raise SceneError(f"variants.{vname}.{key}", val, "is also in [set]; give it in one of [set] "
                                                                  "and [variants]")
-            if key == "grains.seed":
+            if key == SEED_KEY:
                 raise SceneError(f"variants.{vname}.{key}", val, "give the seeds in campaign.seeds")
         out[vname] = flat
     return out
 
 
-def _dim_names(keys: list[str]) -> list[str]:
-    names = [KNOWN_DIMS[k][0] if k in KNOWN_DIMS else k.rpartition(".")[2] for k in keys]
+def _dim_names(keys: list[str], study: Study) -> list[str]:
+    """The name of each dimension: the study's for a key it names, ``seed`` for the seeds, else the key's last
+    part (the whole key with ``_`` for ``.`` where two would clash)."""
+
+    def name(k):
+        if k in study.dimensions:
+            return study.dimensions[k].name
+        return SEED if k == SEED_KEY else k.rpartition(".")[2]
+
+    names = [name(k) for k in keys]
     return [n if names.count(n) == 1 else k.replace(".", "_") for n, k in zip(names, keys)]
 
 
-def _dim_meta(key: str, values) -> tuple[str, str]:
+def _dim_meta(key: str, values, study: Study) -> tuple[str, str]:
     if key == VARIANT:
         return "", "variant of the scene: a named set of overrides of the campaign's [variants] section"
-    if key in KNOWN_DIMS:
-        return KNOWN_DIMS[key][1], KNOWN_DIMS[key][2]
+    if key in study.dimensions:
+        return study.dimensions[key].units, study.dimensions[key].long_name
+    if key == SEED_KEY:
+        return SEED_DIM[1], SEED_DIM[2]
     units = "1"
     if values and isinstance(values[0], str):
         try:
@@ -439,3 +463,130 @@ def write_index(folder, campaign: Campaign):
     folder.mkdir(parents=True, exist_ok=True)
     text = json.dumps(campaign.index(), indent=1, default=str)
     write_atomic(folder / "campaign.json", lambda fh: fh.write(text.encode()))
+
+
+# ---- seeds and members asked for on the command line; a folder that already holds other seeds ----
+
+def parse_seeds(text: str) -> list[int]:
+    """``"52-81"``, ``"1,2,5"``, ``"1-3,7"`` -> the seeds, in the order written (each once)."""
+    out: list[int] = []
+    try:
+        for part in str(text).split(","):
+            part = part.strip()
+            lo, sep, hi = part.partition("-")
+            values = range(int(lo), int(hi) + 1) if sep else [int(part)]
+            if sep and int(hi) < int(lo):
+                raise ValueError(part)
+            out += [v for v in values if v not in out]
+    except ValueError:
+        raise SceneError("--seeds", text, "expected seeds >= 0 such as 1-3,7 (ranges inclusive)") from None
+    if not out or min(out) < 0:
+        raise SceneError("--seeds", text, "expected seeds >= 0 such as 1-3,7 (ranges inclusive)")
+    return out
+
+
+def parse_params(text: str, option: str = "--member") -> dict[str, str]:
+    """``"NAME=VALUE,NAME=VALUE"`` -> {NAME: VALUE} (dimension names and values as written)."""
+    out = {}
+    for part in text.split(","):
+        name, sep, value = part.partition("=")
+        if not sep or not name.strip():
+            raise SceneError(option, text, "expected name=value pairs separated by commas (a dimension and one of "
+                                           "its values, e.g. variant=none,seed=2)")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _same_value(have, value: str) -> bool:
+    try:
+        return float(have) == float(value)
+    except (TypeError, ValueError):
+        return str(have) == value
+
+
+def matches(member: Member, wanted: dict) -> bool:
+    """True when ``member`` has each dimension of ``wanted`` at its value (numbers compared as numbers)."""
+    return all(name in member.params and _same_value(member.params[name], value) for name, value in wanted.items())
+
+
+def select(campaign: Campaign, members: list[Member], only) -> list[Member]:
+    """The ``members`` that match ``only`` (``["NAME=VALUE", ...]``: a member matches when, for every NAME given,
+    its value is one of those given for it); a :class:`SceneError` for a NAME that is no dimension of the campaign
+    or when none matches."""
+    if not only:
+        return list(members)
+    wanted: dict[str, list[str]] = {}
+    for text in only:
+        for name, value in parse_params(text, "--only").items():
+            wanted.setdefault(name, []).append(value)
+    names = [d.name for d in campaign.dims]
+    for name in wanted:
+        if name not in names:
+            raise SceneError("--only", name, f"expected a dimension of campaign {campaign.name}: {', '.join(names)}")
+    out = [m for m in members if all(any(_same_value(m.params[n], v) for v in vals) for n, vals in wanted.items())]
+    if not out:
+        raise SceneError("--only", " ".join(only), f"matches no member of campaign {campaign.name} to run")
+    return out
+
+
+def index_seeds(index: dict) -> list[int] | None:
+    """The seeds a campaign index (``campaign.json``) holds: its ``seeds``, else the values of its seed dimension,
+    else those of the campaign text it stores; None when it names none."""
+    if index.get("seeds") is not None:
+        return [int(s) for s in index["seeds"]]
+    for d in index.get("dims", []):
+        if d.get("key") == SEED_KEY:
+            return [int(s) for s in d["values"]]
+    try:
+        seeds = tomllib.loads(index.get("campaign_toml", "")).get("campaign", {}).get("seeds")
+    except tomllib.TOMLDecodeError:
+        seeds = None
+    return [int(s) for s in seeds] if isinstance(seeds, list) and seeds else None
+
+
+def _seeds_of(campaign: Campaign) -> list[int] | None:
+    """The seeds of a campaign's members: ``campaign.seeds``, else the scene's seed when it is one for all (and
+    neither swept nor set: then None)."""
+    if campaign.seeds is not None:
+        return list(campaign.seeds)
+    if SEED_KEY in campaign.fixed or any(d.key == SEED_KEY for d in campaign.dims):
+        return None
+    seeds = sorted({int(m.scene.si[SEED_KEY]) for m in campaign.members})
+    return seeds if len(seeds) == 1 else None
+
+
+def for_folder(source, folder, seeds=None, only=None, check: bool = True) -> tuple[Campaign, list[Member]]:
+    """The campaign to run into ``folder`` and the members to run now.
+
+    The campaign is ``load_campaign(source, check, seeds)``. When ``folder`` already holds an index
+    (``campaign.json``) of the campaign of that name with seeds it lacks, the campaign is that of the seeds of
+    both (in ascending order), as if its file listed them all: the folder's members keep their digests (they
+    are checked to be members of it), its records and outputs stand, and the index is extended. The members
+    to run are the campaign's with ``seeds``, or all of the extended campaign's without; ``only``
+    (``["NAME=VALUE", ...]``, :func:`select`) narrows them. Adding seeds to a folder whose index lists members
+    that are not in the extended campaign (its file changed) is a :class:`SceneError`; without ``seeds`` such a
+    folder gets the campaign's index, as a run of another campaign into it does.
+    """
+    asked = load_campaign(source, check=check, seeds=seeds)
+    full = asked
+    path = Path(folder) / "campaign.json"
+    if path.is_file():
+        index = read_index(folder)
+        old = {m["digest"] for m in index.get("members", [])}
+        mine = _seeds_of(asked)
+        held = index_seeds(index)
+        if held is None and mine is not None and index.get("name") == asked.name:
+            plain = load_campaign(source, check=False) if seeds is not None else asked
+            held = _seeds_of(plain) if old <= {m.digest for m in plain.members} else None
+        if index.get("name") == asked.name and mine is not None and held and not set(held) <= set(mine):
+            full = load_campaign(source, check=check, seeds=sorted(set(held) | set(mine)))
+            if not old <= {m.digest for m in full.members}:
+                if seeds is not None:
+                    raise SceneError("--seeds", ",".join(map(str, seeds)),
+                                     f"expected {folder} to hold members of campaign {asked.name} with seeds "
+                                     f"{', '.join(map(str, held))}; its campaign.json lists other scenes (was the "
+                                     "campaign file changed?): add the seeds in another folder")
+                full = asked
+    members = full.members if seeds is None else [m for m in full.members if m.digest in {a.digest for a in
+                                                                                            asked.members}]
+    return full, select(full, members, only)

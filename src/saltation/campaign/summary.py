@@ -5,12 +5,14 @@ Each complete member output (docs/output.md) is reduced to scalars per window
 time-averaged wind), the time series Q(t), a thinned u(z, t), size
 distributions on diameter bins shared by all members, and the first and last
 grain snapshots. The reduced members are concatenated with xarray and
-unstacked along the swept dimensions (``sigma_phi``, ``shields``, and ``seed``
-with several seeds, or whatever the campaign sweeps); members without a
-complete output are NaN (``run_complete = 0``). The ensemble variables of
-:mod:`.ensemble` follow (``transports``, ``onset_fraction``, means over the
-seeds with their standard errors). Every variable has ``units`` and
-``long_name``; docs/campaigns.md lists them. The file is written atomically.
+unstacked along the campaign's dimensions (its swept keys, ``variant`` and
+``seed`` where it has them); members without a complete output are NaN
+(``run_complete = 0``). A scene key the campaign's study names
+(:attr:`.study.Study.fixed_coordinates`), and the seed, is a scalar
+coordinate where every member has the same value. The study's variables
+follow (:meth:`.study.Study.summary_statistics`: the paper's study adds its
+statistics over the seeds). Every variable has ``units`` and ``long_name``;
+docs/campaigns.md lists them. The file is written atomically.
 """
 
 from __future__ import annotations
@@ -25,13 +27,15 @@ import xarray as xr
 
 from ..core.atomic import replacing
 from ..core.errors import SceneError
-from ..core.units import to_si
+from ..core.units import parse, to_si
 from ..core.version import __version__
 from ..io.runfile import output_complete
-from .ensemble import add_statistics
 from .records import has_record, is_light, read_record, record_path, write_record
-from .spec import read_index
+from .spec import SEED, SEED_KEY, read_index
+from .study import Coordinate, load_study
 
+#: The seed held fixed, as a scalar coordinate (the other scalar coordinates are the study's).
+FIXED_SEED = Coordinate(SEED, "1", "random seed of the bed sample (fixed)")
 #: Width of the diameter bins of the size distributions, in phi units.
 BIN_WIDTH_PHI = 0.1
 #: At most this many wind profiles u(z) per member are kept (evenly thinned records).
@@ -114,8 +118,25 @@ def _scene_values(scene_toml: str) -> dict:
     return {"rho_p": to_si(tree["grains"]["density"], "[mass]/[length]^3"),
             "rho_f": to_si(tree["fluid"]["density"], "[mass]/[length]^3"),
             "g": to_si(tree["domain"]["gravity"], "[length]/[time]^2"), "d50": d50,
-            "length": to_si(tree["domain"]["length"], "[length]"),
-            "sigma_phi": size.get("sigma_phi"), "seed": tree["grains"].get("seed")}
+            "length": to_si(tree["domain"]["length"], "[length]")}
+
+
+def _tree_value(tree: dict, key: str):
+    """The value of the dotted scene ``key`` in a resolved scene tree, as a coordinate: a number as it is, a
+    quantity in SI units, None where the tree does not hold it."""
+    node = tree
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    if isinstance(node, bool) or isinstance(node, (int, float)):
+        return node
+    if isinstance(node, str):
+        try:
+            return float(parse(node).to_base_units().magnitude)
+        except Exception:  # a name, not a quantity
+            return node
+    return None
 
 
 def diameter_bins(d_min: float, d_max: float, width_phi: float = BIN_WIDTH_PHI) -> np.ndarray:
@@ -247,17 +268,20 @@ def _on_bins(part: xr.Dataset, centres: np.ndarray) -> xr.Dataset:
     return out
 
 
-def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = WIND_RECORDS) -> xr.Dataset:
-    """The summary Dataset of a campaign folder (members in the order of the index).
+def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = WIND_RECORDS,
+                  study=None) -> xr.Dataset:
+    """The summary Dataset of a campaign folder (members in the order of the index), with the variables of
+    ``study`` (a :class:`~.study.Study` or its name; default: the study the index names).
 
     Example (any folder written by ``saltation campaign run``)::
 
         ds = build_summary("study")
-        ds["total_flux"].sel(window="steady")        # (sigma_phi, shields)
+        ds["total_flux"].sel(window="steady")        # along the campaign's dimensions
     """
 
     folder = Path(folder)
     index = read_index(folder)
+    study = load_study(study if study is not None else index.get("study"), "study")
     dims = [d["name"] for d in index["dims"]]
     members = index["members"]
     # each member from its output when that is complete, else from its record (campaign/records.py)
@@ -280,12 +304,12 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
             ranges.append((float(d.min()), float(d.max())))
         edges = diameter_bins(min(a for a, _ in ranges), max(b for _, b in ranges), width_phi)
         centres = np.sqrt(edges[:-1] * edges[1:])
-        parts, scalars, shields = [], [], []
+        parts, trees = [], []
         for m in complete:
             r = runs.get(m["digest"])
             if r is not None:
                 part = reduce_run(r, edges, wind_records)
-                attrs = {"scene": r.attrs["scene"], "shields": float(r.attrs["shields"])}
+                attrs = {"scene": r.attrs["scene"]}
                 if not has_record(folder, m["digest"]) and width_phi == BIN_WIDTH_PHI and wind_records == WIND_RECORDS:
                     try:  # the record of an output that has none (a campaign run by a version without records)
                         write_member_record(folder, m, width_phi, wind_records, part=part, run=r)
@@ -294,13 +318,12 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
                                       stacklevel=2)
             else:
                 rec = records[m["digest"]]
-                attrs = {"scene": rec.attrs["scene"], "shields": float(rec.attrs["shields"])}
+                attrs = {"scene": rec.attrs["scene"]}
                 part = rec.copy()
                 part.attrs = {}
                 part = _on_bins(part, centres)
             parts.append(part)
-            scalars.append(_scene_values(attrs["scene"]))
-            shields.append(attrs["shields"])
+            trees.append(tomllib.loads(attrs["scene"]))
     finally:
         for r in runs.values():
             r.close()
@@ -326,30 +349,28 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
     ds = ds.assign_coords(
         diameter_lower=("diameter", edges[:-1]), diameter_upper=("diameter", edges[1:]),
         diameter_phi=("diameter", -np.log2(np.sqrt(edges[:-1] * edges[1:]) / 1e-3)))
-    # the paper's parameters as scalar coordinates when the campaign holds them fixed
-    fixed = {"sigma_phi": [s["sigma_phi"] for s in scalars], "shields": shields, "seed": [s["seed"] for s in scalars]}
-    for name, vals in fixed.items():
-        if name not in dims and vals and all(v is not None and v == vals[0] for v in vals):
-            ds = ds.assign_coords({name: int(vals[0]) if name == "seed" else float(vals[0])})
+    # the keys the study names, and the seed, as scalar coordinates where the campaign holds them fixed
+    fixed = {**study.fixed_coordinates, SEED_KEY: FIXED_SEED}
+    for key, coord in fixed.items():
+        vals = [_tree_value(t, key) for t in trees]
+        if coord.name not in dims and vals and all(v is not None and v == vals[0] for v in vals):
+            value = int(vals[0]) if key == SEED_KEY else vals[0]
+            value = float(value) if isinstance(value, (int, float)) and key != SEED_KEY else value
+            ds = ds.assign_coords({coord.name: value})
+            ds[coord.name].attrs.update({"units": coord.units, "long_name": coord.long_name, "scene_key": key})
     for name in ds.variables:
         if name in VARIABLES:
             ds[name].attrs.update(_attrs(name))
     for d in index["dims"]:
         ds[d["name"]].attrs.update({"units": d["units"] or "1", "long_name": d["long_name"],
                                     "scene_key": d["key"]})
-    fixed_meta = {"sigma_phi": ("grains.size.sigma_phi", "standard deviation of the bed's size distribution in "
-                                                         "phi units (fixed)"),
-                  "shields": ("flow.shields", "Shields number Theta of the wind (Eq. 16; fixed)"),
-                  "seed": ("grains.seed", "random seed of the bed sample (fixed)")}
-    for name, (key, long_name) in fixed_meta.items():
-        if name in ds.coords and name not in dims:
-            ds[name].attrs.update({"units": "1", "long_name": long_name, "scene_key": key})
-    ds = add_statistics(ds)
+    ds = study.summary_statistics(ds)
     ds.attrs.update({
         "title": f"saltation campaign summary: {index['name']}",
         "campaign": index["name"],
         "description": index.get("description", ""),
         "campaign_toml": index.get("campaign_toml", ""),
+        "study": study.name,
         "saltation_version": __version__,
         "dimensions": " ".join(dims),
         "members": len(members),
@@ -368,7 +389,7 @@ def _sized_diameters(run) -> np.ndarray:
 
 def _record_attrs(run, member: dict, width_phi: float, wind_records: int) -> dict:
     d = _sized_diameters(run)
-    return {"scene": run.attrs["scene"], "shields": float(run.attrs["shields"]), "digest": member["digest"],
+    return {"scene": run.attrs["scene"], "digest": member["digest"],
             "d_min": float(d.min()), "d_max": float(d.max()), "saltation_version": __version__,
             # how the reduction was made: a summary uses a record only when it asks for the same
             "diameter_bin_width_phi": float(width_phi), "wind_records": int(wind_records),

@@ -1,12 +1,13 @@
 """Run members of a campaign folder again with this engine and compare their records with the stored ones.
 
-``saltation campaign verify DIR [--member sigma_phi=0.3,shields=0.01,seed=1 ...] [--work W]`` reads the
-campaign from ``DIR/campaign.json``, runs the chosen members (by default the cheapest member that has a
-record) into a scratch campaign folder ``W`` exactly as ``saltation campaign run`` would, and compares the
-record each run leaves (campaign/records.py) with ``DIR/records/<digest>.nc``, variable by variable, bit for
-bit (NaN equal to NaN; the wall times, which time the run, are not compared). The records name the
-compiled step that made them (attribute ``compiled_step``), so an engine whose step has another key (a
-faster one, say) shows here whether it still computes the numbers of the ensemble: ``identical`` for each
+``saltation campaign verify DIR [--member NAME=VALUE,... ...] [--work W]`` reads the campaign from
+``DIR/campaign.json`` (its text, with the seeds the index holds), runs the chosen members (by default the
+cheapest member that has a record) into a scratch campaign folder ``W`` exactly as ``saltation campaign
+run`` would, and compares the record each run leaves (campaign/records.py) with
+``DIR/records/<digest>.nc``, variable by variable, bit for bit (NaN equal to NaN; the wall times, which
+time the run, are not compared). The records name the compiled step that made them (attribute
+``compiled_step``), so an engine whose step has another key (a faster one, say) shows here whether it
+still computes the numbers of the ensemble: ``identical`` for each
 member, or the variables that differ with their largest difference.
 
 Example (the slow part is the run itself; the cheapest paper member takes about a minute on one core)::
@@ -26,32 +27,7 @@ import numpy as np
 
 from ..core.errors import SceneError
 from .records import has_record, read_record, record_path
-from .spec import load_campaign, read_index
-
-
-def _parse(text: str) -> dict:
-    out = {}
-    for part in text.split(","):
-        name, sep, value = part.partition("=")
-        if not sep:
-            raise SceneError("--member", text, "expected name=value pairs separated by commas, e.g. "
-                                               "sigma_phi=0.3,shields=0.01,seed=1")
-        out[name.strip()] = value.strip()
-    return out
-
-
-def _matches(member, wanted: dict) -> bool:
-    for name, value in wanted.items():
-        if name not in member.params:
-            return False
-        have = member.params[name]
-        try:
-            if float(have) != float(value):
-                return False
-        except (TypeError, ValueError):
-            if str(have) != value:
-                return False
-    return True
+from .spec import load_campaign, matches, parse_params, read_index
 
 
 def select_members(campaign, folder, wanted: list[str] | None) -> list:
@@ -65,8 +41,8 @@ def select_members(campaign, folder, wanted: list[str] | None) -> list:
         return [min(stored, key=lambda m: (np.nan_to_num(m.cost, nan=np.inf), m.digest))]
     out = []
     for text in wanted:
-        want = _parse(text)
-        hits = [m for m in stored if _matches(m, want)]
+        want = parse_params(text, "--member")
+        hits = [m for m in stored if matches(m, want)]
         if len(hits) != 1:
             names = ", ".join(sorted(stored[0].params))
             raise SceneError("--member", text, f"expected exactly one member with a record to match (dimensions: "
@@ -123,7 +99,7 @@ def verify(folder, members: list[str] | None = None, work=None, stream=None) -> 
         work.mkdir(parents=True, exist_ok=True)
         spec = work / "campaign.toml"
         spec.write_text(index["campaign_toml"])
-        campaign = load_campaign(spec)
+        campaign = load_campaign(spec, seeds=index.get("seeds"))  # the seeds of the index (run with --seeds)
         chosen = select_members(campaign, folder, members)
         sub = dataclasses.replace(campaign, members=chosen)
         run_folder = work / "runs-of-verify"

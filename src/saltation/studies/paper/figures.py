@@ -25,8 +25,8 @@ one is used, and the figure's title says which. Each sigma_phi has one colour
 in every figure (:func:`sigma_colour`).
 
 With several seeds (a summary with a dimension ``seed``, or several summaries
-combined along it: :func:`~saltation.campaign.ensemble.combine`) the figures
-draw the statistics of :mod:`.ensemble`: error bars and bands are 1 standard
+combined along it: :func:`~saltation.studies.paper.statistics.combine`) the figures
+draw the statistics of :mod:`.statistics`: error bars and bands are 1 standard
 error over the seeds; Fig. 4 (a) is the mean over all seeds (a seed without
 transport counts as zero), Figs. 4 (b) and 5-8 the mean over the seeds that
 transport; open markers in Figs. 4 and 6 are cells where not every seed
@@ -44,22 +44,16 @@ which the data file does not give: ``REFERENCE_GRAIN_DENSITY`` = 2650 kg/m^3
 
 from __future__ import annotations
 
-import csv
-import io
 import math
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
-from .ensemble import (SEED, TRANSPORT_THRESHOLD, complete, mean_all, mean_moving, number, onset, with_seed)
-from .sources import open_summaries
+from .reference import REFERENCE_AIR_DENSITY, REFERENCE_GRAIN_DENSITY, REFERENCE_GRAVITY, reference_flux_data
+from .statistics import SEED, TRANSPORT_THRESHOLD, complete, mean_all, mean_moving, number, onset, with_seed
+from .summaries import open_summaries
 
-#: Grain and air density used to scale the Creyssels et al. (2009) data (see the module docstring).
-REFERENCE_GRAIN_DENSITY = 2650.0
-REFERENCE_AIR_DENSITY = 1.225
-REFERENCE_GRAVITY = 9.81
 #: sigma_phi colours: blue (well sorted, sigma_phi = 0) to red (poorly sorted, 0.5), as the paper's Fig. 8.
 SIGMA_COLOURS = ["#1f4bb4", "#2b9fd8", "#3aa655", "#d4b01f", "#ef7a1a", "#d62728"]
 SIGMA_RANGE = (0.0, 0.5)
@@ -74,25 +68,14 @@ def sigma_colour(sigma: float, lo: float = SIGMA_RANGE[0], hi: float = SIGMA_RAN
     return cmap(min(max(x, 0.0), 1.0))
 
 
-def reference_flux_data() -> dict:
-    """The Creyssels et al. (2009) data: ``{"u_star": m/s, "mass_flux": kg/m/s, "diameter": m, "header": str}``."""
-    text = (resources.files("saltation") / "data" / "reference" / "creyssels2009_flux.csv").read_text()
-    header = "\n".join(line for line in text.splitlines() if line.startswith("#"))
-    rows = [r for r in csv.reader(io.StringIO("\n".join(line for line in text.splitlines()
-                                                            if not line.startswith("#")))) if r]
-    u = np.array([float(r[0]) for r in rows[1:]])
-    q = np.array([float(r[1]) for r in rows[1:]]) * 1e-3  # g/m/s -> kg/m/s
-    return {"u_star": u, "mass_flux": q, "diameter": 242e-6, "header": header}
-
-
-class _Study:
+class _Ensemble:
     """The summary with sweep dimensions ``sigma_phi``, ``shields`` and ``seed`` (scalar ones expanded), its
     ensemble statistics, and one member per cell for the pictures (the first complete seed)."""
 
     def __init__(self, ds: xr.Dataset, threshold: float = TRANSPORT_THRESHOLD):
         for name in ("sigma_phi", "shields"):
             if name not in ds.coords:
-                from ..core.errors import SceneError
+                from ...core.errors import SceneError
 
                 raise SceneError("summary", ds.attrs.get("campaign", "?"),
                                  f"expected a campaign over {name} (the paper's figures need sigma_phi and Theta)")
@@ -228,7 +211,7 @@ def _diameter_axis(ax, axis="x"):
     a.set_minor_formatter(NullFormatter())
 
 
-def fig1_beds(st: _Study):
+def fig1_beds(st: _Ensemble):
     """Fig. 1: the settled bed of each sigma_phi, and the bed size distributions."""
     n = len(st.sigmas)
     lx = float(np.nanmax(st.ds["domain_length"].values))
@@ -274,7 +257,7 @@ def fig1_beds(st: _Study):
     return fig
 
 
-def fig2_snapshot(st: _Study, sigma=0.5, theta=0.05, tail_time=2e-3, max_height=0.5):
+def fig2_snapshot(st: _Ensemble, sigma=0.5, theta=0.05, tail_time=2e-3, max_height=0.5):
     """Fig. 2: the last snapshot of one run (paper: Theta = 0.05, sigma_phi = 0.5).
 
     The picture is to scale and shows heights up to ``max_height`` times the domain length;
@@ -324,7 +307,7 @@ def fig2_snapshot(st: _Study, sigma=0.5, theta=0.05, tail_time=2e-3, max_height=
     return fig
 
 
-def fig3_wind_and_flux(st: _Study, sigma=0.5, theta=0.04):
+def fig3_wind_and_flux(st: _Ensemble, sigma=0.5, theta=0.04):
     """Fig. 3: (a) u(z, t), (b) Q(t) (paper: sigma_phi = 0.5, Theta = 0.04)."""
     from matplotlib.ticker import MaxNLocator
 
@@ -381,7 +364,7 @@ def _rho_p(r) -> float:
     return float(np.median(m[ok] / q[ok])) if ok.any() else 2650.0
 
 
-def fig4_flux(st: _Study, rho_p_ref=REFERENCE_GRAIN_DENSITY, rho_f_ref=REFERENCE_AIR_DENSITY):
+def fig4_flux(st: _Ensemble, rho_p_ref=REFERENCE_GRAIN_DENSITY, rho_f_ref=REFERENCE_AIR_DENSITY):
     """Fig. 4: scaled steady flux Q* against Theta, (a) mean over all seeds (no transport = 0), (b) mean over the
     seeds that transport, with the wind-tunnel data of Creyssels et al. (2009); error bars 1 SE."""
     fig = _figure(12, 5)
@@ -424,7 +407,7 @@ def _density_per_phi(frac, st):
     return frac / width
 
 
-def fig5_size_distributions(st: _Study, theta_ref=0.04):
+def fig5_size_distributions(st: _Ensemble, theta_ref=0.04):
     """Fig. 5: size distribution of the bed and of the steady flux, one panel per sigma_phi."""
     n = len(st.sigmas)
     cols = min(3, n)
@@ -470,7 +453,7 @@ def fig5_size_distributions(st: _Study, theta_ref=0.04):
     return fig
 
 
-def fig6_d50_vs_sigma(st: _Study):
+def fig6_d50_vs_sigma(st: _Ensemble):
     """Fig. 6: d50,t against sigma_phi, steady (solid) and transient (dashed), one line per Theta: the mean over
     the seeds that transport, error bars 1 SE; open markers where not every seed transports (k/n)."""
     from matplotlib import colormaps
@@ -510,7 +493,7 @@ def _profile_mask(q, fraction=1e-3):
     return np.isfinite(q) & (q > fraction * top) if np.isfinite(top) and top > 0 else np.zeros(q.shape, bool)
 
 
-def fig7_d50_vs_height(st: _Study, theta_ref=0.04):
+def fig7_d50_vs_height(st: _Ensemble, theta_ref=0.04):
     """Fig. 7: steady d50,t against height, one line per sigma_phi (heights where q > 1e-3 max q): the mean over
     the seeds that transport, band 1 SE at ``theta_ref``."""
     fig = _figure(7, 5.5)
@@ -546,7 +529,7 @@ def fig7_d50_vs_height(st: _Study, theta_ref=0.04):
     return fig
 
 
-def fig8_flux_profiles(st: _Study):
+def fig8_flux_profiles(st: _Ensemble):
     """Fig. 8: q(z) per sigma_phi, one panel per Theta; (a) steady, (b) transient: the mean over the seeds that
     transport, band 1 SE."""
     windows = [w for w in ("steady", "transient") if w in [str(x) for x in st.ds["window"].values]]
@@ -604,23 +587,24 @@ def make_figures(source, outdir, formats=("png", "pdf"), figures=None, theta_ref
 
     ``source`` is a campaign folder (its ``summary.nc``, built first if it is
     missing), a summary file, or a list of them: summaries of one study with
-    different seeds, combined along ``seed`` (:func:`.ensemble.combine`).
+    different seeds, combined along ``seed`` (:func:`.statistics.combine`).
     ``threshold``: the steady Q* above which a member transports. Returns the
     paths written.
     """
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        from ..core.errors import SceneError
+        from ...core.errors import SceneError
 
         raise SceneError("figures", str(source), "need matplotlib: install saltation[plot]") from None
     sources = [source] if isinstance(source, (str, Path, xr.Dataset)) else list(source)
     for src in sources:
         if not isinstance(src, xr.Dataset) and Path(src).is_dir() and not (Path(src) / "summary.nc").is_file():
-            from .summary import write_summary
+            from ...campaign.summary import write_summary
+            from .summary_hooks import PaperSummary
 
-            write_summary(src)
-    st = _Study(open_summaries(sources), threshold)
+            write_summary(src, study=PaperSummary())
+    st = _Ensemble(open_summaries(sources), threshold)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     written = []

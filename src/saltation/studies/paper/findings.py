@@ -2,7 +2,7 @@
 
 Each finding of Campmans & Wijnberg (2022) becomes a few numbers computed from
 ``summary.nc`` alone, and a verdict decided by a rule stated beside it. Whether a member
-transports is decided once, in :mod:`.ensemble` (steady Q* > 1e-4), and so is what a mean
+transports is decided once, in :mod:`.statistics` (steady Q* > 1e-4), and so is what a mean
 over seeds and its standard error (SE) are.
 
 With several seeds (a summary with a dimension ``seed``, or several combined) every verdict
@@ -45,7 +45,7 @@ in each verdict.
    agree when sigma_phi = 0.5 transports in more than half of its seeds and every other
    sigma_phi in less than half.
 
-    >>> from saltation.campaign.findings import findings_table  # doctest: +SKIP
+    >>> from saltation.studies.paper.findings import findings_table  # doctest: +SKIP
     >>> print(findings_table(["runs/paper", "runs/paper-onset"]))  # doctest: +SKIP
 """
 
@@ -57,9 +57,10 @@ import numpy as np
 import xarray as xr
 from scipy import stats
 
-from .ensemble import (SEED, TRANSPORT_THRESHOLD, mean_all, mean_moving, mean_se, number, onset, steady_window,
-                       transports, with_seed)
-from .sources import open_summaries
+from .profiles import efold_height, layer_integral
+from .statistics import (SEED, TRANSPORT_THRESHOLD, mean_all, mean_moving, mean_se, number, onset, steady_window,
+                         transports, with_seed)
+from .summaries import open_summaries
 
 #: A change counts when it exceeds this many standard errors.
 Z_MIN = 2.0
@@ -124,23 +125,6 @@ def _z(z):
     if math.isnan(z):
         return "n/a"
     return f"{z:.1f} SE" if math.isfinite(z) else f"{'' if z > 0 else '-'}inf SE"
-
-
-def layer_integral(z, q, lo, hi) -> float:
-    """Integral of q(z), linear between the nodes ``z``, from exactly ``lo`` to exactly ``hi`` (inside the grid)."""
-    z = np.asarray(z, float)
-    q = np.asarray(q, float)
-    inside = (z > lo) & (z < hi)
-    zz = np.concatenate([[lo], z[inside], [hi]])
-    qq = np.concatenate([[np.interp(lo, z, q)], q[inside], [np.interp(hi, z, q)]])
-    return float(np.trapezoid(qq, zz))
-
-
-def _efold(h, qz, lo=0.02, hi=0.06):
-    sel = (h > lo) & (h < hi) & (qz > 0)
-    if sel.sum() > 3:
-        return -1.0 / np.polyfit(h[sel], np.log(qz[sel]), 1)[0]
-    return math.nan
 
 
 def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
@@ -345,7 +329,7 @@ def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
             qz = qz_all.sel(sigma_phi=s).isel({SEED: k}).values
             zb = float(ds["bed_surface_z"].sel(sigma_phi=s, shields=t04).isel({SEED: k}))
             qtot = float(Q.sel(sigma_phi=s).isel({SEED: k}))
-            f_k.append(_efold(z - zb, qz))
+            f_k.append(efold_height(z - zb, qz))
             l_k.append(layer_integral(z, qz, zb, zb + 0.02) / qtot if qtot > 0 else math.nan)
         for vals, m_out, s_out in ((f_k, fold, fold_se), (l_k, low, low_se)):
             m, se, _ = mean_se(vals)

@@ -4,7 +4,7 @@ The paper's Fig. 4 compares the scaled steady flux Q* = Q / (d50 sqrt((s - 1) g 
 data and calls the agreement satisfactory. This module puts numbers on it, per Shields number, with the
 ensemble's standard errors:
 
-- the model: Q* of every run that transports (steady Q* > 1e-4, :mod:`.ensemble`), pooled over the
+- the model: Q* of every run that transports (steady Q* > 1e-4, :mod:`.statistics`), pooled over the
   sigma_phi of the study and its seeds (the paper's finding 1: Q hardly depends on sigma_phi; a
   sigma_phi dependence shows up as a larger SE, so the pooling is conservative), mean ± 1 SE;
 - the data: Creyssels et al. (2009), d = 242 um (package data ``data/reference/creyssels2009_flux.csv``),
@@ -21,7 +21,7 @@ ensemble's standard errors:
 - the share of Q carried within :data:`NEAR_BED` = 1 mm of the initial bed surface (about 4 d50:
   rolling and reptating grains), per run, mean ± SE per Theta.
 
-    >>> from saltation.campaign.flux_level import flux_level_table  # doctest: +SKIP
+    >>> from saltation.studies.paper.flux_level import flux_level_table  # doctest: +SKIP
     >>> print(flux_level_table(["runs/paper", "runs/paper-onset"]))  # doctest: +SKIP
 """
 
@@ -32,11 +32,11 @@ import math
 import numpy as np
 from scipy import optimize
 
-from ..core.errors import SceneError
-from .ensemble import SEED, TRANSPORT_THRESHOLD, complete, mean_se, steady_window, transports, with_seed
-from .sources import open_summaries
-from .figures import REFERENCE_AIR_DENSITY, REFERENCE_GRAIN_DENSITY, REFERENCE_GRAVITY, reference_flux_data
-from .findings import layer_integral
+from ...core.errors import SceneError
+from .profiles import layer_integral
+from .reference import REFERENCE_AIR_DENSITY, REFERENCE_GRAIN_DENSITY, REFERENCE_GRAVITY, reference_flux_data
+from .statistics import SEED, TRANSPORT_THRESHOLD, complete, mean_se, steady_window, transports, with_seed
+from .summaries import open_summaries
 
 #: Thickness of the near-bed layer whose share of Q is reported [m].
 NEAR_BED = 1e-3

@@ -23,7 +23,7 @@ module measures it on the steady window of every run that transports:
   5 cm), per seed, mean ± SE. The range's top is a parameter (``top``, ``--top`` of the command): Farrell et
   al.'s inflection zone lies at 5-15 cm, above the default.
 
-    >>> from saltation.campaign.height_profiles import minimum_table  # doctest: +SKIP
+    >>> from saltation.studies.paper.height_profiles import minimum_table  # doctest: +SKIP
     >>> print(minimum_table(["runs/turbulence"]))  # doctest: +SKIP
 """
 
@@ -38,9 +38,9 @@ import numpy as np
 
 from scipy import stats
 
-from .findings import _efold, layer_integral
-from .ensemble import SEED, TRANSPORT_THRESHOLD, complete, mean_se, steady_window, transports, with_seed
-from .sources import open_summaries
+from .profiles import efold_height, layer_integral
+from .statistics import SEED, TRANSPORT_THRESHOLD, complete, mean_se, steady_window, transports, with_seed
+from .summaries import open_summaries
 
 #: Width of the height bins [m].
 BIN = 2.5e-3
@@ -49,7 +49,7 @@ TOP = 0.05
 #: Bottom of the quadratic fit [m] (above the steep near-bed drop of d50,t).
 LOW = 5e-3
 #: q(z): the share of Q above this height over the bed [m], and the range of the e-folding fit of q [m] (as
-#: finding 4 of campaign/findings.py).
+#: finding 4 of findings.py).
 UPPER_SHARE = 0.02
 EFOLD = (0.02, 0.06)
 #: One-sided significance level of the minimum test (Student's t over the seeds).
@@ -195,7 +195,7 @@ def cell_profiles(source, threshold: float = TRANSPORT_THRESHOLD, top: float = T
             ds_.append(db)
             shares.append(layer_integral(ds["z"].values, qz, zb + UPPER_SHARE, float(ds["z"].values[-1]))
                           / float(run["total_flux"].sel(window=w)))
-            efolds.append(_efold(ds["z"].values - zb, qz, EFOLD[0], EFOLD[1]))
+            efolds.append(efold_height(ds["z"].values - zb, qz, EFOLD[0], EFOLD[1]))
         label = {d: (v.item() if hasattr(v, "item") else v) for d, v in where.items()}
         if not qs:
             out.append({"cell": label, "n": 0, "runs": runs})

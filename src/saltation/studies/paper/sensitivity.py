@@ -3,7 +3,7 @@
 A campaign with a ``[variants]`` section (``sensitivity.toml``) has a dimension ``variant``; its first
 variant is the reference (the package's defaults). For every other variant and every cell of the other
 dimensions (one (sigma_phi, Theta)), :func:`compare` gives, from the statistics over the seeds
-(:mod:`saltation.campaign.ensemble`):
+(:mod:`saltation.studies.paper.statistics`):
 
 - the onset fractions k/n of the reference and of the variant, and Fisher's exact test of the
   2 x 2 table (transport or not, reference or variant): the onset *moves* when its two-sided
@@ -41,8 +41,8 @@ import math
 
 import numpy as np
 
-from ..core.errors import SceneError
-from .ensemble import mean_all, mean_moving, onset, steady_window
+from ...core.errors import SceneError
+from .statistics import mean_all, mean_moving, onset, steady_window
 
 #: |difference| / its standard error above which a variant moves a result
 DECISIVE = 2.0

@@ -27,7 +27,9 @@ standard error (SE)
 
 A summary without a dimension ``seed`` has one seed per cell: onset fractions 0 or 1, means
 equal to the values, no standard errors (and so no error bars). :func:`combine` joins summaries
-of one study made with different seeds (``paper`` and ``paper-onset``) along ``seed``.
+of one study made with different seeds (``paper`` and ``paper-onset``) along ``seed``. These are
+the variables the paper's study adds to every summary (its hook
+:meth:`~saltation.studies.paper.study.PaperStudy.summary_statistics`).
 
 >>> import numpy as np, xarray as xr
 >>> ds = xr.Dataset({"scaled_flux": (("seed", "window"), [[0.02, 0.01], [0.04, 0.03], [0.5, 1e-6]]),
@@ -47,19 +49,17 @@ of one study made with different seeds (``paper`` and ``paper-onset``) along ``s
 from __future__ import annotations
 
 import math
-import tomllib
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
-from ..core.errors import SceneError
+from ...campaign.combine import combine as combine_summaries
+from ...campaign.spec import SEED
 
 #: A member transports when its steady scaled flux Q* exceeds this (see the module docstring).
 TRANSPORT_THRESHOLD = 1e-4
-SEED = "seed"
 
 
 def number(x: float) -> str:
@@ -215,197 +215,8 @@ def add_statistics(ds, threshold: float = TRANSPORT_THRESHOLD) -> xr.Dataset:
 
 # ---- several summaries of one study -> one summary along seed ----
 
-def _settings(ds) -> tuple | None:
-    """(base scene, the [set] overrides) of the campaign a summary came from, or None when it does not say."""
-    text = ds.attrs.get("campaign_toml", "")
-    if not text:
-        return None
-    from .spec import _flatten
-
-    doc = tomllib.loads(text)
-    seeds = doc.get("campaign", {}).get("seeds")
-    fixed = _flatten(doc.get("set", {}))
-    if seeds is not None and len(seeds) == 1:
-        fixed["grains.seed"] = seeds[0]
-    fixed.pop("grains.seed", None)  # the seed is what may differ
-    return doc.get("campaign", {}).get("scene", "paper") or "paper", sorted((k, repr(v)) for k, v in fixed.items())
-
-
-def _name(ds) -> str:
-    return str(ds.attrs.get("campaign", "?"))
-
-
 def combine(datasets) -> xr.Dataset:
     """Summaries of one study with different seeds (e.g. ``paper`` and ``paper-onset``) as one summary along
-    ``seed``: the union of their cells and seeds, NaN with ``run_complete = 0`` where none of them has the member,
-    the ensemble variables recomputed.
-
-    Refused (:class:`SceneError`) unless they sweep the same dimensions over the same flow grid and diameter-bin
-    width, come from campaigns with the same base scene and ``[set]`` (when they say), and agree on the digest of
-    every member that more than one of them holds.
-    """
-    datasets = list(datasets)
-    if len(datasets) == 1:
-        return add_statistics(datasets[0])
-    parts = []
-    for ds in datasets:
-        ds = ds.drop_vars([v for v in VARIABLES if v in ds.variables])
-        if SEED not in ds.dims:
-            if SEED not in ds.coords:
-                raise SceneError("summary", _name(ds), "expected a seed coordinate (a summary.nc written by this "
-                                                       "version) to combine it with other summaries")
-            ds = ds.expand_dims(SEED)
-        dims = [d for d in ds["run_complete"].dims if d != SEED] + [SEED]
-        parts.append(ds.transpose(*dims, ...))
-    first = parts[0]
-    member_dims = list(first["run_complete"].dims)
-    for p in parts[1:]:
-        if sorted(p["run_complete"].dims) != sorted(member_dims):
-            raise SceneError("summary", _name(p), f"expected the dimensions {', '.join(member_dims)} of "
-                                                  f"{_name(first)} to combine them")
-        if p.sizes["z"] != first.sizes["z"] or not np.allclose(p["z"].values, first["z"].values, rtol=0, atol=1e-12):
-            raise SceneError("summary", _name(p), f"expected the flow grid of {_name(first)} to combine them")
-        if p.attrs.get("diameter_bin_width_phi") != first.attrs.get("diameter_bin_width_phi"):
-            raise SceneError("summary", _name(p), f"expected the diameter bins of {_name(first)} to combine them")
-        a, b = _settings(first), _settings(p)
-        if a is not None and b is not None and a != b:
-            raise SceneError("summary", _name(p), f"expected the base scene and [set] of campaign {_name(first)} "
-                                                  f"to combine them ({a} != {b})")
-        for name in ("sigma_phi", "shields"):
-            fixed = [name in q.coords and name not in q.dims for q in (first, p)]
-            if any(fixed) and not (all(fixed) and float(first[name]) == float(p[name])):
-                raise SceneError("summary", _name(p), f"expected the same fixed {name} as {_name(first)}")
-    parts = _union_variables(_common_bins(parts))
-    aligned = xr.align(*parts, join="outer")
-    out = aligned[0]
-    for p in aligned[1:]:
-        have = out["run_complete"].fillna(0) > 0
-        new = p["run_complete"].fillna(0) > 0
-        both = have & new
-        if bool(both.any()):
-            bad = both & (out["run_digest"] != p["run_digest"])
-            if bool(bad.any()):
-                idx = np.argwhere(bad.values)[0]
-                at = " ".join(f"{d}={bad[d].values[i].item()}" for d, i in zip(bad.dims, idx))
-                raise SceneError("summary", _name(p), f"expected the member {at} to be the same run as in "
-                                                      f"{_name(out)} (another digest)")
-        take = new & ~have
-        out = out.assign({name: xr.where(take, p[name], var, keep_attrs=True) if set(member_dims) <= set(var.dims)
-                          else var for name, var in out.data_vars.items()})
-    out["run_complete"] = out["run_complete"].fillna(0).astype(np.int8)
-    out["run_digest"] = out["run_digest"].where(out["run_complete"] > 0, "").astype(object)
-    out = out.transpose(*member_dims, ...)
-    out.attrs = dict(first.attrs)
-    out.attrs.update({"campaign": " + ".join(_name(p) for p in parts), "combined_from": ", ".join(
-        _name(p) for p in parts), "members": int(out["run_complete"].size),
-        "members_complete": int(out["run_complete"].sum())})
-    for name in member_dims:
-        out[name].attrs.update(first[name].attrs)
-    return add_statistics(out)
-
-
-def _union_variables(parts):
-    """Every summary with the data variables of all of them: a variable a summary lacks (a summary made from light
-    records has no variables over grains or wind records, campaign/records.py) is added to it as missing values,
-    over its own member dimensions and the other dimensions of the first summary that has it."""
-    source = {}
-    for p in parts:
-        for name in p.data_vars:
-            source.setdefault(name, p)
-    out = []
-    for p in parts:
-        add = {}
-        for name, src in source.items():
-            if name in p.data_vars:
-                continue
-            t = src[name]
-            coords = {d: (p[d].values if d in p.dims else src[d].values) for d in t.dims}
-            text = t.dtype.kind in "OUS"
-            data = np.full(tuple(len(c) for c in coords.values()), "" if text else np.nan,
-                           dtype=object if text else float)
-            add[name] = xr.DataArray(data, dims=t.dims, coords=coords, attrs=t.attrs)
-        out.append(p.assign(add) if add else p)
-    return out
-
-
-def _common_bins(parts):
-    """Put every summary on the union of their diameter bins (matched by their index k, centre = 2^-k w mm);
-    a bin a summary lacks holds none of its grains."""
-    if any("diameter" not in p.dims for p in parts):
-        return parts
-    width = float(parts[0].attrs.get("diameter_bin_width_phi", 0.1))
-    table = {}
-    for p in parts:
-        keys = np.rint(p["diameter_phi"].values / width).astype(int)
-        for j, k in enumerate(keys):
-            table.setdefault(int(k), (float(p["diameter"].values[j]), float(p["diameter_lower"].values[j]),
-                                      float(p["diameter_upper"].values[j]), float(p["diameter_phi"].values[j])))
-    order = sorted(table, key=lambda k: table[k][0])
-    centres = [table[k][0] for k in order]
-    out = []
-    for p in parts:
-        keys = np.rint(p["diameter_phi"].values / width).astype(int)
-        p = p.drop_vars(["diameter_lower", "diameter_upper", "diameter_phi"]).assign_coords(
-            diameter=[table[int(k)][0] for k in keys])
-        done = p["run_complete"].fillna(0) > 0
-        filled = p.reindex(diameter=centres)
-        for name in ("bed_volume_fraction", "bed_area_fraction", "bed_grain_count", "transport_fraction"):
-            if name in filled:
-                missing = ~filled["diameter"].isin(p["diameter"].values)
-                filled[name] = filled[name].where(~(missing & done), 0.0)
-        filled = filled.assign_coords(diameter_lower=("diameter", [table[k][1] for k in order]),
-                                      diameter_upper=("diameter", [table[k][2] for k in order]),
-                                      diameter_phi=("diameter", [table[k][3] for k in order]))
-        for c in ("diameter", "diameter_lower", "diameter_upper", "diameter_phi"):
-            filled[c].attrs.update(parts[0][c].attrs)
-        out.append(filled)
-    return out
-
-
-# ---- tables ----
-
-def _cell(mean, se, scale, digits):
-    if not np.isfinite(mean):
-        return "—"
-    text = f"{mean * scale:.{digits}f}"
-    return text + (f" ± {se * scale:.{digits}f}" if np.isfinite(se) else "")
-
-
-def ensemble_tables(ds, threshold: float = TRANSPORT_THRESHOLD) -> str:
-    """Markdown tables of the steady results per (sigma_phi, Theta): the onset fraction, rho_p Q over all seeds
-    and over the moving seeds, and d50,t over the moving seeds, each mean ± 1 SE (no ± for a single value)."""
-    for name in ("sigma_phi", "shields"):
-        if name not in ds.dims:
-            raise SceneError("summary", _name(ds), f"expected a campaign over {name} for the tables")
-    w = steady_window(ds)
-    on = onset(ds, threshold)
-    sig = [float(s) for s in ds["sigma_phi"].values]
-    th = [float(t) for t in ds["shields"].values]
-    head = "| sigma_phi \\ Theta | " + " | ".join(f"{t:g}" for t in th) + " |"
-    rule = "|---|" + "---|" * len(th)
-
-    def table(cell):
-        return [head, rule] + ["| " + f"{s:g} | " + " | ".join(cell(s, t) for t in th) + " |" for s in sig]
-
-    def frac(s, t):
-        n = int(on["seeds_complete"].sel(sigma_phi=s, shields=t))
-        return f"{int(on['seeds_transporting'].sel(sigma_phi=s, shields=t))}/{n}" if n else "—"
-
-    mass_all = mean_all(ds, "mass_flux", threshold).sel(window=w)
-    mass_mov = mean_moving(ds, "mass_flux", threshold).sel(window=w)
-    d50 = mean_moving(ds, "d50_transport", threshold).sel(window=w)
-
-    def est(e, scale, digits):
-        return lambda s, t: _cell(float(e.mean.sel(sigma_phi=s, shields=t)), float(e.se.sel(sigma_phi=s, shields=t)),
-                                  scale, digits)
-
-    n_max = int(on["seeds_complete"].max())
-    lines = [f"Onset fraction: seeds that transport (steady Q* > {number(threshold)}) of the complete seeds "
-             f"({n_max} at most per cell):", ""] + table(frac)
-    lines += ["", f"Steady flux rho_p Q [g/m/s], mean over all seeds (a seed without transport counts as 0) ± 1 SE "
-                  f"({w} window):", ""] + table(est(mass_all, 1e3, 1))
-    lines += ["", "Steady flux rho_p Q [g/m/s], mean over the seeds that transport ± 1 SE (—: no seed transports):",
-              ""] + table(est(mass_mov, 1e3, 1))
-    lines += ["", "Steady d50,t [um], mean over the seeds that transport ± 1 SE (—: no seed transports):", ""] \
-        + table(est(d50, 1e6, 1))
-    return "\n".join(lines)
+    ``seed`` (:func:`saltation.campaign.combine.combine`: the union of their cells and seeds, NaN with
+    ``run_complete = 0`` where none of them has the member), the ensemble variables recomputed."""
+    return add_statistics(combine_summaries(list(datasets), drop=VARIABLES))

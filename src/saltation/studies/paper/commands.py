@@ -1,0 +1,97 @@
+"""The paper's subcommands of ``saltation campaign`` (the study's :meth:`~.study.PaperStudy.commands`).
+
+    saltation campaign findings DIR [DIR ...]
+    saltation campaign tables DIR [DIR ...]
+    saltation campaign flux-level DIR [DIR ...] [--grain-density KG_M3]
+    saltation campaign d50-profile DIR [DIR ...] [--figure PATH] [--top CM]
+    saltation campaign sensitivity DIR [DIR ...] [--reference VARIANT]
+
+Several DIRs (e.g. ``results/paper results/paper-onset``) are summaries of one study with other seeds,
+combined along ``seed``. Each only reads the folders and prints text (``d50-profile --figure`` also draws),
+so a block of a page may be its output (``saltation campaign doc-blocks``).
+"""
+
+from __future__ import annotations
+
+from ...campaign.study import Command
+
+SEVERAL = "campaign folder or summary.nc; several: summaries of one study with other seeds, combined along seed"
+
+
+def _dirs(p):
+    p.add_argument("dir", nargs="+", help=SEVERAL)
+
+
+def cmd_findings(args):
+    from .findings import findings_table
+
+    print(findings_table(args.dir))
+    return 0
+
+
+def cmd_tables(args):
+    from .summaries import open_summaries
+    from .tables import ensemble_tables
+
+    print(ensemble_tables(open_summaries(args.dir)))
+    return 0
+
+
+def _flux_level_args(p):
+    _dirs(p)
+    p.add_argument("--grain-density", type=float, default=2650.0, metavar="KG_M3",
+                   help="grain density assumed for the data's scaling (not in the data; default 2650)")
+
+
+def cmd_flux_level(args):
+    from .flux_level import flux_level_table
+
+    print(flux_level_table(args.dir, rho_p_ref=args.grain_density))
+    return 0
+
+
+def _d50_profile_args(p):
+    _dirs(p)
+    p.add_argument("--figure", default=None, metavar="PATH", help="also draw the profiles (PNG or PDF)")
+    p.add_argument("--top", type=float, default=5.0, metavar="CM", help="top of the height range [cm] (default 5)")
+
+
+def cmd_d50_profile(args):
+    from .height_profiles import minimum_table, profile_figure
+
+    top = args.top * 1e-2
+    print(minimum_table(args.dir, top=top))
+    if args.figure:
+        print(profile_figure(args.dir, args.figure, top=top))
+    return 0
+
+
+def _sensitivity_args(p):
+    _dirs(p)
+    p.add_argument("--reference", default=None, metavar="VARIANT", help="the variant compared with (default: the "
+                                                                       "first)")
+
+
+def cmd_sensitivity(args):
+    from .sensitivity import sensitivity_table
+    from .summaries import open_summaries
+
+    print(sensitivity_table(open_summaries(args.dir), args.reference))
+    return 0
+
+
+COMMANDS = [
+    Command("findings", "the paper's findings measured on DIR/summary.nc, as a Markdown table", _dirs, cmd_findings,
+            read_only=True),
+    Command("tables", "onset fractions, steady flux and d50,t per (sigma_phi, Theta), mean +- 1 SE over the seeds, "
+                      "as Markdown tables", _dirs, cmd_tables, read_only=True),
+    Command("flux-level", "the steady Q* per Theta of the runs that transport against the wind-tunnel data of "
+                          "Creyssels et al. (2009), mean +- 1 SE, and straight-line fits", _flux_level_args,
+            cmd_flux_level, read_only=True),
+    Command("d50-profile", "steady d50,t(z) and q(z) per cell, binned above the bed, mean +- 1 SE over the seeds, "
+                           "and the test for a minimum of d50,t(z) up to 5 cm", _d50_profile_args, cmd_d50_profile,
+            read_only=True, writing_options=("--figure",)),
+    Command("sensitivity", "a campaign with [variants]: each variant against the reference (the first), per cell, "
+                           "in units of the seed noise, as a Markdown table", _sensitivity_args, cmd_sensitivity,
+            read_only=True),
+]

@@ -1,0 +1,59 @@
+"""The tables of the ensemble: per (sigma_phi, Theta), the onset fraction and the steady flux and d50,t over the seeds.
+
+``saltation campaign tables DIR [DIR ...]`` prints them (docs/campaigns.md, Tables).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...core.errors import SceneError
+from .statistics import TRANSPORT_THRESHOLD, mean_all, mean_moving, number, onset, steady_window
+
+
+def _cell(mean, se, scale, digits):
+    if not np.isfinite(mean):
+        return "—"
+    text = f"{mean * scale:.{digits}f}"
+    return text + (f" ± {se * scale:.{digits}f}" if np.isfinite(se) else "")
+
+
+def ensemble_tables(ds, threshold: float = TRANSPORT_THRESHOLD) -> str:
+    """Markdown tables of the steady results per (sigma_phi, Theta): the onset fraction, rho_p Q over all seeds
+    and over the moving seeds, and d50,t over the moving seeds, each mean ± 1 SE (no ± for a single value)."""
+    for name in ("sigma_phi", "shields"):
+        if name not in ds.dims:
+            raise SceneError("summary", str(ds.attrs.get("campaign", "?")), f"expected a campaign over {name} for "
+                                                                            "the tables")
+    w = steady_window(ds)
+    on = onset(ds, threshold)
+    sig = [float(s) for s in ds["sigma_phi"].values]
+    th = [float(t) for t in ds["shields"].values]
+    head = "| sigma_phi \\ Theta | " + " | ".join(f"{t:g}" for t in th) + " |"
+    rule = "|---|" + "---|" * len(th)
+
+    def table(cell):
+        return [head, rule] + ["| " + f"{s:g} | " + " | ".join(cell(s, t) for t in th) + " |" for s in sig]
+
+    def frac(s, t):
+        n = int(on["seeds_complete"].sel(sigma_phi=s, shields=t))
+        return f"{int(on['seeds_transporting'].sel(sigma_phi=s, shields=t))}/{n}" if n else "—"
+
+    mass_all = mean_all(ds, "mass_flux", threshold).sel(window=w)
+    mass_mov = mean_moving(ds, "mass_flux", threshold).sel(window=w)
+    d50 = mean_moving(ds, "d50_transport", threshold).sel(window=w)
+
+    def est(e, scale, digits):
+        return lambda s, t: _cell(float(e.mean.sel(sigma_phi=s, shields=t)), float(e.se.sel(sigma_phi=s, shields=t)),
+                                  scale, digits)
+
+    n_max = int(on["seeds_complete"].max())
+    lines = [f"Onset fraction: seeds that transport (steady Q* > {number(threshold)}) of the complete seeds "
+             f"({n_max} at most per cell):", ""] + table(frac)
+    lines += ["", f"Steady flux rho_p Q [g/m/s], mean over all seeds (a seed without transport counts as 0) ± 1 SE "
+                  f"({w} window):", ""] + table(est(mass_all, 1e3, 1))
+    lines += ["", "Steady flux rho_p Q [g/m/s], mean over the seeds that transport ± 1 SE (—: no seed transports):",
+              ""] + table(est(mass_mov, 1e3, 1))
+    lines += ["", "Steady d50,t [um], mean over the seeds that transport ± 1 SE (—: no seed transports):", ""] \
+        + table(est(d50, 1e6, 1))
+    return "\n".join(lines)
