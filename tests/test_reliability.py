@@ -180,22 +180,58 @@ def test_blow_up_energy_jump():
     _expect_failure(g, match="energy jump: speed above run.max_speed = 50 m/s of grain 0")
 
 
-@settings(max_examples=60, deadline=None)
-@given(st.lists(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 5),
-                                   st.sampled_from(["", "x", "nan", "1e-4"])), min_size=0, max_size=8),
-                max_size=6),
-       st.sampled_from(["x,z,d,vx,vz,omega,fixed", "x,z,d", "x,z,d,vx,vz,omega,fixed,extra", "", "a,b"]))
+@settings(max_examples=150, deadline=None)
+@given(st.one_of(
+    st.lists(st.one_of(
+        st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 5),
+                           st.sampled_from(["", "x", "nan", "1e-4"])), min_size=0, max_size=8),
+        st.tuples(st.floats(0.0, 0.025), st.floats(-1.0, 1.0), st.floats(1e-6, 1e-3), *[st.floats(-10.0, 10.0)] * 3,
+                  st.sampled_from([0, 1])).map(list)), max_size=6),
+    # rows that can be simulated, or nearly (x may reach Lx = 0.025, d may be 0 or 1e-300), so that files are read too
+    st.lists(st.tuples(st.floats(0.0, 0.025), st.floats(-1.0, 1.0), st.sampled_from([0.0, 1e-300, 2e-4, -1e-4]),
+                       *[st.floats(-10.0, 10.0)] * 3, st.sampled_from([0, 1, 2])).map(list), min_size=0, max_size=6)),
+       st.one_of(st.just("x,z,d,vx,vz,omega,fixed"),
+                 st.sampled_from(["x,z,d,vx,vz,omega,fixed", "x,z,d", "x,z,d,vx,vz,omega,fixed,extra", "", "a,b",
+                                  "fixed,omega,vz,vx,d,z,x"])))
 def test_hostile_grain_files_load_or_raise_scene_error(tmp_path_factory, rows, header):
-    from saltation.io.grainfile import check_grains, read_grain_file
+    """A grain file is read exactly when it can be simulated, and then as written: the decision is made again
+    here from the text of the file (all seven columns named; every non-blank row with one value per column, each
+    a number, finite; fixed 0 or 1; d > 0; 0 <= x < Lx; at least one row), and every value read is the number
+    written in its column (the values are written with repr, which float() reads back exactly)."""
+    from hypothesis import event
+
+    from saltation.io.grainfile import COLUMNS, check_grains, read_grain_file
 
     f = tmp_path_factory.mktemp("g") / "g.csv"
     f.write_text(header + "\n" + "\n".join(",".join(str(v) for v in r) for r in rows) + "\n")
+    names = header.split(",")
+
+    def number(v):
+        try:
+            return float(v)
+        except ValueError:
+            return None
+
+    lines = [",".join(str(v) for v in r) for r in rows]
+    table = [[number(v) for v in line.split(",")] for line in lines if line.strip()]
+    readable = all(c in names for c in COLUMNS) and len(table) > 0 and all(
+        len(row) == len(names) and all(v is not None for v in row) for row in table)
+    col = {c: np.array([row[names.index(c)] for row in table]) for c in COLUMNS} if readable else {}
+    simulable = readable and all(np.all(np.isfinite(col[c])) for c in COLUMNS) and np.all(
+        np.isin(col["fixed"], [0.0, 1.0])) and np.all(col["d"] > 0) and np.all((col["x"] >= 0) & (col["x"] < 0.025))
+    event("simulable" if simulable else "not simulable")
     try:
         g = check_grains(read_grain_file(f), 0.025)
     except SceneError as exc:
         assert str(exc).startswith("grains.file = ")
+        assert not simulable, f"refused a file that can be simulated: {exc}"
         return
-    assert np.all(np.isfinite(g.x)) and np.all(g.d > 0)
+    assert simulable, "read a file that cannot be simulated"
+    assert g.count == len(table)
+    for c in COLUMNS[:-1]:
+        np.testing.assert_array_equal(getattr(g, c), col[c], err_msg=c)
+    np.testing.assert_array_equal(g.fixed, col["fixed"] == 1.0)
+    assert np.all(np.isfinite(g.x)) and np.all(g.d > 0) and np.all((g.x >= 0) & (g.x < 0.025))
 
 
 @pytest.mark.parametrize("override,fragment", [
