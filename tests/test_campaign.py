@@ -1024,14 +1024,31 @@ def test_findings_on_the_campaign_summary(proc_dir):
                                           + " m^2/s (sigma_phi = 0.2, 0.5)")
 
 
+def _running_child(pid: int) -> bool:
+    """Whether ``pid`` is a live child of this process (Linux /proc: not a zombie, parent this process); a pid
+    that has exited, been collected, or been reused by another program's process is not."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    state, ppid = stat.rsplit(")", 1)[1].split()[:2]  # the name, in parentheses, may hold spaces
+    return state not in ("Z", "X") and int(ppid) == os.getpid()
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the processes from /proc (Linux)")
 def test_interrupt_stops_the_running_members(tmp_path):
     """On an interrupt (close with cancel) the pool's workers are stopped, not left computing: the members
-    they ran resume from their checkpoints on the next run."""
+    they ran resume from their checkpoints on the next run.
+
+    Public behaviour only: each member writes its own process id; after close(cancel=True) those processes
+    are gone, polled against a deadline of two minutes, while the members would sleep for ten. Speed enters
+    only there: a machine on which stopping two processes takes longer than two minutes fails it."""
+    import signal
     from concurrent.futures.process import BrokenProcessPool
 
-    from campaign_helpers import join_within, mark_and_sleep, wait_until
+    from campaign_helpers import mark_and_sleep, wait_until
 
-    sleep = 60.0
+    sleep = 600.0
     tasks = [{"started": str(tmp_path / f"started-{i}"), "finished": str(tmp_path / f"finished-{i}"),
               "seconds": sleep} for i in range(2)]
     with ProcessExecutor(workers=2) as ex:
@@ -1039,17 +1056,16 @@ def test_interrupt_stops_the_running_members(tmp_path):
         started = [Path(t["started"]) for t in tasks]
         # running() only says a call was queued to a worker: wait until both workers execute the members
         assert wait_until(lambda: all(p.exists() for p in started), timeout=120), "the members never started"
-        procs = list(ex._pool._processes.values())
         pids = sorted(int(p.read_text()) for p in started)
-        assert len(procs) == 2 and pids == sorted(p.pid for p in procs)  # one member in each worker
-        t0 = time.monotonic()
-        ex.close(cancel=True)
-        closed_after = time.monotonic() - t0
-    exitcodes = [join_within(p, timeout=30) for p in procs]
-    stopped_after = time.monotonic() - t0
-    assert all(code is not None and code < 0 for code in exitcodes), exitcodes  # killed by a signal
-    assert not any(p.is_alive() for p in procs)
-    assert stopped_after < sleep / 4, (closed_after, stopped_after)  # far sooner than the members would end
+        assert len(set(pids)) == 2 and all(_running_child(pid) for pid in pids)  # one member in each worker
+        try:
+            ex.close(cancel=True)
+            stopped = wait_until(lambda: not any(_running_child(pid) for pid in pids), timeout=120)
+        finally:  # never leave a sleeping worker behind (only this process's own children are signalled)
+            for pid in pids:
+                if _running_child(pid):
+                    os.kill(pid, signal.SIGKILL)
+    assert stopped, "the workers were still running two minutes after the interrupt"
     for f in futures:
         assert isinstance(f.exception(timeout=30), BrokenProcessPool)  # the members did not finish
     assert not any(Path(t["finished"]).exists() for t in tasks)
@@ -1175,7 +1191,7 @@ def test_a_member_is_recorded_as_it_finishes_while_other_beds_still_settle(tmp_p
 
 
 def test_sensitivity_compares_each_variant_with_the_reference_in_se_units():
-    """campaign.sensitivity: the flux difference and its two-sample SE computed here by hand; Fisher's exact test
+    """studies.paper.sensitivity: the flux difference and its two-sample SE computed here by hand; Fisher's exact test
     of the onset fractions; equal values without spread are 'equal', one seed a side gives no verdict."""
     from scipy.stats import fisher_exact
 
@@ -1206,7 +1222,7 @@ def test_sensitivity_compares_each_variant_with_the_reference_in_se_units():
     assert row["flux_moves"] is False and row["onset_p"] == 1.0 and not row["onset_moves"]
 
 
-# ---- the flux level against the wind tunnel (campaign/flux_level.py) ----
+# ---- the flux level against the wind tunnel (studies/paper/flux_level.py) ----
 
 def test_straight_line_fit_recovers_slope_and_threshold():
     """Points on Q* = a (Theta - Theta_t) give a and Theta_t back; their SEs are those of an independent
@@ -1282,7 +1298,7 @@ def test_flux_level_pools_the_moving_runs_and_measures_the_near_bed_share(tmp_pa
     assert "| 0.04 | 12/12 |" in out and "| model - data |" in out
 
 
-# ---- d50,t(z) binned above the bed and the minimum test (campaign/height_profiles.py) ----
+# ---- d50,t(z) binned above the bed and the minimum test (studies/paper/height_profiles.py) ----
 
 def test_height_bins_weight_the_node_medians_by_the_flux():
     """Nodes every 1 mm from 0.5 mm below the bed: a 2.5 mm bin holds the nodes inside it, its d50,t is the

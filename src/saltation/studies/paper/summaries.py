@@ -3,11 +3,11 @@ along ``seed``, with the study's statistics (:func:`saltation.campaign.sources.o
 
 from __future__ import annotations
 
-from ...campaign.sources import open_summaries as _open
+from ...campaign.sources import open_summaries as open_campaign_summaries
 from .summary_hooks import PaperSummary
 
 
 def open_summaries(sources):
     """One summary of ``sources`` (see :func:`saltation.campaign.sources.open_summaries`), with the paper's
     statistics (:mod:`.statistics`) whatever study the sources name."""
-    return _open(sources, study=PaperSummary())
+    return open_campaign_summaries(sources, study=PaperSummary())
