@@ -1724,3 +1724,38 @@ def test_the_none_batches_are_seeds_added_to_turbulence_none_seeds(tmp_path):
                             only=["shields=0.04"], check=False)  # a new folder: these seeds alone
     assert [m.digest for m in members] == [m["digest"] for m in read_index(results / "turbulence-none-seeds-3")
                                            ["members"]]
+
+
+# ---- a study plugged in by import path (campaign/study.py) ----
+
+def test_a_study_plugs_in_by_import_path(proc_dir, proc_reference, tmp_path):
+    """A campaign file names a study by import path: its names of the dimensions are the index's; a summary built
+    for it has its variable and its scalar coordinate and none of the paper's statistics, and so has one for no
+    study ("none") but the seed; an unknown study is one SceneError naming campaign.study."""
+    from campaign_helpers import ToyStudy
+    from saltation.campaign.study import load_study
+    from saltation.campaign.summary import build_summary
+
+    path = tmp_path / "toy.toml"
+    path.write_text(MINI.read_text().replace('description = ', 'study = "campaign_helpers:ToyStudy"\ndescription = '))
+    toy = load_campaign(path, check=False)
+    assert toy.study == "campaign_helpers:ToyStudy" and toy.index()["study"] == toy.study
+    assert [d.name for d in toy.dims] == ["width", "shields"] and toy.dims[0].long_name == "the toy's name for sigma_phi"
+    assert [m.digest for m in toy.members] == [m.digest for m in load_campaign(MINI, check=False).members]
+    assert isinstance(load_study("campaign_helpers:ToyStudy"), ToyStudy)
+    folder = tmp_path / "study"
+    shutil.copytree(proc_reference, folder)
+    shutil.copy2(proc_dir[0] / "campaign.json", folder / "campaign.json")
+    ds = build_summary(folder, study="campaign_helpers:ToyStudy")
+    assert ds.attrs["study"] == "campaign_helpers:ToyStudy" and "onset_fraction" not in ds
+    assert float(ds["largest_flux"]) == float(ds["total_flux"].sel(window="steady").max())
+    assert float(ds["duration"]) == pytest.approx(4e-3) and ds["duration"].attrs["scene_key"] == "run.duration"
+    assert int(ds["seed"]) == 1 and "sigma_phi" in ds.dims
+    bare = build_summary(folder, study="none")
+    assert bare.attrs["study"] == "none" and "transports" not in bare and "largest_flux" not in bare
+    assert int(bare["seed"]) == 1
+    assert "transports" in build_summary(folder)  # the index's study: the paper's (the mini campaign names none)
+    path.write_text(MINI.read_text().replace('description = ', 'study = "no-such-study"\ndescription = '))
+    with pytest.raises(SceneError) as err:
+        load_campaign(path, check=False)
+    assert err.value.path == "campaign.study" and "paper" in err.value.expected
