@@ -38,3 +38,36 @@ def join_within(process, timeout: float):
     while process.exitcode is None and time.monotonic() < deadline:
         process.join(min(0.1, max(0.0, deadline - time.monotonic())))
     return process.exitcode
+
+
+def _toy_study_class():
+    from saltation.campaign.study import Command, Coordinate, Study
+
+    def add_arguments(p):
+        p.add_argument("dir")
+
+    def run(args):
+        print(f"toy {args.dir}")
+        return 0
+
+    class ToyStudy(Study):
+        """A study for the tests, loaded by import path (``campaign_helpers:ToyStudy``): it names sigma_phi
+        ``width``, holds run.duration as a scalar coordinate and adds the largest steady flux to a summary."""
+
+        name = "toy"
+        dimensions = {"grains.size.sigma_phi": Coordinate("width", "1", "the toy's name for sigma_phi")}
+        fixed_coordinates = {"run.duration": Coordinate("duration", "s", "run.duration (fixed)")}
+        statistics_variables = ("largest_flux",)
+
+        def summary_statistics(self, ds):
+            ds = ds.drop_vars([v for v in self.statistics_variables if v in ds.variables])
+            largest = ds["total_flux"].sel(window="steady").max()
+            return ds.assign(largest_flux=largest.assign_attrs(units="m^2/s", long_name="largest steady Q"))
+
+        def commands(self):
+            return [Command("toy-count", "print the folder", add_arguments, run, read_only=True)]
+
+    return ToyStudy
+
+
+ToyStudy = _toy_study_class()

@@ -32,7 +32,7 @@ from ..core.version import __version__
 from ..io.runfile import output_complete
 from .records import has_record, is_light, read_record, record_path, write_record
 from .spec import SEED, SEED_KEY, read_index
-from .study import Coordinate, load_study
+from .study import DEFAULT_STUDY, Coordinate, load_study
 
 #: The seed held fixed, as a scalar coordinate (the other scalar coordinates are the study's).
 FIXED_SEED = Coordinate(SEED, "1", "random seed of the bed sample (fixed)")
@@ -281,7 +281,10 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
 
     folder = Path(folder)
     index = read_index(folder)
-    study = load_study(study if study is not None else index.get("study"), "study")
+    if study is None:
+        study = index.get("study") or DEFAULT_STUDY
+    ref = study if isinstance(study, str) else study.name  # as a campaign file names it (a name or an import path)
+    study = load_study(study, "study")
     dims = [d["name"] for d in index["dims"]]
     members = index["members"]
     # each member from its output when that is complete, else from its record (campaign/records.py)
@@ -370,7 +373,7 @@ def build_summary(folder, width_phi: float = BIN_WIDTH_PHI, wind_records: int = 
         "campaign": index["name"],
         "description": index.get("description", ""),
         "campaign_toml": index.get("campaign_toml", ""),
-        "study": study.name,
+        "study": ref,
         "saltation_version": __version__,
         "dimensions": " ".join(dims),
         "members": len(members),
