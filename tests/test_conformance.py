@@ -1,5 +1,12 @@
-"""One conformance test over every registered law: declared units, a compiling kernel, and
-compiled == plain-Python evaluation on random inputs."""
+"""One conformance test over every registered law: declared units, a compiling kernel, and the compiled
+kernel matching the interpreted one (its ``py_func``) on random inputs.
+
+Those comparisons check numba against the Python interpreter, not the physics: a kernel with a wrong
+formula matches its own source. Each built-in law therefore has a physics check beside them, against a
+closed form written here: the restitution and duration of the linear spring-dashpot, the terminal velocity
+and the Stokes and Newton limits of the drag, the slope kappa and the wall value of the mixing length, the
+momentum budget and the laminar steady state of the flow scheme, and the stationary variance and eddy
+diffusivity of the Langevin turbulence."""
 
 import math
 
@@ -42,7 +49,7 @@ TURBULENCE = [c for g, n, c in LAWS if g == "turbulence_models" and c.kernel is 
 
 
 @pytest.mark.parametrize("cls", CONTACT, ids=lambda c: c.name)
-def test_contact_kernel_compiled_equals_python(cls, rng):
+def test_contact_kernel_compiled_matches_interpreted(cls, rng):
     law = cls()
     p = law.parameters()
     for _ in range(200):
@@ -50,18 +57,130 @@ def test_contact_kernel_compiled_equals_python(cls, rng):
                 rng.uniform(1e-5, 1e-3))
         assert np.allclose(cls.kernel(p, *args), law.evaluate(*args), rtol=1e-13, atol=0)
 
+def _collide(kernel, p, m_eff, v, steps_per_tc, tc_guess):
+    """A binary collision as the damped oscillator ``m_eff delta'' = -fn(delta, delta')`` (docs/physics.md,
+    Sec. 5), integrated by RK4 with the kernel's normal force from ``delta = 0``, ``delta' = v`` until delta is
+    back at zero: (duration, restitution ``-delta'_out / v``), the crossing found by linear interpolation."""
+    h = tc_guess / steps_per_tc
+
+    def acc(x, y):
+        return -kernel(p, x, y, 0.0, m_eff, 1e-4)[0] / m_eff  # fn repels: it slows the overlap's growth
+
+    x, y, t = 0.0, v, 0.0
+    while True:
+        k1x, k1y = y, acc(x, y)
+        k2x, k2y = y + 0.5 * h * k1y, acc(x + 0.5 * h * k1x, y + 0.5 * h * k1y)
+        k3x, k3y = y + 0.5 * h * k2y, acc(x + 0.5 * h * k2x, y + 0.5 * h * k2y)
+        k4x, k4y = y + h * k3y, acc(x + h * k3x, y + h * k3y)
+        xn = x + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
+        yn = y + h / 6 * (k1y + 2 * k2y + 2 * k3y + k4y)
+        if xn <= 0.0 < x:
+            f = x / (x - xn)
+            return t + f * h, -(y + f * (yn - y)) / v
+        x, y, t = xn, yn, t + h
+        assert t < 3 * tc_guess, "the collision did not end"
+
+
+@pytest.mark.parametrize("d", [250e-6, 88e-6])
+def test_linear_spring_dashpot_restitution_is_that_of_the_damped_oscillator(d):
+    """Physics beside the comparison above: the kernel's normal force makes a collision of duration
+    ``pi / (w0 sqrt(1 - zeta^2))`` and restitution ``exp(-pi zeta / sqrt(1 - zeta^2))``, with
+    ``w0 = sqrt(k/m_eff)`` and ``zeta = nu_n / (2 sqrt(k m_eff))`` (two equal grains of Table 1: 0.86 at
+    250 um, 0.48 at 88 um), and so do the law's closed forms.
+
+    Tolerance 1e-6: RK4 at t_c/4000 errs by (pi/4000)^4 ~ 4e-13 per unit time, the linear interpolation of
+    the crossing by (1/4000)^2 ~ 6e-8 of a step; the largest is far below 1e-6, and a wrong damping or spring
+    term moves e_n by per cents."""
+    from saltation.laws.contact import LinearSpringDashpot
+
+    law = LinearSpringDashpot()
+    m_eff = 2700.0 * math.pi / 6 * d**3 / 2
+    k, nu_n = 4.3, 2.1e-5
+    w0 = math.sqrt(k / m_eff)
+    zeta = nu_n / (2 * math.sqrt(k * m_eff))
+    tc = math.pi / (w0 * math.sqrt(1 - zeta**2))
+    e = math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2))
+    assert law.collision_time(m_eff) == pytest.approx(tc, rel=1e-12)
+    assert law.restitution(m_eff) == pytest.approx(e, rel=1e-12)
+    duration, restitution = _collide(LinearSpringDashpot.kernel, law.parameters(), m_eff, 0.5, 4000, tc)
+    assert duration == pytest.approx(tc, rel=1e-6)
+    assert restitution == pytest.approx(e, rel=1e-6)
+    assert e == pytest.approx({250e-6: 0.86, 88e-6: 0.48}[d], abs=0.01)  # docs/physics.md's table
+
 
 @pytest.mark.parametrize("cls", DRAG, ids=lambda c: c.name)
-def test_drag_kernel_compiled_equals_python(cls, rng):
+def test_drag_kernel_compiled_matches_interpreted(cls, rng):
     law = cls()
     p = law.kernel_parameters(1.225, 1.4e-5)
     for _ in range(200):
         args = (rng.normal(0, 5), rng.normal(0, 2), rng.uniform(2e-5, 2e-3))
         assert np.allclose(cls.kernel(p, *args), law.evaluate(1.225, 1.4e-5, *args), rtol=1e-13, atol=0)
 
+def _settling_speed(d, rho_p=2700.0, rho_f=1.225, nu=1.4e-5, g=9.81, cd_inf=0.5, ru_c=24.0):
+    """Eq. 5 at the balance of drag and reduced weight, a quadratic in sqrt(v) (docs/physics.md, Sec. 8):
+    ``sqrt(Cd_inf) v + sqrt(Ru_c nu / d) sqrt(v) = sqrt(W)``, ``W = (4/3) (rho_p/rho_f - 1) g d``."""
+    a, b, c = math.sqrt(cd_inf), math.sqrt(ru_c * nu / d), math.sqrt(4 / 3 * (rho_p / rho_f - 1) * g * d)
+    s = (-b + math.sqrt(b * b + 4 * a * c)) / (2 * a)
+    return s * s
+
+
+@pytest.mark.parametrize("d", [88e-6, 250e-6, 600e-6])
+def test_duran2012_drag_holds_a_grain_at_its_terminal_velocity(d):
+    """Physics beside the comparison above: at the settling speed of the closed form (1.67 m/s for 250 um,
+    docs/physics.md) the kernel's drag on a grain falling in still air balances its reduced weight, and
+    the law's own terminal velocity is that speed. Tolerance 1e-12: a handful of roundings in each."""
+    from saltation.laws.drag import Duran2012Drag
+
+    law = Duran2012Drag()
+    rho_p, rho_f, nu, g = 2700.0, 1.225, 1.4e-5, 9.81
+    v = _settling_speed(d)
+    weight = (rho_p - rho_f) * math.pi / 6 * d**3 * g
+    fx, fz = Duran2012Drag.kernel(law.kernel_parameters(rho_f, nu), 0.0, v, d)  # slip u - v = +v upward
+    assert fx == 0.0
+    assert fz == pytest.approx(weight, rel=1e-12)
+    assert law.terminal_velocity(d, rho_p, rho_f, nu, g) == pytest.approx(v, rel=1e-12)
+    if d == 250e-6:
+        assert v == pytest.approx(1.67, abs=0.005)
+
+
+def test_duran2012_drag_has_the_stokes_and_newton_limits():
+    """Eq. 3 with Eq. 5: at small slip ``Cd -> Ru_c / Ru`` and the drag is Stokes' ``3 pi rho_f nu d w`` (with
+    Ru_c = 24); at large slip ``Cd -> Cd_inf``, ``pi/8 rho_f d^2 Cd_inf |w| w``; always along the slip.
+    Tolerances: the first correction to each limit is the cross term of the square,
+    ``2 sqrt(Cd_inf Ru / Ru_c)`` relative to Stokes and ``2 sqrt(Ru_c / (Cd_inf Ru))`` relative to Newton; the
+    bounds below are that, times 1.01 (the second-order term is positive, so the ratio to the limit is
+    1 + x + x^2/4 with x the first correction)."""
+    from saltation.laws.drag import Duran2012Drag
+
+    law = Duran2012Drag()
+    rho_f, nu, d = 1.225, 1.4e-5, 200e-6
+    p = law.kernel_parameters(rho_f, nu)
+    for w in (1e-8, 1e-6):  # Ru = 1.4e-7 and 1.4e-5
+        ru = w * d / nu
+        x = 2 * math.sqrt(0.5 * ru / 24)
+        fx, fz = Duran2012Drag.kernel(p, 0.6 * w, -0.8 * w, d)
+        stokes = 3 * math.pi * rho_f * nu * d * w
+        assert math.hypot(fx, fz) / stokes == pytest.approx(1 + x + x * x / 4, rel=1e-9)
+        assert 0 < math.hypot(fx, fz) / stokes - 1 <= 1.01 * x + x * x
+        assert fx / fz == pytest.approx(-0.75, rel=1e-12)
+    for w in (1e4, 1e6):  # Ru = 1.4e5 and 1.4e7
+        ru = w * d / nu
+        x = 2 * math.sqrt(24 / (0.5 * ru))
+        fx, fz = Duran2012Drag.kernel(p, -w, 0.0, d)
+        newton = math.pi / 8 * rho_f * d**2 * 0.5 * w * w
+        assert fz == 0.0 and fx < 0
+        assert -fx / newton == pytest.approx(1 + x + x * x / 4, rel=1e-9)
+
+
+def test_no_drag_exerts_no_force():
+    from saltation.laws.drag import NoDrag
+
+    law = NoDrag()
+    assert NoDrag.kernel(law.kernel_parameters(1.225, 1.4e-5), 3.0, -2.0, 2e-4) == (0.0, 0.0)
+
 
 @pytest.mark.parametrize("cls", MIXING, ids=lambda c: c.name)
-def test_mixing_kernel_compiled_equals_python(cls, rng):
+def test_mixing_kernel_compiled_matches_interpreted(cls, rng):
     law = cls()
     n, dz = 200, 2e-4
     u = np.concatenate([[0.0], np.cumsum(rng.uniform(0, 0.2, n))])
@@ -72,9 +191,40 @@ def test_mixing_kernel_compiled_equals_python(cls, rng):
         assert np.allclose(a, b, rtol=1e-13, atol=0)
         assert np.all(np.diff(a) >= 0) and np.all(a > 0)  # Eq. 8: l grows with height
 
+def test_duran2012_mixing_length_grows_at_kappa_above_the_wall_layer():
+    """Physics beside the comparison above: where ``u l / (Rc nu)`` is large the bracket of Eq. 8 is 1 and
+    ``dl/dz = kappa`` (the log law's l = kappa z), kappa_transient (0.40) in the run's march and kappa
+    (0.41) in the steady one; near the wall, in slow air, ``dl/dz < kappa``; the wall value is Eq. 13. In
+    slow air the march solves the implicit discrete Eq. 8 (App. A, A3) cell by cell.
+
+    Tolerances: each l is one addition of kappa dz, so a slope is known to the rounding of l (eps l) over
+    kappa dz, at most 400 eps ~ 1e-13 here, 1e-11 with room; Eq. 13 to a few roundings; the residual of A3,
+    whose Newton iteration stops at steps below 1e-13 of L, to 1e-9 of kappa (the steps near the wall are
+    relative to L ~ kappa dz as well)."""
+    from saltation.laws.mixing import Duran2012MixingLength
+
+    law = Duran2012MixingLength()
+    n, dz, nu, u_star = 400, 2e-4, 1.4e-5, 0.4
+    fast = np.full(n + 1, 10.0)
+    fast[0] = 0.0
+    for steady, kappa in ((False, 0.40), (True, 0.41)):
+        l = np.zeros(n)
+        Duran2012MixingLength.kernel(law.parameters(), fast, l, dz, nu, u_star, steady)
+        slope = np.diff(l[200:]) / dz
+        np.testing.assert_allclose(slope, kappa, rtol=1e-11)
+        z = 0.5 * dz
+        assert l[0] == pytest.approx(0.41 * z * (1 - math.exp(-z * u_star / (26 * nu))), rel=1e-13)
+    slow = np.concatenate([[0.0], np.linspace(1e-4, 2e-2, n)])
+    l = np.zeros(n)
+    Duran2012MixingLength.kernel(law.parameters(), slow, l, dz, nu, u_star, False)
+    slope = np.diff(l) / dz
+    assert np.all(slope > 0) and np.all(slope < 0.40)
+    residual = slope - 0.40 * (1 - np.exp(-np.sqrt(slow[1:-1] * (l[:-1] + l[1:]) / (2 * nu * 7.0))))
+    assert np.max(np.abs(residual)) < 1e-9 * 0.40
+
 
 @pytest.mark.parametrize("cls", FLOW, ids=lambda c: c.name)
-def test_flow_kernel_compiled_equals_python(cls, rng):
+def test_flow_kernel_compiled_matches_interpreted(cls, rng):
     model = cls()
     n, dz = 200, 2e-4
     p = model.kernel_parameters(1.225, 1.4e-5, 0.4, dz)
@@ -87,9 +237,51 @@ def test_flow_kernel_compiled_equals_python(cls, rng):
     cls.kernel.py_func(p, b, l, Fd, beta, 1e-4, np.zeros((4, n + 1)))
     assert np.allclose(a, b, rtol=1e-12, atol=1e-14)
 
+@pytest.mark.parametrize("cls", FLOW, ids=lambda c: c.name)
+def test_flow_kernel_keeps_the_momentum_budget_of_app_a(cls, rng):
+    """Physics beside the comparison above: summed over the slabs, one step of the scheme of App. A changes
+    the wind's momentum by exactly what enters and leaves, ``sum_j (u_j^{n+1} - u_j^n) dz = dt [u_*^2 -
+    K_{1/2} u_1^{n+1} / dz - sum_j (F_d,j + beta_j u_j^{n+1}) dz / rho_f]`` (the rows of the tridiagonal system
+    add up, the inner stresses cancelling), with ``K_{1/2} = nu + l_{1/2}^2 |u_1^n| / dz`` the lagged eddy
+    viscosity at the wall; u_0 stays 0. Tolerance: the solve rounds each u_j by a few eps; 1e-10 of the
+    largest term of the budget."""
+    model = cls()
+    rho, nu, u_star = 1.225, 1.4e-5, 0.4
+    n, dz, dt = 200, 2e-4, 1e-4
+    p = model.kernel_parameters(rho, nu, u_star, dz)
+    u0 = np.concatenate([[0.0], np.cumsum(rng.uniform(0, 0.2, n))])
+    l = np.linspace(1e-5, 0.02, n)
+    Fd = rng.uniform(0, 3, n + 1)
+    beta = rng.uniform(0, 10, n + 1)
+    u = u0.copy()
+    cls.kernel(p, u, l, Fd, beta, dt, np.zeros((4, n + 1)))
+    assert u[0] == 0.0
+    k_wall = nu + l[0] ** 2 * abs(u0[1] - u0[0]) / dz
+    terms = np.array([u_star**2, k_wall * u[1] / dz, np.sum(Fd[1:]) * dz / rho, np.sum(beta[1:] * u[1:]) * dz / rho])
+    change = np.sum(u[1:] - u0[1:]) * dz
+    budget = dt * (terms[0] - terms[1] - terms[2] - terms[3])
+    assert change == pytest.approx(budget, rel=0, abs=1e-10 * dt * terms.max())
+    assert abs(change) > 1e-3 * dt * terms.max()  # the step does change the momentum
+
+
+@pytest.mark.parametrize("cls", FLOW, ids=lambda c: c.name)
+def test_flow_kernel_keeps_the_laminar_steady_state(cls):
+    """Without eddies (l = 0) and grains, the steady state of Eq. 6-7 under the top stress rho_f u_*^2 is the
+    linear profile ``u = u_*^2 z / nu`` (constant stress rho_f nu du/dz); the discrete scheme holds it
+    (a fixed point of the step) to round-off: 1e-12 of the top wind."""
+    model = cls()
+    rho, nu, u_star = 1.225, 1.4e-5, 0.01
+    n, dz = 100, 2e-4
+    z = np.arange(n + 1) * dz
+    u = u_star**2 * z / nu
+    before = u.copy()
+    cls.kernel(model.kernel_parameters(rho, nu, u_star, dz), u, np.zeros(n), np.zeros(n + 1), np.zeros(n + 1), 1e-3,
+               np.zeros((4, n + 1)))
+    np.testing.assert_allclose(u, before, rtol=0, atol=1e-12 * before[-1])
+
 
 @pytest.mark.parametrize("cls", TURBULENCE, ids=lambda c: c.name)
-def test_turbulence_kernel_compiled_equals_python(cls, rng):
+def test_turbulence_kernel_compiled_matches_interpreted(cls, rng):
     law = cls()
     p = law.kernel_parameters(3)
     for k in range(200):
@@ -99,6 +291,46 @@ def test_turbulence_kernel_compiled_equals_python(cls, rng):
         out = cls.kernel(p, *args)
         assert np.allclose(out, law.evaluate(*args, scene_seed=3), rtol=1e-12, atol=0)
         assert np.all(np.isfinite(out))
+
+def test_langevin_step_keeps_unit_variance_and_the_eddy_diffusivity():
+    """Physics beside the comparison above (docs/physics.md, Sec. 26): the step is linear in the state,
+    ``un' = a_u un + b_u xi_u``, ``wn' = a_w (wn - m) + m + b_w xi_w``, and an Ornstein-Uhlenbeck step keeps
+    the stationary unit variance: ``a^2 + b^2 = 1``. For a tracer without drift the decorrelation is
+    ``a_w = exp(-h / T_w)`` with ``sigma_w^2 T_w = l ul / Sc``, the eddy viscosity of Eq. 7 over the Schmidt
+    number, and ``T_u = (c_u / c_w)^2 T_w``; the drift s shortens both (crossing trajectories, T4). The
+    returned fluctuations are ``sigma = c ul`` times the state. Tolerances: 1e-12, a few roundings of the
+    exponentials and square roots."""
+    from saltation.laws.turbulence import LangevinTurbulence
+
+    law = LangevinTurbulence()
+    cu, cw, sc, beta = 2.4, 1.25, 1.0, 1.0
+    p = law.kernel_parameters(3)
+    kernel = LangevinTurbulence.kernel
+    h, ul, lm, tau_p = 2e-3, 0.4, 0.01, 0.0
+    for sx, sz in ((0.0, 0.0), (0.3, -1.5)):
+        def step(un, wn, xu, xw):
+            return kernel(p, h, ul, 0.0, lm, sx, sz, tau_p, un, wn, xu, xw)
+
+        a_u = step(1.0, 1.0, 0.0, 0.0)[0]
+        a_w = step(1.0, 1.0, 0.0, 0.0)[1]
+        b_u = step(1.0, 1.0, 1.0, 1.0)[0] - a_u
+        b_w = step(1.0, 1.0, 1.0, 1.0)[1] - a_w
+        assert step(2.0, 3.0, 0.0, 0.0)[:2] == pytest.approx((2 * a_u, 3 * a_w), rel=1e-12)  # linear, no offset
+        assert a_u**2 + b_u**2 == pytest.approx(1.0, rel=1e-12)
+        assert a_w**2 + b_w**2 == pytest.approx(1.0, rel=1e-12)
+        tw = lm / (cw**2 * sc * ul)
+        tu = (cu / cw) ** 2 * tw
+        tpw = tw / math.sqrt(1 + beta**2 * (sz**2 + 4 * sx**2) / (cw * ul) ** 2)
+        tpu = tu / math.sqrt(1 + beta**2 * (sx**2 + 4 * sz**2) / (cu * ul) ** 2)
+        assert a_w == pytest.approx(math.exp(-h / tpw), rel=1e-12)
+        assert a_u == pytest.approx(math.exp(-h / tpu), rel=1e-12)
+        if sx == sz == 0.0:
+            assert (cw * ul) ** 2 * tpw == pytest.approx(lm * ul / sc, rel=1e-12)
+        out = step(0.5, -0.25, 0.3, 0.7)
+        assert out[2] == pytest.approx(cu * ul * out[0], rel=1e-12)
+        assert out[3] == pytest.approx(cw * ul * out[1], rel=1e-12)
+    # a grain entering the turbulence (zero state) starts from the Eulerian distribution: the normals themselves
+    assert kernel(p, h, ul, 0.0, lm, 0.0, 0.0, tau_p, 0.0, 0.0, 0.8, -1.1)[:2] == (0.8, -1.1)
 
 
 @pytest.mark.parametrize("name", list(registry.registered("size_distributions")))
