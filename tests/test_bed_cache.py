@@ -54,11 +54,24 @@ def test_the_key_depends_on_the_sample_not_on_the_wind():
     assert bedmod.sample_key(load_scene(overrides=["grains.seed=2"])) != bedmod.sample_key(a)
 
 
-def test_the_shipped_bed_is_the_one_this_code_makes():
-    """The package's bed of the paper scene has the key of this code (else it would be ignored and a
-    fresh clone would settle it again): regenerate it with `saltation bed` when the settling code changes."""
-    pkg, _ = bedmod.cache_paths(bedmod.sample_key(load_scene()))
-    assert pkg.exists(), f"no shipped bed {pkg.name}: run saltation bed and ship it (docs/reproduction.md)"
+def test_packaging_the_shipped_paper_bed_matches_the_settling_code():
+    """A packaging check, not a physics test: the package ships the settled bed of the paper scene under the
+    key of the code that settles it (docs/scene.md, the bed cache; the key digests application/bed.py,
+    compose.py, engine/coupler.py, engine/simulation.py and every module of kernels/ and laws/), so that
+    `saltation run` starts at once on a fresh install. Any edit to that code changes the key, and this test
+    fails until the bed is settled again and shipped; it says nothing about whether the edit is right."""
+    key = bedmod.sample_key(load_scene())
+    pkg, _ = bedmod.cache_paths(key)
+    beds = pkg.parent
+    old = sorted(p.name for p in beds.glob("*.nc"))
+    assert pkg.exists(), (
+        f"packaging check (not physics): the shipped paper bed is not the one this settling code makes. "
+        f"The code that settles beds changed (docs/scene.md, the bed cache), so the paper scene's bed has the new "
+        f"key {key}. Settle it again and ship it in place of the old one ({', '.join(old) or 'none'}):\n"
+        f"    saltation bed -o {beds}/{key}.nc\n"
+        + "".join(f"    git rm {beds}/{name}\n" for name in old)
+        + f"    git add {beds}/{key}.nc\n"
+        f"(`saltation bed` without a scene settles the embedded paper scene.)")
 
 
 SETTLE = ["grains.count=60", "bed.fixed_count=10", "domain.length=2.5 mm", "bed.placement_height=6 mm",
