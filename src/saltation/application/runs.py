@@ -36,6 +36,7 @@ from ..core.errors import SaltationError
 from ..io import checkpoint
 from ..io.netcdf import NetCDFWriter
 from ..io.vtk import default_folder, export_vtk, require
+from ..scene import load_scene
 from .build import build_simulation
 
 
@@ -76,8 +77,8 @@ def resumable_state(scene, out):
     if not (folder / "scene.toml").is_file():
         return None
     try:
-        saved, _ = checkpoint.read_run_info(folder)
-        if saved.tree != scene.tree:
+        scene_file, _ = checkpoint.read_run_info(folder)
+        if load_scene(scene_file).tree != scene.tree:
             return None
         return checkpoint.newest(folder)[1]
     except (SaltationError, OSError, ValueError):
