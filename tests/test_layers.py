@@ -10,10 +10,13 @@ import pytest
 
 #: top to bottom, as in pyproject.toml's layers contract
 LAYERS = [
+    {"saltation.studies"},
     {"saltation.__main__", "saltation.cli", "saltation.bench", "saltation.viz", "saltation.campaign"},
-    {"saltation.application"}, {"saltation.io"}, {"saltation.scene"}, {"saltation.engine"}, {"saltation.observe"},
+    {"saltation.application"}, {"saltation.io", "saltation.scene"}, {"saltation.engine"}, {"saltation.observe"},
     {"saltation.kernels"}, {"saltation.laws"}, {"saltation.core"},
 ]
+#: packages of one layer that may not import each other
+INDEPENDENT = [("saltation.io", "saltation.scene"), ("saltation.campaign", "saltation.viz", "saltation.bench")]
 
 
 @pytest.fixture(scope="module")
@@ -98,3 +101,22 @@ def test_laws_import_nothing_above_them(graph):
 def test_no_module_imports_the_package_root(graph):
     """``from .. import __version__`` would import saltation/__init__, which imports every layer."""
     assert sorted(graph.find_modules_that_directly_import("saltation")) == []
+
+
+def test_independent_packages_do_not_import_each_other(graph):
+    """Files know no scene and scenes no file; the campaign machinery, the figures and the benchmark stand apart."""
+    crossing = []
+    for group in INDEPENDENT:
+        for a in group:
+            for b in group:
+                if a != b and graph.chain_exists(importer=a, imported=b, as_packages=True):
+                    crossing.append(f"{a} -> {b}")
+    assert crossing == []
+
+
+def test_nothing_imports_a_study(graph):
+    """A study is found through its entry point (saltation.campaign.study.load_study), never imported."""
+    assert any(m.startswith("saltation.studies.paper") for m in graph.modules)
+    importers = {m for s in graph.modules if s.startswith("saltation.studies")
+                 for m in graph.find_modules_that_directly_import(s) if not m.startswith("saltation.studies")}
+    assert importers == set()
