@@ -1572,6 +1572,50 @@ def test_verify_reruns_a_member_and_finds_it_identical_or_names_what_differs(pro
     assert "--member" in capsys.readouterr().err
 
 
+def test_verify_compares_statistically_a_record_of_another_machine_kind(proc_dir, tmp_path, capsys, monkeypatch):
+    """A record made on another kind of machine (its machine_cpu is not this one's) is checked statistically: the
+    member's cell is run again and each statistic's mean compared by Welch's t-test; the report says so. Here the
+    engine and the machine are in fact the same, so the values are identical and agree (p = 1); a kept value
+    changed by 1e-3 with one seed on each side can be tested by nothing, and does not pass."""
+    from saltation.campaign import verify as verify_mod
+    from saltation.campaign.records import read_record, record_path
+    from saltation.campaign.verify import select_members
+    from saltation.cli import main
+    from saltation.core.machine import machine_kind
+
+    folder = tmp_path / "kept"
+    folder.mkdir()
+    shutil.copy2(proc_dir[0] / "campaign.json", folder / "campaign.json")
+    shutil.copytree(proc_dir[0] / "records", folder / "records")
+    work = tmp_path / "work"
+    (m,) = select_members(_campaign_of(folder), folder, None)
+    assert read_record(record_path(folder, m.digest)).attrs["machine_cpu"] == machine_kind()["machine_cpu"]
+    other = {**machine_kind(), "machine_cpu": "another-cpu"}
+    monkeypatch.setattr(verify_mod, "machine_kind", lambda: other)
+    assert main(["campaign", "verify", str(folder), "--work", str(work), "--seeds", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "checked statistically" in out and "another machine kind" in out and "AGREE" in out
+    assert "total_flux" in out and "p = 1" in out
+    monkeypatch.undo()
+    assert main(["campaign", "verify", str(folder), "--work", str(work), "--mode", "bitwise"]) == 0
+    assert "checked bit for bit, on the machine kind that made it" in capsys.readouterr().out
+    path = record_path(folder, m.digest)
+    rec = read_record(path).load()
+    rec["total_flux"] = rec["total_flux"] * (1 + 1e-3)
+    path.unlink()
+    rec.to_netcdf(path)
+    assert main(["campaign", "verify", str(folder), "--work", str(work), "--mode", "statistical", "--seeds", "1"]) == 1
+    assert "DISAGREE" in capsys.readouterr().out
+
+
+def _campaign_of(folder):
+    from saltation.campaign.spec import read_index
+
+    spec = folder / "campaign.toml"
+    spec.write_text(read_index(folder)["campaign_toml"])
+    return load_campaign(spec)
+
+
 # ---- seeds and members asked for on the command line (campaign run --seeds / --only) ----
 
 def _seeded_file(tmp_path, name, seeds):

@@ -16,6 +16,7 @@ import math
 import numba
 
 from ..core.errors import SceneError
+from ..core.machine import machine_kind
 from ..core.version import __version__
 from ..engine.coupler import Coupler, time_step
 from ..engine.settings import InitialFlow, RunSettings
@@ -107,6 +108,7 @@ def scene_observers(scene, progress: bool | None = None) -> list:
 
 
 def metadata_of(scene) -> dict:
-    """The attributes every output of a scene carries: the resolved scene, the version, the seed, Theta."""
+    """The attributes every output of a scene carries: the resolved scene, the version, the seed, Theta, and the
+    kind of machine it runs on (core/machine.py)."""
     return {"saltation_version": __version__, "scene": scene.to_toml(), "seed": int(scene.si["grains.seed"]),
-            "shields": float(scene.si["flow.shields"])}
+            "shields": float(scene.si["flow.shields"]), **machine_kind()}

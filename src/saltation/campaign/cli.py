@@ -122,11 +122,11 @@ def cmd_figures(args):
 
 
 def cmd_verify(args):
-    from .verify import verify, verify_report
+    from .verify import agrees, verify, verify_report
 
-    results = verify(args.dir, args.member, args.work)
+    results = verify(args.dir, args.member, args.work, mode=args.mode, seeds=args.seeds)
     print(verify_report(results))
-    return 0 if all(r["error"] is None and not r["diffs"] for r in results) else 1
+    return 0 if all(agrees(r) for r in results) else 1
 
 
 def run_campaign_command(argv: list[str]) -> int:
@@ -235,12 +235,19 @@ def add_parser(sub):
     s.set_defaults(func=cmd_figures)
     _study_commands(cs, {name: "saltation campaign" for name in COMMANDS})
     s = cs.add_parser("verify", help="run members of DIR again with this engine and compare their records with the "
-                                     "stored ones, bit for bit (exit 1 when any differs)")
+                                     "stored ones: bit for bit on the machine kind that made them, statistically on "
+                                     "another (exit 1 when any differs)")
     s.add_argument("dir", help="campaign folder with records (e.g. results/paper)")
     s.add_argument("--member", action="append", default=None, metavar="NAME=VALUE,...",
                    help="a member by its parameters (each dimension and its value, e.g. variant=none,seed=3; "
                         "repeatable; default: the cheapest member with a record)")
     s.add_argument("--work", default=None, metavar="W", help="scratch folder for the runs (default: a temporary one)")
+    s.add_argument("--mode", choices=("auto", "bitwise", "statistical"), default="auto",
+                   help="bitwise: compare bit for bit; statistical: run the member's cell again for --seeds seeds and "
+                        "compare the means with Welch tests; auto (default): bitwise on the machine kind that made the "
+                        "record (or when it names none), statistical on another")
+    s.add_argument("--seeds", type=int, default=3, metavar="N",
+                   help="seeds of the member's cell a statistical check runs again (default 3)")
     s.set_defaults(func=cmd_verify)
     s = cs.add_parser("doc-blocks", help="rewrite (or --check) the blocks of a Markdown page that are the output of "
                                          "a campaign command (<!-- saltation campaign CMD --> ... <!-- end -->)")

@@ -398,7 +398,9 @@ def _record_attrs(run, member: dict, width_phi: float, wind_records: int) -> dic
             "diameter_bin_width_phi": float(width_phi), "wind_records": int(wind_records),
             # the member's own provenance: the package that ran it and its compiled step (composition key)
             "run_saltation_version": run.attrs.get("saltation_version"),
-            "compiled_step": run.attrs.get("compiled_step")}
+            "compiled_step": run.attrs.get("compiled_step"),
+            # the machine kind it ran on (core/machine.py): whether verify can compare it bit for bit here
+            **{k: run.attrs.get(k) for k in ("machine_cpu", "machine_simd", "machine_libc")}}
 
 
 def write_member_record(folder, member: dict, width_phi: float = BIN_WIDTH_PHI,
