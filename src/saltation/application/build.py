@@ -165,10 +165,11 @@ def refuse_overdamped_scene(scene, contact):
     refuse_overdamped(scene, contact, d_min, key, value, what)
 
 
-def check_checkpoint(scene, state: dict, coupler: Coupler | None = None):
+def check_checkpoint(scene, state: dict, coupler: Coupler | None = None, grain_counts: bool = True):
     """Refuse a checkpoint ``state`` whose arrays do not fit the scene (the run folder's ``scene.toml`` edited
     since the run started), before any of it is used: a SceneError naming the scene key that sets the differing
-    size, or the rows per grain that the laws keep (those of ``coupler``, else of the scene's)."""
+    size, or the rows per grain that the laws keep (those of ``coupler``, else of the scene's). ``grain_counts``
+    False leaves out the grain counts, for a run whose grains were not the scene's bed (given from Python)."""
     tree, si = scene.tree, scene.si
     missing = [k for k in ("G", "nm", "u", "wtime") if k not in state]
     if missing:
@@ -177,7 +178,7 @@ def check_checkpoint(scene, state: dict, coupler: Coupler | None = None):
     edited = "expected the scene the run started with (was the run folder's scene.toml edited?)"
     nm = int(state["nm"])
     rows, n = (int(k) for k in np.shape(state["G"]))
-    if scene.grain_file() is None:
+    if grain_counts and scene.grain_file() is None:
         if int(si["grains.count"]) != nm:
             raise SceneError("grains.count", tree["grains"]["count"],
                              f"the checkpoint being resumed holds {nm} mobile grains; {edited}")
@@ -218,7 +219,9 @@ def build_simulation(scene, grains: Grains | None = None, coupler: Coupler | Non
     contact = coupler.contact if coupler is not None else scene.laws["contact"]
     where = None  # the grain file: its path and the row of its smallest grain
     if resume is not None:
-        check_checkpoint(scene, resume, coupler)
+        # the grains come from the checkpoint, which may hold grains given from Python rather than the scene's
+        # bed: its counts are checked where the run folder's scene made the run (saltation run --resume)
+        check_checkpoint(scene, resume, coupler, grain_counts=False)
         grains = Grains.from_G(resume["G"], int(resume["nm"]))
         prepare_flow = False
     elif grains is None and scene.grain_file() is not None:
