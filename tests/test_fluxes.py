@@ -99,13 +99,14 @@ def test_d50_transport_equals_eq15_written_out(case):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.tuples(diameters, st.floats(0.0, 1.0)), min_size=1, max_size=40), st.randoms())
+@given(st.lists(st.tuples(diameters, st.floats(0.0, 1.0, allow_subnormal=False)), min_size=1, max_size=40), st.randoms())
 def test_d50_transport_splits_the_flux_in_half(grains, random):
     """Any non-negative fluxes: d50,t is a diameter of the sample, the grains below it carry less than half of
     the flux and those up to it at least half, and it does not depend on the order of the grains.
 
     Tolerance: the code's total and running sums are rounded differently from the ones here (numpy sums
-    pairwise), by at most n eps of the total, n <= 40; 1e-12 of the total covers that a hundred times."""
+    pairwise), by at most n eps of the total, n <= 40; 1e-12 of the total covers that a hundred times. No
+    subnormal fluxes: half of 5e-324 is 0, and no flux is that small."""
     d = np.array([g[0] for g in grains])
     q = np.array([g[1] for g in grains])
     total = q.sum()
