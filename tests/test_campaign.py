@@ -1120,30 +1120,9 @@ def test_the_longest_members_are_given_to_the_executor_first(tmp_path):
     costs = {m.digest: m.cost for m in study.members}
     assert costs[study.members[1].digest] > costs[study.members[2].digest] > costs[study.members[0].digest]
 
-    class Recorder:
-        slots = 1
-        order = []
-
-        def describe(self):
-            return "recorder"
-
-        def submit(self, fn, arg, key=None):
-            self.order.append(arg.get("digest") or arg["sample"])
-            import concurrent.futures as cf
-            fut = cf.Future()
-            fut.set_result({"ok": False, "error": "not run", "wall_s": 0.0} if "digest" in arg else
-                           {"ok": True, "wall_s": 0.0, "where": "here"})
-            return fut
-
-        def as_completed(self, futures):
-            return list(futures)
-
-        def close(self, cancel=False):
-            pass
-
-    rec = Recorder()
+    rec = _Refuser()  # settles every bed and fails every member at once, recording the order of submission
     runner.run_campaign(study, tmp_path / "out", executor=rec, summary=False, stream=open(os.devnull, "w"))
-    members = [k for k in rec.order if k in costs]
+    members = [k for k in rec.submitted if k in costs]
     assert members == sorted(costs, key=costs.get, reverse=True)
 
 
