@@ -68,10 +68,10 @@ def test_packaging_the_shipped_paper_bed_matches_the_settling_code():
         f"packaging check (not physics): the shipped paper bed is not the one this settling code makes. "
         f"The code that settles beds changed (docs/scene.md, the bed cache), so the paper scene's bed has the new "
         f"key {key}. Settle it again and ship it in place of the old one ({', '.join(old) or 'none'}):\n"
-        f"    saltation bed -o {beds}/{key}.nc\n"
+        f"    saltation bed src/saltation/scene/paper.toml -o {beds}/{key}.nc\n"
         + "".join(f"    git rm {beds}/{name}\n" for name in old)
         + f"    git add {beds}/{key}.nc\n"
-        f"(`saltation bed` without a scene settles the embedded paper scene.)")
+        f"(src/saltation/scene/paper.toml is the embedded paper scene.)")
 
 
 SETTLE = ["grains.count=60", "bed.fixed_count=10", "domain.length=2.5 mm", "bed.placement_height=6 mm",
