@@ -172,11 +172,33 @@ def test_duran2012_drag_has_the_stokes_and_newton_limits():
         assert -fx / newton == pytest.approx(1 + x + x * x / 4, rel=1e-9)
 
 
-def test_no_drag_exerts_no_force():
-    from saltation.laws.drag import NoDrag
+@pytest.mark.parametrize("cd_inf", [0.0, 1.0, 0.5])
+def test_duran2012_terminal_velocity_without_the_newton_term_is_stokes_settling(cd_inf):
+    """With Cd_inf = 0 only the viscous part of Eq. 5 is left and the settling speed is Stokes',
+    ``v = (rho_p/rho_f - 1) g d^2 / (18 nu)`` (with Ru_c = 24); with any Cd_inf the closed form is the root
+    that the generic law finds numerically (DragLaw.terminal_velocity, brentq to 1e-13). Tolerance 1e-10:
+    both to a few roundings, brentq to its own 1e-13."""
+    from saltation.laws.drag import DragLaw, Duran2012Drag
+
+    rho_p, rho_f, nu, g, d = 2700.0, 1.225, 1.4e-5, 9.81, 60e-6
+    law = Duran2012Drag(cd_inf=cd_inf)
+    v = law.terminal_velocity(d, rho_p, rho_f, nu, g)
+    assert DragLaw.terminal_velocity(law, d, rho_p, rho_f, nu, g) == pytest.approx(v, rel=1e-10)
+    if cd_inf == 0.0:
+        assert v == pytest.approx((rho_p / rho_f - 1) * g * d**2 / (18 * nu), rel=1e-12)
+    else:
+        assert v == pytest.approx(_settling_speed(d, cd_inf=cd_inf), rel=1e-12)
+
+
+def test_no_drag_exerts_no_force_and_compiles_no_drag_loop():
+    """``drag.law = "none"``: no force, and the compiled step leaves the drag loop out (HAS_DRAG false), while
+    the drag of Eq. 3-5 is compiled in."""
+    from saltation.laws.drag import Duran2012Drag, NoDrag
 
     law = NoDrag()
     assert NoDrag.kernel(law.kernel_parameters(1.225, 1.4e-5), 3.0, -2.0, 2e-4) == (0.0, 0.0)
+    assert law.compile_flags() == {"HAS_DRAG": False}
+    assert Duran2012Drag().compile_flags() == {"HAS_DRAG": True}
 
 
 @pytest.mark.parametrize("cls", MIXING, ids=lambda c: c.name)
@@ -341,3 +363,46 @@ def test_size_distributions_reproduce_d50(name):
     d = cls().sample(1500, np.random.default_rng(1))
     assert np.all(d > 0)
     assert volume_median(d) == pytest.approx(250e-6, rel=1e-12)
+
+
+# (scene key, unit, the smallest value it may take, whether that value itself is excluded, an extra override):
+# what the physics allows each built-in law's parameters. A spring must push (k > 0), a damping cannot feed
+# energy in (>= 0), a friction coefficient is >= 0, a von Karman constant, Rc, R_vD, the velocity ratios and
+# the Schmidt number are positive, a grain has a size (d > 0) and the spread of a sample cannot be negative.
+BOUNDS = [
+    ("contact.stiffness", "kg/s^2", 0.0, True, None),
+    ("contact.normal_damping", "kg/s", 0.0, False, None),
+    ("contact.tangential_damping", "kg/s", 0.0, False, None),
+    ("contact.friction", "", 0.0, False, None),
+    ("drag.cd_inf", "", 0.0, False, None),
+    ("drag.ru_c", "", 0.0, False, None),
+    ("flow.mixing_length.kappa", "", 0.0, True, None),
+    ("flow.mixing_length.kappa_transient", "", 0.0, True, None),
+    ("flow.mixing_length.rc", "", 0.0, True, None),
+    ("flow.mixing_length.r_vd", "", 0.0, True, None),
+    ("flow.turbulence.cutoff", "", 0.0, False, "flow.turbulence.model=langevin"),
+    ("flow.turbulence.ceiling", "", 0.0, True, "flow.turbulence.model=langevin"),
+    ("flow.turbulence.sigma_u", "", 0.0, True, "flow.turbulence.model=langevin"),
+    ("flow.turbulence.sigma_w", "", 0.0, True, "flow.turbulence.model=langevin"),
+    ("flow.turbulence.schmidt", "", 0.0, True, "flow.turbulence.model=langevin"),
+    ("flow.turbulence.crossing", "", 0.0, False, "flow.turbulence.model=langevin"),
+    ("grains.size.sigma_phi", "", 0.0, False, None),
+    ("grains.size.d50", "um", 0.0, True, None),
+]
+
+
+@pytest.mark.parametrize("key,unit,low,excluded,extra", BOUNDS, ids=[b[0] for b in BOUNDS])
+def test_a_scene_refuses_law_parameters_the_physics_does_not_allow(key, unit, low, excluded, extra):
+    """Each bound is where the physics ends (BOUNDS): a value below it, or at it when it is excluded, is refused
+    with a SceneError naming the key; the bound itself (when allowed) and a value above it load."""
+    from saltation import SceneError, load_scene
+
+    def scene(value):
+        return load_scene(overrides=([extra] if extra else []) + [f"{key}={value!r} {unit}".strip()])
+
+    for bad in ([low, low - 1.0] if excluded else [low - 1e-3, low - 1.0]):
+        with pytest.raises(SceneError) as err:
+            scene(bad)
+        assert err.value.path == key
+    for good in ([low + 1e-3] if excluded else [low, low + 1e-3]):
+        scene(good)

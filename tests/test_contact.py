@@ -435,3 +435,81 @@ def test_infinite_friction_is_the_papers_pure_viscous_law():
     for fn_args in [(1e-7, 0.0), (1e-9, -10.0)]:  # pressed together, and in the attractive damping tail
         fn, ft = law.evaluate(*fn_args, 3.0, 1e-8, 1e-4)
         assert ft == pytest.approx(-4.4e-8 * 3.0)
+
+
+def _spectral_radius(dt, k, c, m, scheme):
+    """The largest |eigenvalue| of one step of ``scheme`` on ``m x'' = -k x - c v``, state (x, v, F): velocity
+    Verlet evaluates the force with the half-step velocity, position Verlet with the start-of-step one
+    (kernels/integrators.py)."""
+    step = np.zeros((3, 3))
+    for col in range(3):
+        x, v, F = np.eye(3)[col]
+        if scheme == "velocity-verlet":
+            v += 0.5 * dt * F / m
+            x += dt * v
+            F = -k * x - c * v
+            v += 0.5 * dt * F / m
+        else:
+            x += 0.5 * dt * v
+            F = -k * x - c * v
+            v += dt * F / m
+            x += 0.5 * dt * v
+        step[:, col] = x, v, F
+    return float(np.max(np.abs(np.linalg.eigvals(step))))
+
+
+def _largest_stable_step(k, c, m, scheme, guess):
+    lo, hi = 0.0, 10.0 * guess
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _spectral_radius(mid, k, c, m, scheme) <= 1.0 + 1e-12 else (lo, mid)
+    return lo
+
+
+@pytest.mark.parametrize("scheme", ["velocity-verlet", "position-verlet"])
+@pytest.mark.parametrize("d", [250e-6, 50e-6])
+def test_stability_limit_is_the_largest_stable_step_of_the_verlet_schemes(scheme, d):
+    """``stability_limit`` (which bounds run.time_step) is where the scheme's step on the damped oscillator
+    of a contact stops being stable, found here from the eigenvalues of one step. The normal spring and
+    damping (Table 1) set it; with a tangential damping large enough, the slip sets it instead: under
+    ``ft = -nu_t vt`` alone the slip of two equal grains relaxes as a mass ``m_t`` with ``1/m_t = 1/m_i +
+    1/m_j + d_i^2/(4 I_i) + d_j^2/(4 I_j) = 3.5 / m_eff`` (I = m d^2/10, Eq. 2), an oscillator without spring.
+    Tolerance 1e-9: the bisection ends at 1e-30 of the step, the eigenvalues are computed to ~1e-13."""
+    m_eff = mass(d) / 2
+    law = LinearSpringDashpot()
+    normal = _largest_stable_step(4.3, 2.1e-5, m_eff, scheme, law.collision_time(m_eff))
+    assert law.stability_limit(m_eff) == pytest.approx(normal, rel=1e-9)
+    sticky = LinearSpringDashpot(tangential_damping=1e-3)  # the slip relaxes faster than the spring rings
+    m_t = 1.0 / (2 / mass(d) + 2 * d**2 / (4 * mass(d) * d**2 / 10))
+    slip = _largest_stable_step(0.0, 1e-3, m_t, scheme, m_t / 1e-3)
+    assert slip < normal
+    assert sticky.stability_limit(m_eff) == pytest.approx(slip, rel=1e-9)
+
+
+def test_collision_time_is_infinite_only_for_a_contact_that_does_not_ring():
+    """``t_c = pi / sqrt(k/m_eff - (nu_n/(2 m_eff))^2)`` while the contact oscillates; critically damped
+    (zeta = 1) or overdamped it never rebounds: infinite. A 10 kg body on Table 1's spring rings slowly,
+    k/m_eff = 0.43 s^-2 (below 1: the test that only the sign decides)."""
+    k = 4.3
+    for m_eff in (10.0, mass(250e-6)):
+        w2 = k / m_eff - (2.1e-5 / (2 * m_eff)) ** 2
+        assert LAW.collision_time(m_eff) == pytest.approx(math.pi / math.sqrt(w2), rel=1e-12)
+    m_eff = mass(50e-6)
+    critical = 2 * math.sqrt(k * m_eff)  # zeta = 1
+    assert LinearSpringDashpot(normal_damping=critical).collision_time(m_eff) == math.inf
+    assert LinearSpringDashpot(normal_damping=2 * critical).collision_time(m_eff) == math.inf
+    assert math.isfinite(LinearSpringDashpot(normal_damping=0.999 * critical).collision_time(m_eff))
+
+
+def test_no_tangential_force_while_the_normal_force_pulls_under_a_finite_friction():
+    """With the cap |ft| <= mu max(fn, 0) (contact.friction finite), a contact whose damping makes the normal
+    force attractive (separating fast, fn < 0) transmits no tangential force at all, however large the slip;
+    with friction = inf (the paper's law) the viscous ft stays."""
+    for mu in (0.5, 3.0):
+        law = LinearSpringDashpot(friction=mu)
+        fn, ft = law.evaluate(1e-9, -10.0, 5.0, 1e-8, 1e-4)
+        assert fn < 0 and ft == 0.0
+        fn, ft = LinearSpringDashpot.kernel(law.parameters(), 1e-9, -10.0, -5.0, 1e-8, 1e-4)
+        assert fn < 0 and ft == 0.0
+    fn, ft = LinearSpringDashpot(friction=math.inf).evaluate(1e-9, -10.0, 5.0, 1e-8, 1e-4)
+    assert fn < 0 and ft == pytest.approx(-4.4e-8 * 5.0)

@@ -21,20 +21,22 @@ def outcomes(cr: Path, session: Path):
 
 def main(argv):
     cr, out = Path(argv[0]), Path(argv[1])
-    total = {"made": 0, "skipped": 0, "killed": 0, "survived": 0, "other": 0}
+    total = {"made": 0, "skipped": 0, "unsampled": 0, "killed": 0, "survived": 0, "other": 0}
     survivors = []
     rows = []
     for line in argv[2:]:
         name, module = (part.strip() for part in line.split("|")[:2])
         session = out / name / "session.sqlite"
         if not session.exists():
-            rows.append(f"| {name} | `{module}` | not run | | | | |")
+            rows.append(f"| {name} | `{module}` | not run | | | | | | | |")
             continue
         count = dict.fromkeys(total, 0)
         for item, result in outcomes(cr, session):
             count["made"] += 1
             if result is None:
                 count["other"] += 1  # not run (an interrupted session)
+            elif result["worker_outcome"] == "skipped" and result.get("output") == "not in the sample":
+                count["unsampled"] += 1
             elif result["worker_outcome"] == "skipped":
                 count["skipped"] += 1
             elif result["worker_outcome"] == "normal" and result["test_outcome"] == "killed":
@@ -50,16 +52,21 @@ def main(argv):
             total[k] += count[k]
         tested = count["killed"] + count["survived"]
         score = f"{100 * count['killed'] / tested:.1f} %" if tested else "-"
+        if tested and count["unsampled"]:
+            p = count["killed"] / tested
+            score += f" ± {100 * (p * (1 - p) / tested) ** 0.5:.1f}"  # the binomial standard error of a sample
         timing = (out / name / "time.txt").read_text().strip() if (out / name / "time.txt").exists() else ""
-        rows.append(f"| {name} | `{module}` | {count['made']} | {count['skipped']} | {count['killed']} | "
-                    f"{count['survived']} | {count['other']} | {score} | {timing.split(': ', 1)[-1]} |")
+        rows.append(f"| {name} | `{module}` | {count['made']} | {count['skipped']} | {count['unsampled']} | "
+                    f"{count['killed']} | {count['survived']} | {count['other']} | {score} | "
+                    f"{'; '.join(t.split(': ', 1)[-1] for t in timing.splitlines())} |")
     tested = total["killed"] + total["survived"]
-    print("| target | module | mutants | skipped (operator filter) | killed | survived | other | score | time |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| target | module | mutants | skipped (operators) | not in the sample | killed | survived | other | score "
+          "| time |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     print("\n".join(rows))
     score = f"{100 * total['killed'] / tested:.1f} %" if tested else "-"
-    print(f"| all | | {total['made']} | {total['skipped']} | {total['killed']} | {total['survived']} | "
-          f"{total['other']} | {score} | |")
+    print(f"| all | | {total['made']} | {total['skipped']} | {total['unsampled']} | {total['killed']} | "
+          f"{total['survived']} | {total['other']} | {score} | |")
     print()
     for name, path, line, op, where, diff in survivors:
         print(f"### {name}: {path}:{line} in {where} ({op})\n")

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # The mutation run over the physics modules (docs/testing.md).
 #
-#   tests/mutation/run.sh [-j JOBS] [-r REV] [-t TESTS_REV] [-o OUT] [TARGET ...]
+#   tests/mutation/run.sh [-j JOBS] [-r REV] [-t TESTS_REV] [-o OUT] [-a] [-c] [TARGET ...]
 #
 # For each target of tests/mutation/targets.txt (all, or those named) cosmic-ray mutates one module, one
 # mutant at a time, and runs that target's named subset of fast tests with the JIT disabled; a mutant
-# survives when they all pass. Each target runs in a scratch copy of the repository under OUT (default
+# survives when they all pass. A target's sample column keeps every k-th mutant (sample.py); -a keeps all.
+# -c continues the sessions already under OUT (their copies' sources restored first, in case a run was
+# stopped in the middle of a mutant). Each target runs in a scratch copy of the repository under OUT (default
 # /tmp/saltation-mutation): cosmic-ray edits the files it mutates in place, so the working tree is never
 # touched. The copy holds src/ and pyproject.toml of REV (default HEAD) and tests/ of TESTS_REV (default REV;
 # an earlier commit measures the tests as they were), with this directory's files always from the working
@@ -22,8 +24,12 @@ jobs=2
 rev=HEAD
 tests_rev=
 out=/tmp/saltation-mutation
-while getopts "j:r:t:o:" opt; do
+all=0
+continue=0
+while getopts "j:r:t:o:ac" opt; do
   case "$opt" in
+    a) all=1 ;;
+    c) continue=1 ;;
     j) jobs="$OPTARG" ;;
     r) rev="$OPTARG" ;;
     t) tests_rev="$OPTARG" ;;
@@ -32,14 +38,15 @@ while getopts "j:r:t:o:" opt; do
   esac
 done
 shift $((OPTIND - 1))
-tests_rev="${tests_rev:-$rev}"
+tests_rev="$(git -C "$repo" rev-parse "${tests_rev:-$rev}")"
+rev="$(git -C "$repo" rev-parse "$rev")"
 cr="${COSMIC_RAY:-$HOME/.venvs/cosmic-ray/bin}"
 py="$("${PYTHON:-python3}" -c 'import sys; print(sys.executable)')"
 [ -x "$cr/cosmic-ray" ] || { echo "no cosmic-ray in $cr (set COSMIC_RAY; docs/testing.md)" >&2; exit 2; }
 mkdir -p "$out"
 out="$(cd "$out" && pwd)"
 
-# name|module|timeout [s]|pytest arguments (the named subset), one target a line
+# name|module|timeout [s]|sample|pytest arguments (the named subset), one target a line
 mapfile -t targets < <(grep -v '^\s*\(#\|$\)' "$here/targets.txt")
 if [ $# -gt 0 ]; then
   wanted=" $* "
@@ -50,14 +57,25 @@ if [ $# -gt 0 ]; then
 fi
 
 run_target() {
-  IFS='|' read -r name module timeout args <<<"$1"
+  IFS='|' read -r name module timeout sample args <<<"$1"
   name="$(echo "$name" | xargs)"; module="$(echo "$module" | xargs)"; timeout="$(echo "$timeout" | xargs)"
-  args="$(echo "$args" | xargs -0 | sed 's/^ *//;s/ *$//')"
+  sample="$(echo "$sample" | xargs)"; [ "$all" = 1 ] && sample=1
+  args="$(echo "$args" | sed 's/^ *//;s/ *$//')"
   local tree="$out/$name"
+  if [ "$continue" = 1 ] && [ -f "$tree/session.sqlite" ]; then
+    git -C "$repo" archive "$(cat "$tree/rev")" src | tar -x -C "$tree"  # undo a mutant left by a stopped run
+    cd "$tree"
+    local t0=$SECONDS
+    nice -n 10 "$cr/cosmic-ray" exec config.toml session.sqlite >> exec.log 2>&1
+    echo "$name: continued, $((SECONDS - t0)) s more" | tee -a "$tree/time.txt"
+    return 0
+  fi
   rm -rf "$tree"
   mkdir -p "$tree"
   git -C "$repo" archive "$rev" src pyproject.toml | tar -x -C "$tree"
   git -C "$repo" archive "$tests_rev" tests | tar -x -C "$tree"
+  echo "$rev" > "$tree/rev"
+  echo "$tests_rev" > "$tree/tests_rev"
   rm -rf "$tree/tests/mutation"
   cp -r "$here" "$tree/tests/mutation"
   find "$tree" -name __pycache__ -prune -exec rm -rf {} +
@@ -80,11 +98,12 @@ run_target() {
   local base=$((SECONDS - t0))
   "$cr/cosmic-ray" init config.toml session.sqlite > init.log 2>&1
   "$cr/cr-filter-operators" session.sqlite config.toml > filter.log 2>&1
+  "$cr/python" "$here/sample.py" session.sqlite "$sample"
   nice -n 10 "$cr/cosmic-ray" exec config.toml session.sqlite > exec.log 2>&1
   echo "$name: baseline ${base} s, all mutants $((SECONDS - t0)) s" | tee "$tree/time.txt"
 }
 export -f run_target
-export out rev tests_rev repo here cr py
+export out rev tests_rev repo here cr py all continue
 
 t0=$SECONDS
 printf '%s\n' "${targets[@]}" | xargs -d '\n' -P "$jobs" -I{} bash -c 'run_target "$1"' _ {}
