@@ -82,6 +82,7 @@ nav:
       - Writing a plugin: plugins.md
       - Performance: performance.md
       - Accuracy: accuracy.md
+      - Testing: testing.md
       - Dependencies: dependencies.md
   - API reference:
       - The saltation package: api/index.md
