@@ -155,3 +155,45 @@ def test_flux_outputs_divide_by_the_sampled_window_length():
     assert math.isnan(out["d50_transport_profile"][0, 2])  # no flux there
     for name in ("grain_flux", "total_flux", "flux_profile", "d50_transport", "d50_transport_profile"):
         assert np.all(np.isnan(out[name][1])), name  # the window that was never sampled
+
+
+def test_flux_outputs_of_a_window_shorter_than_a_second():
+    """Eq. 14 divides by the sampled length T whatever it is: a window of 0.5 s (a short run's steady window)
+    doubles the accumulated flux, it is not taken for an empty one."""
+    d = np.array([100 * UM, 300 * UM])
+    Qz = np.zeros((1, 2, 2))
+    Qz[0, :, 0] = [1.0, 3.0]
+    out = flux_outputs(Qz.sum(axis=2), Qz, d, np.array([0.5]))
+    np.testing.assert_array_equal(out["grain_flux"][0], [2.0, 6.0])
+    assert out["total_flux"][0] == 8.0
+    assert out["d50_transport"][0] == 300 * UM
+
+
+def test_flux_averages_observer_writes_every_grain_and_the_windows_as_run():
+    """The observer of Eq. 14-15 (FluxAverages.variables) on a stand-in for a simulation: two mobile grains and
+    one fixed, two windows, the run stopped at 3 s. Every grain gets a flux (the fixed one zero), the diameters
+    are read in the user's order, and a window's end is clipped to the time run."""
+    from types import SimpleNamespace
+
+    from saltation.kernels.layout import D
+    from saltation.observe.fluxes import FluxAverages
+
+    Qz = np.zeros((2, 2, 2))
+    Qz[:, 0, 0] = 4.0  # grain 0 (300 um, user order): lower slab
+    Qz[:, 1, 1] = 2.0  # grain 1 (100 um): upper slab
+    diameters = np.array([300 * UM, 100 * UM, 250 * UM])  # the third grain is fixed
+
+    def user_rows(rows):
+        assert list(rows) == [D]
+        return diameters[None, :]
+
+    sim = SimpleNamespace(nm=2, n=3, Qg=Qz.sum(axis=2), Qz=Qz, wtime=np.array([2.0, 0.5]), time=3.0,
+                          windows=np.array([[0.0, 5.0], [2.5, math.inf]]), user_rows=user_rows)
+    out = FluxAverages().variables(sim)
+    np.testing.assert_array_equal(out["grain_flux"], [[2.0, 1.0, 0.0], [8.0, 4.0, 0.0]])
+    np.testing.assert_array_equal(out["total_flux"], [3.0, 12.0])
+    np.testing.assert_array_equal(out["d50_transport"], [300 * UM, 300 * UM])
+    np.testing.assert_array_equal(out["d50_transport_profile"], [[300 * UM, 100 * UM], [300 * UM, 100 * UM]])
+    np.testing.assert_array_equal(out["window_start"], [0.0, 2.5])
+    np.testing.assert_array_equal(out["window_end"], [3.0, 3.0])
+    np.testing.assert_array_equal(out["window_length"], [2.0, 0.5])
