@@ -365,6 +365,22 @@ def test_size_distributions_reproduce_d50(name):
     assert volume_median(d) == pytest.approx(250e-6, rel=1e-12)
 
 
+def test_the_built_in_laws_default_to_table_1_and_the_published_code():
+    """The defaults are the paper's Table 1 (k, nu_n, nu_t, Cd_inf, Ru_c, kappa, R_vD; Rc = 7 from its text)
+    and, where the paper is silent, the published code's (mu = 0.5, kappa 0.40 in the transient march)."""
+    from saltation.laws.contact import LinearSpringDashpot
+    from saltation.laws.drag import Duran2012Drag
+    from saltation.laws.mixing import Duran2012MixingLength
+
+    contact = LinearSpringDashpot()
+    assert (contact.stiffness, contact.normal_damping, contact.tangential_damping) == (4.3, 2.1e-5, 4.4e-8)
+    assert contact.friction == 0.5 and contact.clamp_attractive is False
+    drag = Duran2012Drag()
+    assert (drag.cd_inf, drag.ru_c) == (0.5, 24.0)
+    mixing = Duran2012MixingLength()
+    assert (mixing.kappa, mixing.kappa_transient, mixing.rc, mixing.r_vd) == (0.41, 0.40, 7.0, 26.0)
+
+
 # (scene key, unit, the smallest value it may take, whether that value itself is excluded, an extra override):
 # what the physics allows each built-in law's parameters. A spring must push (k > 0), a damping cannot feed
 # energy in (>= 0), a friction coefficient is >= 0, a von Karman constant, Rc, R_vD, the velocity ratios and

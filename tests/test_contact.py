@@ -479,6 +479,7 @@ def test_stability_limit_is_the_largest_stable_step_of_the_verlet_schemes(scheme
     law = LinearSpringDashpot()
     normal = _largest_stable_step(4.3, 2.1e-5, m_eff, scheme, law.collision_time(m_eff))
     assert law.stability_limit(m_eff) == pytest.approx(normal, rel=1e-9)
+    assert LinearSpringDashpot(tangential_damping=0.0).stability_limit(m_eff) == pytest.approx(normal, rel=1e-9)
     sticky = LinearSpringDashpot(tangential_damping=1e-3)  # the slip relaxes faster than the spring rings
     m_t = 1.0 / (2 / mass(d) + 2 * d**2 / (4 * mass(d) * d**2 / 10))
     slip = _largest_stable_step(0.0, 1e-3, m_t, scheme, m_t / 1e-3)
