@@ -45,6 +45,9 @@ CONTACT = [c for g, n, c in LAWS if g == "contact_laws"]
 DRAG = [c for g, n, c in LAWS if g == "drag_laws"]
 MIXING = [c for g, n, c in LAWS if g == "mixing_lengths"]
 FLOW = [c for g, n, c in LAWS if g == "flow_models" and c.kind == "dynamic"]
+# the dynamic models discretised as App. A: the mixing-length stress on the half nodes, rho_f u_*^2 through the
+# top face (a plugin's model with a held top speed, say, has another budget)
+APP_A = [c for c in FLOW if c.stress_form == "mixing-length" and c.top_boundary == "stress"]
 TURBULENCE = [c for g, n, c in LAWS if g == "turbulence_models" and c.kernel is not None]
 
 
@@ -259,7 +262,7 @@ def test_flow_kernel_compiled_matches_interpreted(cls, rng):
     cls.kernel.py_func(p, b, l, Fd, beta, 1e-4, np.zeros((4, n + 1)))
     assert np.allclose(a, b, rtol=1e-12, atol=1e-14)
 
-@pytest.mark.parametrize("cls", FLOW, ids=lambda c: c.name)
+@pytest.mark.parametrize("cls", APP_A, ids=lambda c: c.name)
 def test_flow_kernel_keeps_the_momentum_budget_of_app_a(cls, rng):
     """Physics beside the comparison above: summed over the slabs, one step of the scheme of App. A changes
     the wind's momentum by exactly what enters and leaves, ``sum_j (u_j^{n+1} - u_j^n) dz = dt [u_*^2 -
@@ -286,7 +289,7 @@ def test_flow_kernel_keeps_the_momentum_budget_of_app_a(cls, rng):
     assert abs(change) > 1e-3 * dt * terms.max()  # the step does change the momentum
 
 
-@pytest.mark.parametrize("cls", FLOW, ids=lambda c: c.name)
+@pytest.mark.parametrize("cls", APP_A, ids=lambda c: c.name)
 def test_flow_kernel_keeps_the_laminar_steady_state(cls):
     """Without eddies (l = 0) and grains, the steady state of Eq. 6-7 under the top stress rho_f u_*^2 is the
     linear profile ``u = u_*^2 z / nu`` (constant stress rho_f nu du/dz); the discrete scheme holds it
