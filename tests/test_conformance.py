@@ -247,6 +247,31 @@ def test_duran2012_mixing_length_grows_at_kappa_above_the_wall_layer():
     residual = slope - 0.40 * (1 - np.exp(-np.sqrt(slow[1:-1] * (l[:-1] + l[1:]) / (2 * nu * 7.0))))
     assert np.max(np.abs(residual)) < 1e-9 * 0.40
 
+def test_duran2012_mixing_length_in_still_and_nearly_still_air():
+    """Below the bed surface the wind is zero and Eq. 8 keeps l constant (docs/physics.md, Sec. 16), and the
+    march goes on above it; in nearly still air (``u l / (Rc nu)`` below 1e-24, the kernel's shortcut) Eq. 8's
+    bracket is ``1 - exp(-sqrt(2 c l)) = sqrt(2 c l)`` to first order, ``c = u / (2 nu Rc)``: l grows, by
+    ``kappa dz sqrt(2 c l)`` a cell. ``evaluate`` without ``steady`` is the transient march (kappa_transient).
+    Tolerances: each increment (~4e-12 of l) is read as a difference of two l's, known to eps l, i.e. to 6e-5
+    of itself; 1e-3 (the first-order form's own error, sqrt(2 c l) ~ 1e-13, is far below). The rest exact."""
+    from saltation.laws.mixing import Duran2012MixingLength
+
+    law = Duran2012MixingLength()
+    n, dz, nu, u_star = 60, 2e-4, 1.4e-5, 0.4
+    u = np.concatenate([[0.0], np.zeros(19), np.full(n - 19, 1.0)])  # nodes 1..19 inside the bed: no wind
+    l = np.zeros(n)
+    Duran2012MixingLength.kernel(law.parameters(), u, l, dz, nu, u_star, False)
+    np.testing.assert_array_equal(l[:20], l[0])  # constant through the bed
+    assert np.all(np.diff(l[19:]) > 0)  # and growing above it
+    np.testing.assert_array_equal(law.evaluate(u, dz, nu, u_star), l)  # evaluate's default: the transient march
+    tiny = np.full(n + 1, 1e-24)
+    tiny[0] = 0.0
+    Duran2012MixingLength.kernel(law.parameters(), tiny, l, dz, nu, u_star, False)
+    c = 1e-24 / (2 * nu * 7.0)
+    assert c * l.max() < 1e-24  # the nearly-still-air branch throughout
+    np.testing.assert_allclose(np.diff(l), 0.40 * dz * np.sqrt(2 * c * l[:-1]), rtol=1e-3)
+    assert np.all(np.diff(l) > 0)
+
 
 @pytest.mark.parametrize("cls", FLOW, ids=lambda c: c.name)
 def test_flow_kernel_compiled_matches_interpreted(cls, rng):
@@ -357,6 +382,60 @@ def test_langevin_step_keeps_unit_variance_and_the_eddy_diffusivity():
     # a grain entering the turbulence (zero state) starts from the Eulerian distribution: the normals themselves
     assert kernel(p, h, ul, 0.0, lm, 0.0, 0.0, tau_p, 0.0, 0.0, 0.8, -1.1)[:2] == (0.8, -1.1)
 
+@pytest.mark.parametrize("schmidt,crossing", [(1.0, 1.0), (0.7, 0.5)])
+def test_langevin_drift_correction_and_the_helpers_agree_with_the_kernel(schmidt, crossing):
+    """Thomson's drift correction: at fixed height, ``wn`` relaxes to ``m = alpha c_w dul T_pw`` (``d sigma_w /
+    dz`` times the Lagrangian time, in units of sigma_w), ``alpha = T_pw / (T_pw + tau_p)`` the share of the
+    fluctuation a grain of response time tau_p follows; without the correction m = 0. The noise enters with
+    the positive root, ``sqrt(1 - a^2) xi`` (the docstring's form, which fixes a run's numbers). The law's
+    helpers are the kernel's own times: ``lagrangian_time`` is the T_w of a tracer in the log layer
+    (``ul = u_*``, ``l = kappa z``), and ``rouse_beta`` the ratio of a settling grain's eddy diffusivity
+    ``sigma_w^2 T_pw`` (drift ``s_z = -w_s``) to that of momentum, ``l ul``. Tolerances 1e-12, roundings."""
+    from saltation.laws.turbulence import LangevinTurbulence
+
+    law = LangevinTurbulence(schmidt=schmidt, crossing=crossing)
+    p = law.kernel_parameters(5)
+    kernel = LangevinTurbulence.kernel
+    cw, h, ul, lm, dul, tau_p = 1.25, 1e-3, 0.4, 0.02, 30.0, 2e-3
+    tw = lm / (cw**2 * schmidt * ul)
+    a = kernel(p, h, ul, dul, lm, 0.0, 0.0, tau_p, 1.0, 1.0, 0.0, 0.0)
+    b = kernel(p, h, ul, dul, lm, 0.0, 0.0, tau_p, 1.0, 2.0, 0.0, 0.0)
+    a_w = b[1] - a[1]  # the slope of wn' in wn
+    assert a_w == pytest.approx(math.exp(-h / tw), rel=1e-12)
+    m = tw / (tw + tau_p) * cw * dul * tw
+    assert kernel(p, h, ul, dul, lm, 0.0, 0.0, tau_p, 1.0, m, 0.0, 0.0)[1] == pytest.approx(m, rel=1e-12)
+    noise = kernel(p, h, ul, dul, lm, 0.0, 0.0, tau_p, 1.0, m, 0.0, 1.0)[1] - m
+    assert noise == pytest.approx(math.sqrt(1 - a_w**2), rel=1e-12)
+    a_u = kernel(p, h, ul, dul, lm, 0.0, 0.0, tau_p, 1.0, 1.0, 0.0, 0.0)[0]
+    noise_u = kernel(p, h, ul, dul, lm, 0.0, 0.0, tau_p, 1.0, 1.0, 1.0, 0.0)[0] - a_u
+    assert noise_u == pytest.approx(math.sqrt(1 - a_u**2), rel=1e-12)
+    off = LangevinTurbulence(schmidt=schmidt, crossing=crossing, drift_correction=False).kernel_parameters(5)
+    assert kernel(off, h, ul, dul, lm, 0.0, 0.0, tau_p, 1.0, 0.5, 0.0, 0.0)[1] == pytest.approx(0.5 * a_w, rel=1e-12)
+    # the helpers
+    u_star, z, w_s = 0.4, 0.05, 0.3
+    a_t = kernel(p, h, u_star, 0.0, 0.41 * z, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0)[1]
+    assert law.lagrangian_time(z, u_star) == pytest.approx(-h / math.log(a_t), rel=1e-9)
+    a_s = kernel(p, h, u_star, 0.0, 0.41 * z, 0.0, -w_s, 0.0, 1.0, 1.0, 0.0, 0.0)[1]
+    tpw = -h / math.log(a_s)
+    assert law.rouse_beta(w_s, u_star) == pytest.approx((cw * u_star) ** 2 * tpw / (0.41 * z * u_star), rel=1e-9)
+
+
+def test_turbulence_parameters_and_evaluate_defaults():
+    """``kernel_parameters`` heads with (scene seed, law seed, cutoff, ceiling), 0 and no cut-off and no ceiling
+    for a law that declares none; ``evaluate`` defaults to scene seed 0, as the kernel parameters do; the seed
+    of the Langevin law is a non-negative integer."""
+    from saltation import SceneError, load_scene
+    from saltation.laws.turbulence import LangevinTurbulence, NoTurbulence
+
+    np.testing.assert_array_equal(NoTurbulence().kernel_parameters(), [0.0, 0.0, 0.0, math.inf])
+    law = LangevinTurbulence()
+    assert law.kernel_parameters()[0] == 0.0
+    args = (1e-3, 0.4, 10.0, 0.02, 0.1, -0.2, 1e-3, 0.3, -0.4, 0.5, 0.6)
+    assert law.evaluate(*args) == LangevinTurbulence.kernel(law.kernel_parameters(0), *args)
+    with pytest.raises(SceneError):
+        load_scene(overrides=["flow.turbulence.model=langevin", "flow.turbulence.seed=-1"])
+    load_scene(overrides=["flow.turbulence.model=langevin", "flow.turbulence.seed=0"])
+
 
 @pytest.mark.parametrize("name", list(registry.registered("size_distributions")))
 def test_size_distributions_reproduce_d50(name):
@@ -425,3 +504,37 @@ def test_a_scene_refuses_law_parameters_the_physics_does_not_allow(key, unit, lo
         assert err.value.path == key
     for good in ([low + 1e-3] if excluded else [low, low + 1e-3]):
         scene(good)
+
+
+# Eq. 16 (laws/shields.py): docs/physics.md, Sec. 20, lists u_* for each Theta with Table 1
+SHIELDS_TABLE = [(0.01, 0.2324), (0.02, 0.3287), (0.03, 0.4026), (0.04, 0.4649), (0.05, 0.5198), (0.06, 0.5694),
+                 (0.07, 0.6150)]
+
+
+def test_eq16_shields_number_and_shear_velocity():
+    """``Theta = rho_f u_*^2 / ((rho_p - rho_f) g d50,b)``: the table of docs/physics.md (four figures), the
+    two functions inverse to each other, the buoyant weight ``(rho_p - rho_f)`` (a grain twice as dense as its
+    fluid: rho_f g d), and NaN where Eq. 16 is undefined (no gravity, no fluid, a grain no denser than its
+    fluid). Tolerances: half a unit of the table's fourth figure; 1e-12 for the inverses (a square root)."""
+    from saltation.laws.shields import buoyant_weight_scale, shear_velocity, shields_number
+
+    for theta, u in SHIELDS_TABLE:
+        assert shear_velocity(theta, 2700.0, 1.225, 9.81, 250e-6) == pytest.approx(u, abs=5e-5)
+        assert shields_number(u, 2700.0, 1.225, 9.81, 250e-6) == pytest.approx(theta, rel=5e-4)
+        v = shear_velocity(theta, 2700.0, 1.225, 9.81, 250e-6)
+        assert shields_number(v, 2700.0, 1.225, 9.81, 250e-6) == pytest.approx(theta, rel=1e-12)
+    assert buoyant_weight_scale(2.0, 1.0, 9.81, 1e-3) == pytest.approx(9.81e-3, rel=1e-15)
+    assert shields_number(0.1, 2.0, 1.0, 9.81, 1e-3) == pytest.approx(0.01 / 9.81e-3, rel=1e-12)
+    assert shear_velocity(0.05, 2.0, 1.0, 9.81, 1e-3) == pytest.approx(math.sqrt(0.05 * 9.81e-3), rel=1e-12)
+    for args in ((2700.0, 1.225, 0.0, 250e-6), (1.0, 1.225, 9.81, 250e-6), (1.225, 1.225, 9.81, 250e-6)):
+        assert math.isnan(shear_velocity(0.04, *args)) and math.isnan(shields_number(0.4, *args))
+    assert math.isnan(shear_velocity(0.04, 2700.0, 0.0, 9.81, 250e-6))
+    assert shields_number(0.4, 2700.0, 0.0, 9.81, 250e-6) == 0.0  # no fluid, no stress
+    # a scale below 1 Pa (fine grains, weak gravity) is still a scale
+    assert shear_velocity(0.04, 2700.0, 1.225, 9.81, 1e-6) == pytest.approx(math.sqrt(0.04 * 2698.775 * 9.81e-6
+                                                                                      / 1.225), rel=1e-12)
+    assert shields_number(0.05, 2700.0, 1.225, 9.81, 1e-6) == pytest.approx(1.225 * 0.0025 / (2698.775 * 9.81e-6),
+                                                                            rel=1e-12)
+    # a fluid density below 1 kg/m^3 (thin air) is still a fluid
+    assert shear_velocity(0.04, 2700.0, 0.5, 9.81, 250e-6) == pytest.approx(math.sqrt(0.04 * 2699.5 * 9.81 * 250e-6
+                                                                                      / 0.5), rel=1e-12)
