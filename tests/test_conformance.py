@@ -486,10 +486,11 @@ BOUNDS = [
     ("flow.turbulence.crossing", "", 0.0, False, "flow.turbulence.model=langevin"),
     ("grains.size.sigma_phi", "", 0.0, False, None),
     ("grains.size.d50", "um", 0.0, True, None),
+    ("grains.size.d50", "um", 0.0, True, "grains.size.distribution=monodisperse"),
 ]
 
 
-@pytest.mark.parametrize("key,unit,low,excluded,extra", BOUNDS, ids=[b[0] for b in BOUNDS])
+@pytest.mark.parametrize("key,unit,low,excluded,extra", BOUNDS, ids=[b[0] + (f"[{b[4]}]" if b[4] else "") for b in BOUNDS])
 def test_a_scene_refuses_law_parameters_the_physics_does_not_allow(key, unit, low, excluded, extra):
     """Each bound is where the physics ends (BOUNDS): a value below it, or at it when it is excluded, is refused
     with a SceneError naming the key; the bound itself (when allowed) and a value above it load."""
@@ -504,6 +505,15 @@ def test_a_scene_refuses_law_parameters_the_physics_does_not_allow(key, unit, lo
         assert err.value.path == key
     for good in ([low + 1e-3] if excluded else [low, low + 1e-3]):
         scene(good)
+
+
+def test_a_sample_spread_is_at_most_4_phi():
+    """sigma_phi is bounded above too (4 phi: a sample spanning a factor 16 in diameter per standard deviation)."""
+    from saltation import SceneError, load_scene
+
+    load_scene(overrides=["grains.size.sigma_phi=4.0"])
+    with pytest.raises(SceneError):
+        load_scene(overrides=["grains.size.sigma_phi=4.001"])
 
 
 # Eq. 16 (laws/shields.py): docs/physics.md, Sec. 20, lists u_* for each Theta with Table 1
@@ -538,3 +548,13 @@ def test_eq16_shields_number_and_shear_velocity():
     # a fluid density below 1 kg/m^3 (thin air) is still a fluid
     assert shear_velocity(0.04, 2700.0, 0.5, 9.81, 250e-6) == pytest.approx(math.sqrt(0.04 * 2699.5 * 9.81 * 250e-6
                                                                                       / 0.5), rel=1e-12)
+
+
+def test_phi_scale_and_the_volume_median():
+    """Sec. 2.4: ``phi = -log2(d / 1 mm)``, so 1 mm is phi 0, 250 um phi 2, 2 mm phi -1; the volume median of a
+    single grain is its diameter, of none NaN."""
+    from saltation.laws.sizes import phi_of, volume_median
+
+    np.testing.assert_allclose(phi_of([1e-3, 250e-6, 2e-3]), [0.0, 2.0, -1.0], rtol=0, atol=1e-14)
+    assert volume_median(np.array([180e-6])) == pytest.approx(180e-6, rel=1e-15)
+    assert math.isnan(volume_median(np.array([])))
