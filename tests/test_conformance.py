@@ -558,3 +558,32 @@ def test_phi_scale_and_the_volume_median():
     np.testing.assert_allclose(phi_of([1e-3, 250e-6, 2e-3]), [0.0, 2.0, -1.0], rtol=0, atol=1e-14)
     assert volume_median(np.array([180e-6])) == pytest.approx(180e-6, rel=1e-15)
     assert math.isnan(volume_median(np.array([])))
+
+
+def test_flow_models_declare_what_the_step_compiles():
+    """The capabilities the engine reads (laws/flow.py): the mixing-length model evolves and has a grid and
+    compiles its own kernel (FLOW_KIND 2), the frozen one has a grid but does not evolve (1), still air has
+    neither (0); the kernel name of a model that is not dynamic is bound to the semi-implicit kernel, never
+    called."""
+    from saltation.laws.flow import FrozenFlow, MixingLengthFlow, NoFlow, semi_implicit_kernel
+
+    for model, evolves, grid, kind in ((MixingLengthFlow(), True, True, 2), (FrozenFlow(), False, True, 1),
+                                       (NoFlow(), False, False, 0)):
+        assert (model.evolves, model.has_grid, model.compile_flags()) == (evolves, grid, {"FLOW_KIND": kind})
+        assert model.step_kernel() is semi_implicit_kernel
+    assert MixingLengthFlow().step_kernel() is MixingLengthFlow.kernel
+
+
+def test_steady_profile_over_a_raised_wall_has_the_stress_of_the_top():
+    """Sec. 2.3 step 2: over a wall at z_b the particle-free wind is zero at and below node floor(z_b / dz) and
+    above it carries the stress rho_f u_*^2 on every half node (Eq. 7 with the profile's own l). Tolerance
+    1e-10 of u_*^2: the fixed point is iterated to 1e-13 of the wind."""
+    from saltation.laws.flow import shear_stress, steady_profile
+    from saltation.laws.mixing import Duran2012MixingLength
+
+    n, dz, u_star, nu = 300, 2e-4, 0.4, 1.4e-5
+    z_wall = 10.5 * dz
+    u, l = steady_profile(n, dz, z_wall, u_star, nu, Duran2012MixingLength())
+    assert np.all(u[:11] == 0.0) and np.all(u[11:] > 0)
+    tau = shear_stress(u, l, dz, 1.0, nu)
+    np.testing.assert_allclose(tau[10:], u_star**2, rtol=0, atol=1e-10 * u_star**2)

@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # The mutation run over the physics modules (docs/testing.md).
 #
-#   tests/mutation/run.sh [-j JOBS] [-r REV] [-t TESTS_REV] [-o OUT] [-a] [-c] [TARGET ...]
+#   tests/mutation/run.sh [-j JOBS] [-r REV] [-t TESTS_REV] [-o OUT] [-a] [-c] [-S OLD_OUT] [TARGET ...]
 #
 # For each target of tests/mutation/targets.txt (all, or those named) cosmic-ray mutates one module, one
 # mutant at a time, and runs that target's named subset of fast tests with the JIT disabled; a mutant
 # survives when they all pass. A target's sample column keeps every k-th mutant (sample.py); -a keeps all.
 # -c continues the sessions already under OUT (their copies' sources restored first, in case a run was
-# stopped in the middle of a mutant). Each target runs in a scratch copy of the repository under OUT (default
+# stopped in the middle of a mutant). -S OLD_OUT runs again only the mutants that survived in OLD_OUT's
+# sessions, on the same code (each session's own REV), with the tests of TESTS_REV (default HEAD): what the
+# tests added since kill. Each target runs in a scratch copy of the repository under OUT (default
 # /tmp/saltation-mutation): cosmic-ray edits the files it mutates in place, so the working tree is never
 # touched. The copy holds src/ and pyproject.toml of REV (default HEAD) and tests/ of TESTS_REV (default REV;
 # an earlier commit measures the tests as they were), with this directory's files always from the working
@@ -26,8 +28,10 @@ tests_rev=
 out=/tmp/saltation-mutation
 all=0
 continue=0
-while getopts "j:r:t:o:ac" opt; do
+old_out=
+while getopts "j:r:t:o:acS:" opt; do
   case "$opt" in
+    S) old_out="$(cd "$OPTARG" && pwd)" ;;
     a) all=1 ;;
     c) continue=1 ;;
     j) jobs="$OPTARG" ;;
@@ -38,6 +42,7 @@ while getopts "j:r:t:o:ac" opt; do
   esac
 done
 shift $((OPTIND - 1))
+[ -n "$old_out" ] && tests_rev="${tests_rev:-HEAD}"
 tests_rev="$(git -C "$repo" rev-parse "${tests_rev:-$rev}")"
 rev="$(git -C "$repo" rev-parse "$rev")"
 cr="${COSMIC_RAY:-$HOME/.venvs/cosmic-ray/bin}"
@@ -70,6 +75,10 @@ run_target() {
     echo "$name: continued, $((SECONDS - t0)) s more" | tee -a "$tree/time.txt"
     return 0
   fi
+  if [ -n "$old_out" ]; then
+    [ -f "$old_out/$name/session.sqlite" ] || { echo "$name: no session in $old_out" >&2; return 1; }
+    rev="$(cat "$old_out/$name/rev")"
+  fi
   rm -rf "$tree"
   mkdir -p "$tree"
   git -C "$repo" archive "$rev" src pyproject.toml | tar -x -C "$tree"
@@ -96,14 +105,20 @@ run_target() {
     return 1
   fi
   local base=$((SECONDS - t0))
-  "$cr/cosmic-ray" init config.toml session.sqlite > init.log 2>&1
-  "$cr/cr-filter-operators" session.sqlite config.toml > filter.log 2>&1
-  "$cr/python" "$here/sample.py" session.sqlite "$sample"
+  if [ -n "$old_out" ]; then
+    cp "$old_out/$name/session.sqlite" session.sqlite
+    "$py" -c "import sqlite3, sys; c = sqlite3.connect(sys.argv[1]); c.execute(\"DELETE FROM work_results WHERE
+test_outcome = 'survived'\"); c.commit()" session.sqlite
+  else
+    "$cr/cosmic-ray" init config.toml session.sqlite > init.log 2>&1
+    "$cr/cr-filter-operators" session.sqlite config.toml > filter.log 2>&1
+    "$cr/python" "$here/sample.py" session.sqlite "$sample"
+  fi
   nice -n 10 "$cr/cosmic-ray" exec config.toml session.sqlite > exec.log 2>&1
   echo "$name: baseline ${base} s, all mutants $((SECONDS - t0)) s" | tee "$tree/time.txt"
 }
 export -f run_target
-export out rev tests_rev repo here cr py all continue
+export out rev tests_rev repo here cr py all continue old_out
 
 t0=$SECONDS
 printf '%s\n' "${targets[@]}" | xargs -d '\n' -P "$jobs" -I{} bash -c 'run_target "$1"' _ {}
