@@ -108,7 +108,7 @@ run_target() {
   if [ -n "$old_out" ]; then
     cp "$old_out/$name/session.sqlite" session.sqlite
     "$py" -c "import sqlite3, sys; c = sqlite3.connect(sys.argv[1]); \
-c.execute(\"DELETE FROM work_results WHERE test_outcome = 'survived'\"); c.commit()" session.sqlite
+c.execute(\"DELETE FROM work_results WHERE upper(test_outcome) = 'SURVIVED'\"); c.commit()" session.sqlite
   else
     "$cr/cosmic-ray" init config.toml session.sqlite > init.log 2>&1
     "$cr/cr-filter-operators" session.sqlite config.toml > filter.log 2>&1
