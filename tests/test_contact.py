@@ -402,7 +402,10 @@ def test_coulomb_cap_limits_tangential_force():
     assert fn == 0.0
 
 
-@pytest.mark.parametrize("integrator", ["velocity-verlet", "position-verlet", "symplectic-euler"])
+@pytest.mark.parametrize("integrator", ["velocity-verlet",
+                                        # each other integrator compiles a step of its own (~30 s): -m slow
+                                        pytest.param("position-verlet", marks=pytest.mark.slow),
+                                        pytest.param("symplectic-euler", marks=pytest.mark.slow)])
 def test_every_integrator_reproduces_the_binary_collision(integrator):
     """Each registered integrator converges to the closed-form restitution (within 1 % at dt = t_c/200)."""
     d, v = 250e-6, 1.0

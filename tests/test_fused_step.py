@@ -49,10 +49,12 @@ def _assert_identical(a, b):
     assert np.array_equal(a.state.Qg, b.state.Qg) and np.array_equal(a.state.Qz, b.state.Qz)
 
 
-@pytest.mark.parametrize("integrator, base", [("position-verlet", COUPLED), ("velocity-verlet", DEM),
-                                             ("symplectic-euler", DEM)], ids=["position-verlet-coupled",
-                                                                              "velocity-verlet-dem",
-                                                                              "symplectic-euler-dem"])
+# the default integrator in the quick suite; each other case compiles two steps of its own (fused and loops,
+# ~30 s each), so it runs with -m slow (as do the threaded and turbulence cases below)
+@pytest.mark.parametrize("integrator, base", [
+    pytest.param("position-verlet", COUPLED, id="position-verlet-coupled", marks=pytest.mark.slow),
+    pytest.param("velocity-verlet", DEM, id="velocity-verlet-dem"),
+    pytest.param("symplectic-euler", DEM, id="symplectic-euler-dem", marks=pytest.mark.slow)])
 def test_the_fused_step_gives_the_stage_loops_numbers_bit_for_bit(integrator, base):
     (a, na), (b, nb) = _pair(300, 1500, f"run.integrator={integrator}", base=base)
     assert na == nb == 1500
@@ -63,6 +65,7 @@ def test_the_fused_step_gives_the_stage_loops_numbers_bit_for_bit(integrator, ba
     _assert_identical(a, b)
 
 
+@pytest.mark.slow
 def test_the_threaded_fused_step_with_chunks_gives_the_threaded_loops_numbers():
     """More mobile grains than one chunk of the list check (loops.CHECK_CHUNK): the chunked pass."""
     n = loops.CHECK_CHUNK + 300
@@ -72,6 +75,7 @@ def test_the_threaded_fused_step_with_chunks_gives_the_threaded_loops_numbers():
     _assert_identical(a, b)
 
 
+@pytest.mark.slow
 def test_the_fused_step_with_the_turbulence_slot_gives_the_loops_numbers():
     (a, _), (b, _) = _pair(300, 600, "flow.turbulence=langevin")
     assert np.abs(a.G[a.module.TURBULENCE_U, : a.nm]).max() > 0  # the fluctuations are on

@@ -7,7 +7,7 @@ import pytest
 from saltation.kernels import layout, loops
 from saltation.observe.observers import SnapshotRecorder
 
-from conftest import grains, simulation
+from conftest import VACUUM, grains, scene, simulation
 
 GRAVITY = ["domain.gravity=9.81 m/s^2", "contact.floor=true"]
 
@@ -76,8 +76,12 @@ def test_a_small_scene_runs_serially_whatever_threads_asks(rng):
     g = _loose_pack(rng, n=60)
     small = simulation(g.copy(), "run.threads=2")
     assert not small.coupler.parallel and small.metadata["threads"] == 1
-    forced = simulation(g.copy(), "run.threads=2", "run.parallel_min_grains=0")
-    assert forced.coupler.parallel and forced.metadata["threads"] == 2
+    # the same scene told to thread from 0 grains up composes the threaded step (decided without compiling it:
+    # the threaded step's own numbers are test_parallel_contacts.py's and, with -m slow, test_fused_step.py's)
+    from saltation.application.compose import coupler_for, threads_of
+
+    forced = scene(*VACUUM, "run.threads=2", "run.parallel_min_grains=0")
+    assert threads_of(forced, g.x.size) == 2 and coupler_for(forced, threads_of(forced, g.x.size)).parallel
 
 
 @pytest.mark.parametrize("count, expected", [(9999, 1), (10000, 2)])

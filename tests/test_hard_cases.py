@@ -205,12 +205,13 @@ def test_flow_solver_is_stable_at_huge_time_steps(dt):
 
 
 def test_widest_sample_under_the_strongest_wind_stays_bounded():
-    """sigma_phi = 0.5 at Theta = 0.07 (the hardest member of the paper's campaign) for 0.5 s from its settled
-    bed: the run completes (no overlap beyond run.max_overlap, no non-finite state), every snapshot is finite,
+    """sigma_phi = 0.5 at Theta = 0.07 (the hardest member of the paper's campaign) for 0.25 s from its settled
+    bed (the splash of the start: the strongest first impacts, and grains launched into the fastest wind): the
+    run completes (no overlap beyond run.max_overlap, no non-finite state), every snapshot is finite,
     no grain is faster than the fastest wind plus the free-fall speed over the domain height (the drag and
     gravity are the only sources of grain energy; contacts only dissipate), and the grains are in transport."""
-    sc = load_scene(None, ["flow.shields=0.07", "grains.size.sigma_phi=0.5", "run.duration=0.5 s",
-                           "output.checkpoint_interval=0 s", "run.progress=false", "output.snapshot_interval=50 ms"])
+    sc = load_scene(None, ["flow.shields=0.07", "grains.size.sigma_phi=0.5", "run.duration=0.25 s",
+                           "output.checkpoint_interval=0 s", "run.progress=false", "output.snapshot_interval=25 ms"])
     sim = build_simulation(sc, progress=False)
     u_max = float(sim.u.max())
     ds = sim.run()

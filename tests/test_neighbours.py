@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba.typed import List
 
-from saltation.kernels import loops
+from saltation.kernels import loops, neighbours
 
 
 def _state(rng, n, nm, Lx, H, dmin, dmax):
@@ -76,7 +76,7 @@ def test_list_is_the_brute_force_pair_set(seed, n, frac_fixed, narrow, skin, mov
     G[loops.VX] = np.where(fast, rng.uniform(-10, 10, n), 0.0)
     G[loops.VZ] = np.where(fast, rng.uniform(-3, 3, n), 0.0)
     expect = _brute(G, n, nm, Lx, skin, horizon)
-    for build in (loops._build_into, loops._build_into.py_func):  # compiled and plain Python
+    for build in (neighbours._build_into, neighbours._build_into.py_func):  # compiled and plain Python
         pairs = _listed(build, G.copy(), n, nm, Lx, skin, horizon)
         assert len(pairs) == len(set(pairs)), "a pair listed twice"
         assert all(i != j for i, j in pairs)

@@ -129,7 +129,7 @@ def test_without_the_drift_correction_tracers_gather_near_the_wall():
 
 # -- Rouse profile ---------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("d", [10e-6, 15e-6])
+@pytest.mark.parametrize("d", [10e-6, pytest.param(15e-6, marks=pytest.mark.slow)])
 def test_settling_grains_reach_the_rouse_profile(d):
     """Grains of 10 and 15 um (quartz) settling in a log-law wind (u_* = 0.05 m/s) between reflecting walls at 1 and
     40 cm reach c(z) ~ z^-P in the log layer, P = w_s / (kappa beta u_*), with w_s the drag law's terminal velocity

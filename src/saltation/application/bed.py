@@ -195,25 +195,39 @@ def refuse_unstable_time_step(scene, contact=None):
         checked_time_step(scene, contact or scene.laws["contact"], d_min)
 
 
-def _streams(scene):
-    ss = np.random.SeedSequence(int(scene.si["grains.seed"]))
-    return [np.random.default_rng(s) for s in ss.spawn(2)]
+def _streams(seed: int):
+    """The two random streams of a bed seed: the size draw, then the placement."""
+    return [np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(2)]
 
 
 def sample_diameters(scene) -> np.ndarray:
-    """The mobile grains' diameters [m] of the scene's sample (the first random stream of the seed)."""
-    size_rng = _streams(scene)[0]
-    d = np.asarray(scene.laws["size"].sample(int(scene.si["grains.count"]), size_rng), dtype=float)
+    """The mobile grains' diameters [m] of the scene's sample (the first random stream of the seed).
+
+    The draw is memoised per (size law, count, seed) (a law is a frozen value): a campaign asks for each
+    member's smallest diameter, and the portable powers of a draw take tens of milliseconds."""
+    law, count, seed = scene.laws["size"], int(scene.si["grains.count"]), int(scene.si["grains.seed"])
+    try:
+        d = _drawn_diameters(law, count, seed)
+    except TypeError:  # a user's law that is not hashable: drawn every time
+        d = _draw_diameters(law, count, seed)
+    d = d.copy()
     if d.size and not np.all(np.isfinite(d) & (d > 0)):
         raise SceneError("grains.size", scene.tree["grains"]["size"], "expected positive diameters")
     return d
+
+
+def _draw_diameters(law, count: int, seed: int) -> np.ndarray:
+    return np.asarray(law.sample(count, _streams(seed)[0]), dtype=float)
+
+
+_drawn_diameters = functools.lru_cache(maxsize=256)(_draw_diameters)
 
 
 def unsettled_sample(scene) -> Grains:
     """Fixed row plus randomly placed mobile grains (steps 1–2), reproducible from ``grains.seed``."""
     si = scene.si
     d = sample_diameters(scene)
-    place_rng = _streams(scene)[1]
+    place_rng = _streams(scene.si["grains.seed"])[1]
     Lx = si["domain.length"]
     dfix = si["bed.fixed_diameter"]
     nfix = int(si["bed.fixed_count"])

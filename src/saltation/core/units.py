@@ -8,6 +8,7 @@ labelled.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import pint
@@ -67,8 +68,23 @@ def to_si(value, dimension: str) -> float:
 
     ``dimension`` is pint's dimensionality string, e.g. ``"[length]/[time]"``.
     Raises :class:`UnitParseError` when the value cannot be parsed, has the
-    wrong dimension or is not finite.
+    wrong dimension or is not finite. A string's conversion is memoised (pint parses one in about
+    a millisecond, and a campaign of 126 scenes converts the same few hundred strings thousands of times).
+
+    >>> to_si("250 um", "[length]")
+    0.00025
     """
+    if isinstance(value, str):
+        return _string_to_si(value, dimension)
+    return _quantity_to_si(value, dimension)
+
+
+@functools.lru_cache(maxsize=8192)
+def _string_to_si(value: str, dimension: str) -> float:
+    return _quantity_to_si(value, dimension)
+
+
+def _quantity_to_si(value, dimension: str) -> float:
     q = parse(value)
     if dimension_string(q.dimensionality) != dimension_string(ureg.get_dimensionality(dimension)):
         raise UnitParseError("wrong dimension")
@@ -82,6 +98,7 @@ def to_si(value, dimension: str) -> float:
     return mag
 
 
+@functools.lru_cache(maxsize=256)
 def si_unit(dimension: str) -> str:
     """The SI base unit of a dimension, as a short string (``m/s``)."""
     rep = _REPRESENTATIVE.get(dimension)
