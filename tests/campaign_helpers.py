@@ -1,4 +1,4 @@
-"""Helpers for tests/test_campaign.py: task functions that the spawned pool workers can import
+"""Helpers for tests/test_campaign*.py: task functions that the spawned pool workers can import
 (``tests/`` is on ``sys.path`` under pytest, and spawned children inherit it), and waits with a deadline."""
 
 from __future__ import annotations

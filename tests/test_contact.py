@@ -418,6 +418,7 @@ def test_every_integrator_reproduces_the_binary_collision(integrator):
     assert e == pytest.approx(LAW.restitution(mass(d) / 2), rel=0.01)
 
 
+@pytest.mark.slow  # a new integrator is a step of its own to compile (~30 s)
 def test_a_new_integrator_is_a_subclass():
     from saltation.kernels.integrators import INTEGRATORS, Integrator
 

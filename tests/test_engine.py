@@ -79,6 +79,7 @@ def test_same_scene_same_result():
     assert np.array_equal(a.G, b.G)
 
 
+@pytest.mark.slow  # compiles the threaded step for itself (~50 s); tests/test_parallel_contacts.py checks the ranges
 def test_parallel_contacts_match_the_serial_ones(rng):
     """run.threads = 2 compiles the parallel step: the half list cut into one range of owners per thread, each
     summing into its own buffer. It gives the serial forces to round-off and conserves momentum (each pair's force

@@ -120,7 +120,9 @@ def test_grain_launched_above_the_flow_top_feels_no_drag_and_comes_back():
     """A grain thrown upward from above Lz keeps its horizontal speed while above the grid (no drag there,
     published code) and falls back into the flow; the run stays finite."""
     g = grains([0.01], [0.21], [250e-6], vx=[1.0], vz=[0.5])
-    sim = simulation(g, base=["contact.floor=false", "run.progress=false", "bed.cache=false",
+    # the floor is on (the grain, at 0.21 m falling from at most 0.24 m, never reaches it in these 0.2 s): the
+    # paper scene's composition, compiled once for many tests
+    sim = simulation(g, base=["contact.floor=true", "run.progress=false", "bed.cache=false",
                               "flow.model=mixing-length", "flow.shields=0.04", "run.time_step=20 us"])
     sim.u[:] = np.linspace(0.0, 8.0, sim.nz + 1)
     sim._initial_forces()

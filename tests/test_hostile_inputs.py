@@ -13,7 +13,7 @@ from saltation.application.runs import duration_note
 from saltation.cli import main
 
 HEADER = "x,z,d,vx,vz,omega,fixed\n"
-BASE = ["flow.model=none", "run.progress=false", "run.duration=1 ms"]
+BASE = ["run.progress=false", "run.duration=1 ms"]  # the paper scene's composition: compiled once for many tests
 #: a small generated bed (refused before it is placed)
 SMALL = ["grains.count=10", "bed.fixed_count=10", "domain.length=2.5 mm", "bed.placement_height=3 mm",
          "bed.cache=false", *BASE]

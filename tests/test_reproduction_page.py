@@ -14,7 +14,9 @@ from saltation.campaign.docblocks import blocks, regenerate, update_page
 from saltation.core.errors import SceneError
 
 ROOT = Path(__file__).resolve().parents[1]
-PAGES = ("docs/reproduction.md", "docs/dispersion.md")
+#: the paper's page in the quick suite; the turbulence study's page (about a minute of summaries from 200 records)
+#: with -m slow
+PAGES = ("docs/reproduction.md", pytest.param("docs/dispersion.md", marks=pytest.mark.slow))
 
 
 @pytest.fixture(scope="module")
