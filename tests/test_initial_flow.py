@@ -40,8 +40,9 @@ def _slab(r, a, b):
 class Equations:
     """The discrete steady Eq. 6-13 over resting grains, written from docs/physics.md (no package code)."""
 
-    def __init__(self, z, d, lx, dz, n, u_star, phi_max=0.95):
+    def __init__(self, z, d, lx, dz, n, u_star, phi_max=0.95, absolute=True):
         self.z, self.d, self.lx, self.dz, self.n, self.u_star = z, d, lx, dz, n, u_star
+        self.absolute = absolute  # Eq. 8 with |u_j| (the authors' code), else l held where u_j <= 0
         # slab weights W[j, i] = V_ij / (Lx d_i dz); everything below the grid in slab 0, above it in slab n
         self.W = np.zeros((n + 1, z.size))
         for i, (zi, di) in enumerate(zip(z, d)):
@@ -68,12 +69,13 @@ class Equations:
         return (self.W @ (f / self.vol)) / (1 - self.phi)
 
     def mixing_length(self, u):
-        """Eq. 13 at dz/2, then Eq. 8 marched up, each cell solved by brentq (l stays where u <= 0)."""
+        """Eq. 13 at dz/2, then Eq. 8 marched up with |u_j| (the authors' itter_l), each cell solved by brentq;
+        without ``absolute``, l stays where u_j <= 0."""
         dz, l = self.dz, np.zeros(self.n)
         z0 = dz / 2
         l[0] = KAPPA * z0 * (1 - math.exp(-z0 * self.u_star / (RVD * NU)))
         for j in range(1, self.n):
-            lp, uj = l[j - 1], u[j]
+            lp, uj = l[j - 1], (abs(u[j]) if self.absolute else u[j])
             if uj <= 0:
                 l[j] = lp
                 continue
@@ -171,3 +173,23 @@ def test_a_flow_model_with_another_stress_gets_the_plain_march(bed):
     eq = Equations(sim.G[Z], sim.G[D], sim.params.lx, sim.dz, sim.nz, sim.u_star)
     r = np.max(np.abs(eq.residual(sim.u_initial[1:]))) / (RHO * sim.u_star**2 / sim.dz)
     assert r < 1e-3  # the change criterion bounds rho du/dt, the residual of the march, by 1e-8 rho u*^2/dz
+
+
+def test_the_start_without_the_absolute_wind_holds_l_where_the_wind_reverses(bed):
+    """flow.mixing_length.absolute_wind = false (l held constant across a node where u_j <= 0, instead of the
+    authors' |u_j|): the steady start satisfies the discrete steady equations written with that choice, to
+    the same 1e-6 as the default's; and the choice is what the residual tests (the default's start does not
+    satisfy the held equations where the start wind reverses, nor the held start the |u| ones)."""
+    held = build_simulation(load_scene(overrides=[*SMALL, "flow.mixing_length.absolute_wind=false"]), grains=bed,
+                            observers=[])
+    assert held.coupler.mixing_length.absolute_wind is False and held.mp[-1] == 0.0
+    scale = RHO * held.u_star**2 / held.dz
+    eq_held = Equations(held.G[Z], held.G[D], held.params.lx, held.dz, held.nz, held.u_star, absolute=False)
+    assert np.max(np.abs(eq_held.residual(held.u_initial[1:]))) / scale < 1e-6
+    default = build_simulation(load_scene(overrides=SMALL), grains=bed, observers=[])
+    assert default.mp[-1] == 1.0
+    if np.any(default.u_initial[1:] < 0) or np.any(held.u_initial[1:] < 0):
+        eq_abs = Equations(held.G[Z], held.G[D], held.params.lx, held.dz, held.nz, held.u_star, absolute=True)
+        assert np.max(np.abs(eq_abs.residual(held.u_initial[1:]))) / scale > 1e-6
+    else:  # no reversed node over this bed: both choices give the same start
+        np.testing.assert_array_equal(default.u_initial, held.u_initial)

@@ -91,7 +91,8 @@ def settings_for(scene, d_min: float, contact=None, time_step_choice: tuple | No
         windows=windows,
         initial=InitialFlow(init["mode"], si["flow.initial.bed_fraction"], int(si["flow.initial.spinup_steps"]),
                             si["flow.initial.time_step"], si["flow.initial.tolerance"], si["flow.initial.max_time"]),
-        t_c=tc, dt_limit=limit, seed=int(si["grains.seed"]), names=setting_names(scene))
+        t_c=tc, dt_limit=limit, seed=int(si["grains.seed"]), names=setting_names(scene),
+        schedule=tuple(si["flow.schedule"]))
 
 
 def scene_observers(scene, progress: bool | None = None) -> list:

@@ -30,7 +30,7 @@ import attrs
 from .errors import SceneError
 from .units import UnitParseError, describe, si_unit, to_si
 
-KINDS = ("quantity", "int", "float", "bool", "str", "choice", "timestep", "window")
+KINDS = ("quantity", "int", "float", "bool", "str", "choice", "timestep", "window", "times", "numbers")
 
 
 @attrs.frozen
@@ -154,6 +154,31 @@ def check(path: str, raw, spec: Spec):
         if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not (0 < raw <= 1):
             raise SceneError(path, raw, "expected a fraction 0 < f <= 1 of the smallest contact time, or a time")
         return ("fraction", float(raw))
+    elif kind == "times":  # a list of times, increasing, each > 0 (a schedule's)
+        if not isinstance(raw, list):
+            raise SceneError(path, raw, "expected a list of times, e.g. [\"3 s\", \"6 s\"]")
+        out = []
+        for k, item in enumerate(raw):
+            try:
+                t = to_si(item, "[time]") if isinstance(item, str) else None
+            except UnitParseError:
+                t = None
+            if t is None:
+                raise SceneError(f"{path}[{k}]", item, "expected a time [time] as a string with units, e.g. \"3 s\"")
+            if not t > 0 or (out and not t > out[-1]):
+                raise SceneError(f"{path}[{k}]", item, "expected times after 0 s, each later than the one before")
+            out.append(t)
+        return tuple(out)
+    elif kind == "numbers":  # a list of dimensionless numbers, each within the Spec's bounds
+        if not isinstance(raw, list):
+            raise SceneError(path, raw, "expected a list of numbers, e.g. [0.045, 0.04]")
+        out = []
+        for k, item in enumerate(raw):
+            if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
+                raise SceneError(f"{path}[{k}]", item, "expected a finite number")
+            _bounds(f"{path}[{k}]", item, float(item), spec)
+            out.append(float(item))
+        return tuple(out)
     else:  # window
         if not (isinstance(raw, list) and len(raw) == 2):
             raise SceneError(path, raw, "expected [start, end], two times (end may be \"end\")")

@@ -65,6 +65,8 @@ class RunSettings:
     t_c: float = math.nan
     dt_limit: float = math.nan
     seed: int = 0  # the scene's grains.seed: keys the random stream of a stochastic law (kernels.rng)
+    #: a wind that changes in time: ((time [s], u_* [m/s]), ...), each from its time on (flow.schedule)
+    schedule: tuple = ()
     names: tuple = ()
 
     def name_of(self, setting: str) -> str:

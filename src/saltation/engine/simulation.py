@@ -75,6 +75,8 @@ class Simulation:
         env = StepEnvironment(settings.fluid_density, settings.viscosity, self.u_star, self.dz, settings.seed)
         #: the parameter arrays of the compiled step after ``sp``: one per filled law slot, in table order
         self.law_params = coupler.parameter_arrays(env)
+        #: the wind schedule (flow.schedule) in steps: ((step, u_* [m/s]), ...), each from its step on
+        self.schedule = tuple((int(round(t / self.dt)), float(u)) for t, u in settings.schedule)
         #: the same by their names in the step's argument list (``sim.cp`` is the contact law's)
         self.param_arrays = dict(zip(coupler.composition().params()[1:], self.law_params))
         self.window_names = [w[0] for w in settings.windows]
@@ -224,6 +226,26 @@ class Simulation:
             self._fail()
         self.step += int(done)
 
+    def set_shear_velocity(self, u_star: float):
+        """Make ``u_star`` [m/s] the shear velocity of the top boundary from the next step on: the shear stress
+        ``rho_f u_*^2`` at the top of the flow (Eq. 6-7, App. A) and every law parameter that depends on it (the
+        wall value of Eq. 13, the turbulence model's), in place; nothing is compiled again."""
+        s = self.settings
+        self.u_star = float(u_star)
+        self.params = attrs.evolve(self.params, ustar=self.u_star)
+        self.sp[:] = self.params.pack()
+        env = StepEnvironment(s.fluid_density, s.viscosity, self.u_star, self.dz, s.seed)
+        for old, new in zip(self.law_params, self.coupler.parameter_arrays(env)):
+            old[...] = new
+
+    def shear_velocity_at(self, step: int) -> float:
+        """The shear velocity [m/s] the schedule sets for ``step`` (the start's before its first change)."""
+        u = self.settings.shear_velocity
+        for s, v in self.schedule:
+            if s <= step:
+                u = v
+        return u
+
     def _check_reads(self, ob):
         known = {a.name for a in ARRAYS}
         for name in getattr(ob, "reads", ()):
@@ -242,9 +264,11 @@ class Simulation:
         output.check_declarations(self.observers)
         for ob in self.observers:
             ob.attach(self)
+        if self.schedule and self.shear_velocity_at(self.step) != self.u_star:
+            self.set_shear_velocity(self.shear_velocity_at(self.step))  # a resumed run, past a change
         while self.step < self.total_steps:
             nxt = [ob.trigger.next_after(self.step) for ob in self.observers if ob.trigger is not None]
-            nxt = [s for s in nxt if s is not None]
+            nxt = [s for s in nxt if s is not None] + [s for s, _ in self.schedule if s > self.step]
             target = min([self.total_steps, self.step + max_chunk] + nxt)
             self._last_good = {"G": self.G.copy(), "u": self.state.u.copy(), "step": np.array(self.step)}
             self.advance(target - self.step)
@@ -255,6 +279,8 @@ class Simulation:
             for ob in self.observers:
                 if ob.trigger is not None and ob.trigger.next_after(target - 1) == target:
                     ob.fire(self)
+            if any(s == target for s, _ in self.schedule):
+                self.set_shear_velocity(self.shear_velocity_at(target))
         self.timings["run"] = _time.perf_counter() - t0
         for ob in self.observers:
             ob.finish(self)

@@ -133,3 +133,93 @@ class LinearSpringDashpot(ContactLaw):
             rate = 3.5 * self.tangential_damping / m_eff
             limit = min(limit, 2.0 / rate)
         return limit
+
+
+def damping_ratio(restitution: float) -> float:
+    """The damping ratio ``zeta = -ln e / sqrt(pi^2 + ln^2 e)`` [-] of a linear spring–dashpot whose binary
+    collision rebounds with normal restitution ``e`` (the inverse of ``e = exp(-pi zeta / sqrt(1 - zeta^2))``).
+
+    >>> round(damping_ratio(0.86), 5)
+    0.04796
+    """
+    if not 0.0 < restitution <= 1.0:
+        raise ValueError(f"a restitution in (0, 1], not {restitution!r}")
+    ln_e = math.log(restitution)
+    return -ln_e / math.sqrt(math.pi**2 + ln_e**2)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def constant_restitution_kernel(p, delta, ddelta, vt, m_eff, d_eff):
+    """``fn = k delta + c sqrt(m_eff) ddelta`` [N] with ``c = 2 zeta sqrt(k)`` (so ``nu_n = 2 zeta sqrt(k m_eff)``:
+    every pair rebounds with the same ``e_n``); ``ft = -nu_t vt`` [N], ``|ft| <= mu max(fn, 0)`` as in
+    :func:`linear_spring_dashpot_kernel`.
+
+    p = (k [kg/s^2], c [kg^0.5/s], nu_t [kg/s], mu [-], clamp_attractive [0/1], cap without normal force [N]).
+    """
+    fn = p[0] * delta + p[1] * math.sqrt(m_eff) * ddelta
+    if p[4] != 0.0:
+        fn = max(fn, 0.0)
+    cap = p[3] * fn if fn > 0.0 else p[5]
+    ft = min(max(-p[2] * vt, -cap), cap)
+    return fn, ft
+
+
+@attrs.frozen
+class ConstantRestitution(ContactLaw):
+    """A linear spring–dashpot with one normal restitution for every pair (not in the paper).
+
+    Table 1's constant ``nu_n`` gives a restitution that depends on the pair's mass: 0.42 for two 80 um
+    grains, 0.86 for two 250 um grains, 0.95 for two 500 um grains (``rho_p`` 2700 kg/m^3). Here the normal
+    damping of each pair follows from its reduced mass, ``nu_n = 2 zeta sqrt(k m_eff)`` with ``zeta`` from
+    ``restitution`` (:func:`damping_ratio`), so every head-on pair rebounds with ``e_n = restitution``; the
+    default 0.86 is Table 1's 250 um pair. The spring ``k``, the tangential damping ``nu_t`` and the Coulomb
+    cap are Table 1's and the published code's, as in :class:`LinearSpringDashpot`: the tangential
+    relaxation rate ``3.5 nu_t / m_eff`` therefore still grows as the grains get smaller.
+    """
+
+    name = "constant-restitution"
+    stiffness_parameter = "stiffness"
+    kernel = constant_restitution_kernel
+
+    stiffness: float = param("4.3 kg/s^2", "[mass]/[time]^2", "normal spring constant k (Table 1)", minimum=0.0,
+                             exclusive_minimum=True)
+    restitution: float = param(0.86, None, "normal restitution e_n of every head-on pair (Table 1's 250 um pair)",
+                               minimum=0.0, exclusive_minimum=True, maximum=1.0)
+    tangential_damping: float = param("4.4e-8 kg/s", "[mass]/[time]", "tangential viscous damping nu_t (Table 1)",
+                                      minimum=0.0)
+    friction: float = param(0.5, None, "Coulomb cap |ft| <= mu max(fn, 0) (published code); inf: no cap (paper)",
+                            minimum=0.0)
+    clamp_attractive: bool = param(False, None, "clamp the attractive tail of the normal damping to zero")
+
+    @property
+    def zeta(self) -> float:
+        """The damping ratio of every pair [-]."""
+        return damping_ratio(self.restitution)
+
+    def parameters(self):
+        """``(k, c = 2 zeta sqrt(k), nu_t, mu, clamp_attractive, cap at fn <= 0)``."""
+        c = 2.0 * self.zeta * math.sqrt(self.stiffness)
+        return np.array([self.stiffness, c, self.tangential_damping, self.friction, float(self.clamp_attractive),
+                         math.inf if math.isinf(self.friction) else 0.0], dtype=np.float64)
+
+    def normal_damping(self, m_eff: float) -> float:
+        """``nu_n = 2 zeta sqrt(k m_eff)`` [kg/s] of a pair of reduced mass ``m_eff`` [kg]."""
+        return 2.0 * self.zeta * math.sqrt(self.stiffness * m_eff)
+
+    def collision_time(self, m_eff, d_eff=0.0):
+        """``t_c = pi / (w0 sqrt(1 - zeta^2))``, ``w0 = sqrt(k/m_eff)`` [s]."""
+        return math.pi / (math.sqrt(self.stiffness / m_eff) * math.sqrt(1.0 - self.zeta**2))
+
+    def restitution_of(self, m_eff, d_eff=0.0):
+        """``e_n`` of a head-on pair: ``restitution`` whatever ``m_eff`` (the closed form, for the tests)."""
+        return math.exp(-math.pi * self.zeta / math.sqrt(1.0 - self.zeta**2))
+
+    def stability_limit(self, m_eff, d_eff=0.0):
+        """Central-difference limit of the damped oscillator, ``(2/w0)(sqrt(1+z^2)-z)`` [s], and the explicit
+        limit ``2 m_eff / (3.5 nu_t)`` of the tangential slip (:meth:`LinearSpringDashpot.stability_limit`)."""
+        w0 = math.sqrt(self.stiffness / m_eff)
+        z = self.zeta
+        limit = (2.0 / w0) * (math.sqrt(1.0 + z * z) - z)
+        if self.tangential_damping > 0.0:
+            limit = min(limit, 2.0 / (3.5 * self.tangential_damping / m_eff))
+        return limit

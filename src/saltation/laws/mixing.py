@@ -44,19 +44,24 @@ def duran2012_mixing_kernel(p, u, l, dz, nu, u_star, steady):
     March: ``(l_{j+1/2} - l_{j-1/2})/dz = kappa [1 - exp(-sqrt(u_j (l_{j-1/2} + l_{j+1/2}) / (2 nu Rc)))]``,
     solved by Newton from the upper bound ``l_{j-1/2} + kappa dz``; the residual is
     convex and increasing past its root, so the iteration converges monotonically.
-    p = (kappa, kappa_transient, Rc, R_vD).
+    With ``absolute_wind`` (p[4] = 1, the default) ``u_j`` in the bracket is ``|u_j|``, as in the authors'
+    published code (``itter_l``); with p[4] = 0, ``l`` is held constant across a node where ``u_j <= 0``.
+    p = (kappa, kappa_transient, Rc, R_vD, absolute_wind).
     """
     kappa_wall = p[0]
     kappa = p[0] if steady else p[1]
     rc = p[2]
     rvd = p[3]
+    absolute = p[4] != 0.0
     z = 0.5 * dz
     l[0] = kappa_wall * z * (1.0 - math.exp(-z * u_star / (rvd * nu)))
     kdz = kappa * dz
     for j in range(1, l.shape[0]):
         lp = l[j - 1]
         uj = u[j]
-        if uj <= 0.0:
+        if absolute:
+            uj = abs(uj)
+        elif uj <= 0.0:
             l[j] = lp
             continue
         c = uj / (2.0 * nu * rc)
@@ -103,3 +108,5 @@ class Duran2012MixingLength(MixingLength):
                                    minimum=0.0, exclusive_minimum=True)
     rc: float = param(7.0, None, "Rc of Eq. 8", minimum=0.0, exclusive_minimum=True)
     r_vd: float = param(26.0, None, "R_vD of the wall value Eq. 13", minimum=0.0, exclusive_minimum=True)
+    absolute_wind: bool = param(True, doc="Eq. 8 with |u_j| where the wind reverses (the authors' published code, "
+                                           "itter_l); false holds l constant across a node where u_j <= 0")

@@ -137,7 +137,7 @@ class SlotTable:
 #: the law slots of the model (the one table: everything else is generated from it)
 SLOTS = SlotTable([
     Slot("contact", "contact", "law", "contact_laws", contact.ContactLaw, contact.LinearSpringDashpot,
-         (contact.LinearSpringDashpot,), params="cp", sample=True,
+         (contact.LinearSpringDashpot, contact.ConstantRestitution), params="cp", sample=True,
          doc="contact law (registered name or module:Class)"),
     Slot("drag", "drag", "law", "drag_laws", drag.DragLaw, drag.Duran2012Drag, (drag.Duran2012Drag, drag.NoDrag),
          params="dp", sample=True, doc="drag law (registered name or module:Class); none = no drag"),

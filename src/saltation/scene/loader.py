@@ -353,12 +353,29 @@ def _resolve(user: dict[str, dict], base_dir: Path, observer_entries=None) -> Sc
         si["flow.shear_velocity"] = u
     else:
         si["flow.shields"] = shields.shields_number(si["flow.shear_velocity"], *dens)
+    si["flow.schedule"] = _schedule(resolved, si, dens)
     _cross_checks(resolved, si)
     integrator = registry.resolve("integrators", resolved["run"]["integrator"], "run.integrator")
     written, named = _observers([] if observer_entries is None else observer_entries)
     if written:
         resolved[OBSERVERS] = written
     return Scene(resolved, si, laws, base_dir, integrator, named)
+
+
+def _schedule(tree: dict, si: dict, dens: tuple) -> tuple:
+    """``[flow.schedule]`` as ((time [s], u_* [m/s]), ...): its Shields numbers through Eq. 16 (laws/shields.py)."""
+    times, numbers = si["flow.schedule.times"], si["flow.schedule.shields"]
+    if len(times) != len(numbers):
+        raise SceneError("flow.schedule.shields", tree["flow"]["schedule"]["shields"],
+                         f"expected one Shields number per time of flow.schedule.times ({len(times)})")
+    out = []
+    for k, (t, theta) in enumerate(zip(times, numbers)):
+        u = shields.shear_velocity(theta, *dens)
+        if math.isnan(u):
+            raise SceneError(f"flow.schedule.shields[{k}]", theta, "cannot be converted to a shear velocity with "
+                                                                   "zero gravity or fluid density")
+        out.append((t, u))
+    return tuple(out)
 
 
 def _cross_checks(tree: dict, si: dict):

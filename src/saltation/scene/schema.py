@@ -66,6 +66,12 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "phi_max": Spec("float", 0.95, "cap on the slab volume fraction in Eq. 9 (guards 1/(1 - Phi))",
                         minimum=0.0, exclusive_minimum=True, maximum=0.999),
     },
+    "flow.schedule": {
+        "times": Spec("times", [], "a wind that changes in time: from each of these times on, the Shields number "
+                      "of the same place in shields (piecewise constant; before the first, flow.shields)"),
+        "shields": Spec("numbers", [], "the Shields numbers of the schedule, one per time (Eq. 16, as flow.shields: "
+                        "the shear stress rho_f u_*^2 at the top of the flow)", minimum=0.0),
+    },
     "flow.initial": {
         "mode": Spec("choice", "steady", "steady: integrate with the grains held until the wind is the steady state of "
                      "the discrete flow equations (paper); published: spinup_steps DEM steps of the explicit coupled "
