@@ -123,9 +123,6 @@ def test_d50_transport_splits_the_flux_in_half(grains, random):
     assert d50_transport(d[perm], q[perm]) == got or abs(q[d < got].sum() - 0.5 * total) <= slack
 
 
-@pytest.mark.xfail(strict=True, reason="d50_transport uses searchsorted on a running sum that falls where a "
-                   "grain's flux is negative (grains moving upwind): the crossing found is not the first one, "
-                   "as the docstring and docs/physics.md say; reported, see docs/testing.md")
 def test_d50_transport_with_upwind_grains_is_the_first_crossing():
     """Eq. 14 counts grains moving upwind with negative flux. With q = 1, -1, 0.2, 0.9 (ascending d) the
     running sum is 1, 0, 0.2, 1.1 and half the total is 0.55: the first grain reaches it."""

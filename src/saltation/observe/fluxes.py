@@ -27,8 +27,9 @@ def d50_transport(d, q) -> float:
         return float("nan")
     order = np.argsort(d, kind="stable")
     c = np.cumsum(q[order])
-    k = int(np.searchsorted(c, 0.5 * total))
-    return float(d[order][min(k, d.size - 1)])
+    # the first crossing: with grains moving upwind (q < 0) the running sum is not monotone, so no bisection
+    k = int(np.argmax(c >= 0.5 * total)) if c[-1] >= 0.5 * total else d.size - 1
+    return float(d[order][k])
 
 
 def flux_outputs(Qg, Qz, d, wtime):
