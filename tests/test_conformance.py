@@ -16,9 +16,16 @@ import pytest
 
 from saltation.scene import registry
 from saltation.laws.base import Law
+from saltation.laws.contact import ConstantRestitution
 from saltation.core.units import ureg
 
 LAWS = [(group, name, cls) for group in registry.law_groups() for name, cls in registry.registered(group).items()]
+#: declared parameters a law hands its kernel in another form, and that form written here: the
+#: constant-restitution law's e_n goes in as the damping factor c = 2 zeta sqrt(k), zeta = -ln e / sqrt(pi^2 + ln^2 e)
+DERIVED_PARAMETERS = {
+    ConstantRestitution: {"restitution": lambda law: 2.0 * (-math.log(law.restitution)) / math.sqrt(
+        math.pi**2 + math.log(law.restitution) ** 2) * math.sqrt(law.stiffness)},
+}
 
 
 @pytest.mark.parametrize("group,name,cls", LAWS, ids=[f"{g}:{n}" for g, n, _ in LAWS])
@@ -36,9 +43,15 @@ def test_parameters_declare_units_and_defaults(group, name, cls):
             assert math.isclose(q.to_base_units().magnitude, getattr(law, pname), rel_tol=1e-12)
     p = law.parameters()
     fields = cls.parameter_fields()
-    # the kernel parameters start with the declared ones, in order; a law may append derived values
+    # the kernel parameters start with the declared ones, in order (a law may append derived values), or the
+    # law says which of its declared parameters it hands the kernel in another form (DERIVED_PARAMETERS)
     assert p.dtype == np.float64 and p.shape[0] >= len(fields)
-    assert np.array_equal(p[: len(fields)], [float(getattr(law, f.name)) for f in fields])
+    derived = DERIVED_PARAMETERS.get(cls, {})
+    for k, f in enumerate(fields):
+        if f.name in derived:
+            assert p[k] == pytest.approx(derived[f.name](law), rel=1e-15), f.name
+        else:
+            assert p[k] == float(getattr(law, f.name)), f.name
 
 
 CONTACT = [c for g, n, c in LAWS if g == "contact_laws"]

@@ -130,15 +130,16 @@ def test_flux_observables_are_consistent(small_run):
 
 def mixing_length(u, dz, nu, u_star, kappa_wall, kappa, rc, r_vd):
     """Eq. 13 at z = dz/2, then the implicit march (A3) of docs/physics.md, written here (scipy's brentq per
-    cell) to check saltation's flow with: l on the half nodes from the wind u on the full nodes. Where
-    u_j <= 0 there is no growth (the root of (A3) at u_j = 0; the bracket is undefined below 0)."""
+    cell) to check saltation's flow with: l on the half nodes from the wind u on the full nodes. The bracket
+    takes |u_j|, as the authors' code (itter_l) and flow.mixing_length.absolute_wind = true; at u_j = 0 there is
+    no growth (the root of (A3))."""
     n = len(u) - 1
     l = np.zeros(n)
     z = 0.5 * dz
     l[0] = kappa_wall * z * -math.expm1(-z * u_star / (r_vd * nu))
     kdz = kappa * dz
     for j in range(1, n):
-        lp, c = l[j - 1], max(u[j], 0.0) / (2.0 * nu * rc)
+        lp, c = l[j - 1], abs(u[j]) / (2.0 * nu * rc)
 
         def g(L):
             return L - lp + kdz * math.expm1(-math.sqrt(c * (lp + L)))

@@ -59,9 +59,11 @@ MEMBER_FIXED = (("run.progress", False),)
 #: Tree keys left out of a member's digest: they change where and how a run reports or computes, not its results
 #: (``run.fuse_passes``: the same numbers bit for bit, tests/test_fused_step.py).
 DIGEST_IGNORED = ("output.path", "run.progress", "run.fuse_passes")
-#: Sections a later version added, left out of the digest while they hold what the scene meant before they
+#: Sections and keys a later version added, left out of the digest while they hold what the scene meant before they
 #: existed, so that the members of a campaign run before keep their digests (and their files).
-DIGEST_OMITTED_AT_DEFAULT = {"flow.turbulence": {"model": "none"}}
+DIGEST_OMITTED_AT_DEFAULT = {"flow.turbulence": {"model": "none"}, "flow.schedule": {"times": [], "shields": []},
+                             # what every scene meant before the key existed (its default is now true)
+                             "flow.mixing_length.absolute_wind": False}
 DIGEST_LENGTH = 20
 
 #: The scene key of the seeds (``campaign.seeds``) and the name, units and description of their dimension; other
