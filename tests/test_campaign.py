@@ -126,6 +126,7 @@ def test_summary_layout(proc_dir, mini):
                 assert float(at["bed_grain_count"].sum()) == 40
 
 
+@pytest.mark.slow  # a Dask LocalCluster start and the mini campaign again (~35 s)
 def test_dask_local_cluster_gives_identical_summary(proc_dir, dask_dir):
     (pf, _), (df, report) = proc_dir, dask_dir
     assert not report["failed"] and len(report["done"]) == 4

@@ -62,6 +62,8 @@ def test_a_bed_that_fails_fails_each_of_its_members_and_runs_none(mini, tmp_path
     assert progress.stream.getvalue().count("FAILED") == len(members)
 
 
+@pytest.mark.slow  # a campaign of its own run on spawned workers (~50 s); the seeds' digests and folders are
+# checked without running by the tests below
 def test_seeds_are_a_dimension(cache, tmp_path, capsys):
     """Three seeds of one member make a dimension seed; summary.nc's ensemble statistics are those computed here
     from the seeds' own values; a fourth seed run as a campaign of its own joins along seed (other grain sizes: the

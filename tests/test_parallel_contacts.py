@@ -90,6 +90,7 @@ def test_the_ranges_give_the_serial_forces(both, seed):
         numba.set_num_threads(previous)
 
 
+@pytest.mark.slow  # compiles the threaded step (~45 s); the ranges' forces are checked above without it
 def test_the_parallel_step_takes_its_ranges_from_the_thread_count():
     """The engine cuts the contact loop into as many ranges as the step has threads (one when serial)."""
     n = 12_000  # above run.parallel_min_grains: the parallel step; a lattice of grains apart, 1.2 d

@@ -100,6 +100,7 @@ def occupancy(z_plus, height_plus):
     return counts, np.diff(edges) / height_plus * z_plus.size
 
 
+@pytest.mark.slow  # 10,000 tracers over a mixing time, three times (~55 s)
 @settings(max_examples=3, deadline=None)
 @given(u_star=st.floats(0.05, 0.5), sigma_w=st.floats(1.1, 1.4), ratio=st.floats(1.6, 2.2),
        schmidt=st.floats(0.7, 1.3), height_plus=st.integers(60, 120), seed=st.integers(0, 2**31))

@@ -12,7 +12,7 @@ Example
 -------
 >>> from saltation import load_scene, build_simulation
 >>> scene = load_scene(overrides=["grains.count=20", "bed.fixed_count=20", "domain.length=5 mm",
-...                               "flow.model=none", "run.duration=1 ms", "bed.cache=false",
+...                               "run.duration=1 ms", "bed.cache=false",
 ...                               "bed.placement_height=5 mm", "run.progress=false",
 ...                               "bed.max_settle_time=0.5 s", "bed.min_settle_time=0.01 s"])
 >>> sim = build_simulation(scene)
