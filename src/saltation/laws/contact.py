@@ -61,6 +61,18 @@ class ContactLaw(Law, abc.ABC):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
+def _clamped_and_capped(p, fn, vt):
+    """The normal force ``fn`` [N] clamped at zero when ``p[4]`` (clamp_attractive) is set, and the viscous
+    tangential force ``-p[2] vt`` [N] capped at ``p[3] max(fn, 0)`` (or at ``p[5]`` while ``fn <= 0``): the part
+    the spring–dashpot laws share, ``p = (k, *, nu_t, mu, clamp_attractive, cap without normal force)``."""
+    if p[4] != 0.0:
+        fn = max(fn, 0.0)
+    cap = p[3] * fn if fn > 0.0 else p[5]
+    ft = min(max(-p[2] * vt, -cap), cap)
+    return fn, ft
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def linear_spring_dashpot_kernel(p, delta, ddelta, vt, m_eff, d_eff):
     """Sec. 2.2: ``fn = k delta + nu_n ddelta`` [N]; ``ft = -nu_t vt`` [N], ``|ft| <= mu max(fn, 0)``.
 
@@ -68,12 +80,7 @@ def linear_spring_dashpot_kernel(p, delta, ddelta, vt, m_eff, d_eff):
     normal force [N]: 0, or inf when mu = inf so that the paper's viscous law is never capped).
     Written without data-dependent branches (min/max), which the compiler turns into selects.
     """
-    fn = p[0] * delta + p[1] * ddelta
-    if p[4] != 0.0:
-        fn = max(fn, 0.0)
-    cap = p[3] * fn if fn > 0.0 else p[5]
-    ft = min(max(-p[2] * vt, -cap), cap)
-    return fn, ft
+    return _clamped_and_capped(p, p[0] * delta + p[1] * ddelta, vt)
 
 
 @attrs.frozen
@@ -156,12 +163,7 @@ def constant_restitution_kernel(p, delta, ddelta, vt, m_eff, d_eff):
 
     p = (k [kg/s^2], c [kg^0.5/s], nu_t [kg/s], mu [-], clamp_attractive [0/1], cap without normal force [N]).
     """
-    fn = p[0] * delta + p[1] * math.sqrt(m_eff) * ddelta
-    if p[4] != 0.0:
-        fn = max(fn, 0.0)
-    cap = p[3] * fn if fn > 0.0 else p[5]
-    ft = min(max(-p[2] * vt, -cap), cap)
-    return fn, ft
+    return _clamped_and_capped(p, p[0] * delta + p[1] * math.sqrt(m_eff) * ddelta, vt)
 
 
 @attrs.frozen
