@@ -72,9 +72,8 @@ class Simulation:
         self.params = attrs.evolve(settings.params(d_min, coupler.laws["flow"]),
                                    ranges=numba.get_num_threads() if coupler.parallel else 1)
         self.sp = self.params.pack()
-        env = StepEnvironment(settings.fluid_density, settings.viscosity, self.u_star, self.dz, settings.seed)
         #: the parameter arrays of the compiled step after ``sp``: one per filled law slot, in table order
-        self.law_params = coupler.parameter_arrays(env)
+        self.law_params = coupler.parameter_arrays(self._step_environment())
         #: the wind schedule (flow.schedule) in steps: ((step, u_* [m/s]), ...), each from its step on
         self.schedule = tuple((int(round(t / self.dt)), float(u)) for t, u in settings.schedule)
         #: the same by their names in the step's argument list (``sim.cp`` is the contact law's)
@@ -230,13 +229,16 @@ class Simulation:
         """Make ``u_star`` [m/s] the shear velocity of the top boundary from the next step on: the shear stress
         ``rho_f u_*^2`` at the top of the flow (Eq. 6-7, App. A) and every law parameter that depends on it (the
         wall value of Eq. 13, the turbulence model's), in place; nothing is compiled again."""
-        s = self.settings
         self.u_star = float(u_star)
         self.params = attrs.evolve(self.params, ustar=self.u_star)
         self.sp[:] = self.params.pack()
-        env = StepEnvironment(s.fluid_density, s.viscosity, self.u_star, self.dz, s.seed)
-        for old, new in zip(self.law_params, self.coupler.parameter_arrays(env)):
+        for old, new in zip(self.law_params, self.coupler.parameter_arrays(self._step_environment())):
             old[...] = new
+
+    def _step_environment(self) -> StepEnvironment:
+        """What the laws' step parameters may depend on (laws/base.py), at the shear velocity now."""
+        s = self.settings
+        return StepEnvironment(s.fluid_density, s.viscosity, self.u_star, self.dz, s.seed)
 
     def shear_velocity_at(self, step: int) -> float:
         """The shear velocity [m/s] the schedule sets for ``step`` (the start's before its first change)."""
@@ -264,9 +266,9 @@ class Simulation:
         output.check_declarations(self.observers)
         for ob in self.observers:
             ob.attach(self)
-        if self.schedule and self.shear_velocity_at(self.step) != self.u_star:
-            self.set_shear_velocity(self.shear_velocity_at(self.step))  # a resumed run, past a change
         while self.step < self.total_steps:
+            if self.schedule and self.shear_velocity_at(self.step) != self.u_star:
+                self.set_shear_velocity(self.shear_velocity_at(self.step))  # a change due (or passed, on a resume)
             nxt = [ob.trigger.next_after(self.step) for ob in self.observers if ob.trigger is not None]
             nxt = [s for s in nxt if s is not None] + [s for s, _ in self.schedule if s > self.step]
             target = min([self.total_steps, self.step + max_chunk] + nxt)
@@ -279,8 +281,6 @@ class Simulation:
             for ob in self.observers:
                 if ob.trigger is not None and ob.trigger.next_after(target - 1) == target:
                     ob.fire(self)
-            if any(s == target for s, _ in self.schedule):
-                self.set_shear_velocity(self.shear_velocity_at(target))
         self.timings["run"] = _time.perf_counter() - t0
         for ob in self.observers:
             ob.finish(self)

@@ -60,6 +60,17 @@ class ContactLaw(Law, abc.ABC):
         """Largest stable explicit time step [s] for a contact of this effective mass."""
 
 
+def _explicit_limit(w0: float, zeta: float, nu_t: float, m_eff: float) -> float:
+    """Largest stable explicit time step [s] of a spring–dashpot contact: the central-difference limit of the
+    damped oscillator ``(2/w0)(sqrt(1+zeta^2)-zeta)`` (``w0`` [rad/s], ``zeta`` [-]) and, with a tangential damping
+    ``nu_t`` [kg/s], the explicit limit ``2 / rate`` of the tangential slip, which for two equal grains
+    (``I = m d^2/10``) relaxes at ``rate = 3.5 nu_t / m_eff`` (``m_eff`` [kg])."""
+    limit = (2.0 / w0) * (math.sqrt(1.0 + zeta * zeta) - zeta)
+    if nu_t > 0.0:
+        limit = min(limit, 2.0 / (3.5 * nu_t / m_eff))
+    return limit
+
+
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _clamped_and_capped(p, fn, vt):
     """The normal force ``fn`` [N] clamped at zero when ``p[4]`` (clamp_attractive) is set, and the viscous
@@ -131,15 +142,10 @@ class LinearSpringDashpot(ContactLaw):
         ``w0 = sqrt(k/m_eff)``, ``z = nu_n/(2 m_eff w0)``. The tangential slip of
         a contact relaxes at ``nu_t (1/m_eff + d_i^2/(4 I_i) + d_j^2/(4 I_j))``, which
         for two equal grains (``I = m d^2/10``) is ``3.5 nu_t / m_eff``; its explicit
-        limit ``2 / rate`` is respected too.
+        limit ``2 / rate`` is respected too (:func:`_explicit_limit`).
         """
         w0 = math.sqrt(self.stiffness / m_eff)
-        zeta = self.normal_damping / (2.0 * m_eff * w0)
-        limit = (2.0 / w0) * (math.sqrt(1.0 + zeta * zeta) - zeta)
-        if self.tangential_damping > 0.0:
-            rate = 3.5 * self.tangential_damping / m_eff
-            limit = min(limit, 2.0 / rate)
-        return limit
+        return _explicit_limit(w0, self.normal_damping / (2.0 * m_eff * w0), self.tangential_damping, m_eff)
 
 
 def damping_ratio(restitution: float) -> float:
@@ -212,16 +218,6 @@ class ConstantRestitution(ContactLaw):
         """``t_c = pi / (w0 sqrt(1 - zeta^2))``, ``w0 = sqrt(k/m_eff)`` [s]."""
         return math.pi / (math.sqrt(self.stiffness / m_eff) * math.sqrt(1.0 - self.zeta**2))
 
-    def restitution_of(self, m_eff, d_eff=0.0):
-        """``e_n`` of a head-on pair: ``restitution`` whatever ``m_eff`` (the closed form, for the tests)."""
-        return math.exp(-math.pi * self.zeta / math.sqrt(1.0 - self.zeta**2))
-
     def stability_limit(self, m_eff, d_eff=0.0):
-        """Central-difference limit of the damped oscillator, ``(2/w0)(sqrt(1+z^2)-z)`` [s], and the explicit
-        limit ``2 m_eff / (3.5 nu_t)`` of the tangential slip (:meth:`LinearSpringDashpot.stability_limit`)."""
-        w0 = math.sqrt(self.stiffness / m_eff)
-        z = self.zeta
-        limit = (2.0 / w0) * (math.sqrt(1.0 + z * z) - z)
-        if self.tangential_damping > 0.0:
-            limit = min(limit, 2.0 / (3.5 * self.tangential_damping / m_eff))
-        return limit
+        """The explicit limit [s] of :func:`_explicit_limit` at this law's ``zeta`` (the same for every pair)."""
+        return _explicit_limit(math.sqrt(self.stiffness / m_eff), self.zeta, self.tangential_damping, m_eff)
