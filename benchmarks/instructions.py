@@ -113,7 +113,7 @@ def count(sim, counter: InstructionCounter, steps: int, calls: int) -> dict:
     if hasattr(m, "fused_forces"):
         stage["fused_forces (with the contacts)"] = lambda: m.fused_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats,
                                                                           0.0)
-        stage["after_pass"] = lambda: m.after_pass(G, nm, cp, 0.0, Lx)
+        stage["after_pass"] = lambda: m.after_pass(G, nm, cp, 0.0, Lx, sp, u, dp)
     for name, fn in stage.items():
         out[name] = counter.per_call(fn, calls) / n
     return out

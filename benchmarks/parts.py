@@ -173,7 +173,7 @@ def fused_part_times(sim, threads: int, calls: int, rebuild_every: float) -> dic
     t["first pass: drift, list check, body + fluid forces"] = max(fused - contacts, 0.0)
     t["contacts (Sec. 2.2)"] = contacts
     G2 = G.copy()
-    t["after pass: floor, kick, drift"] = median_call(lambda: m.after_pass(G2, nm, cp, 0.0, Lx), calls)
+    t["after pass: floor, kick, drift"] = median_call(lambda: m.after_pass(G2, nm, cp, 0.0, Lx, sp, u, dp), calls)
     if m.FLOW_KIND == 2:
         u0, l0 = u.copy(), l.copy()
 

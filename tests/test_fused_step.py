@@ -111,7 +111,7 @@ def test_stage_sequences_that_cannot_be_fused_run_the_stage_loops():
     assert integrators.fused_stage_code((("force",), ("kick", 1.0)), no_call) is None
     step, before, after = integrators.fused_stage_code((("force",), ("kick", 1.0), ("drift", 1.0)), kinds)
     assert before == ["return"] and after == ["_kick_one(G, i, 1.0 * dt)", "_drift_one(G, i, 1.0 * dt, Lx)"]
-    assert step[0].startswith("if not fused_forces(") and step[-1] == "after_pass(G, nm, cp, dt, Lx)"
+    assert step[0].startswith("if not fused_forces(") and step[-1] == "after_pass(G, nm, cp, dt, Lx, sp, u, dp)"
 
 
 def test_the_padded_row_stride_changes_no_number(monkeypatch):

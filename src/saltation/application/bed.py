@@ -244,18 +244,20 @@ def unsettled_sample(scene) -> Grains:
 
 def settling_coupler(scene) -> Coupler:
     """The composition a bed settles with: the laws of the slots that shape the bed (contact, drag; none for
-    ``bed.medium = "vacuum"``), every other slot's default law, no flow, velocity Verlet, one thread."""
+    ``bed.medium = "vacuum"``), every other slot's default law, no flow, velocity Verlet, one thread, no
+    sleeping grains."""
     laws = {s.name: scene.laws[s.name] if s.sample else s.default() for s in SLOTS}
     laws["flow"] = NoFlow()
     if scene.tree["bed"]["medium"] == "vacuum":
         laws["drag"] = NoDrag()
-    return coupler_for(scene, threads=1, laws=laws, integrator=VelocityVerlet)
+    return coupler_for(scene, threads=1, laws=laws, integrator=VelocityVerlet, sleep=False)
 
 
 def settling_settings(scene, d_min: float) -> RunSettings:
-    """The run settings a bed settles with: the scene's, with the settling time step and skin, in still air."""
+    """The run settings a bed settles with: the scene's, with the settling time step and skin, in still air,
+    without sleeping grains."""
     settings = settings_for(scene, d_min, time_step_choice=SETTLING_TIME_STEP)
-    return attrs.evolve(settings, skin=SETTLING_SKIN, shear_velocity=0.0)
+    return attrs.evolve(settings, skin=SETTLING_SKIN, shear_velocity=0.0, sleep=None)
 
 
 def settle(scene, grains: Grains, progress: bool = True) -> tuple[Grains, float]:

@@ -20,6 +20,7 @@ from ..core.machine import machine_kind
 from ..core.version import __version__
 from ..engine.coupler import Coupler, time_step
 from ..engine.settings import InitialFlow, RunSettings
+from ..engine.sleeping import Sleeping
 from ..observe.observers import ProfileRecorder, ProgressReporter, SnapshotRecorder
 
 
@@ -33,13 +34,29 @@ def threads_of(scene, grains: int | None = None) -> int:
     return t
 
 
-def coupler_for(scene, threads: int | None = None, laws: dict | None = None, integrator: type | None = None) -> Coupler:
+def coupler_for(scene, threads: int | None = None, laws: dict | None = None, integrator: type | None = None,
+                sleep: bool | None = None) -> Coupler:
     """The scene's laws (every slot's; ``laws`` replaces some of them) and integrator (or ``integrator``),
-    composed (the threaded step when more than one thread is used)."""
+    composed (the threaded step when more than one thread is used), with sleeping grains as
+    ``run.sleep.enabled`` says (or ``sleep``)."""
     threads = threads_of(scene) if threads is None else threads
     tree = scene.tree
+    sleep = bool(tree["run"]["sleep"]["enabled"]) if sleep is None else sleep
+    if sleep and not tree["run"]["fuse_passes"]:
+        raise SceneError("run.sleep.enabled", True, "sleeping grains need the fused step; set run.fuse_passes = "
+                                                    "true or run.sleep.enabled = false")
     return Coupler({**scene.laws, **(laws or {})}, integrator or scene.integrator, tree["grains"]["rotation"],
-                   tree["contact"]["floor"], threads > 1, bool(tree["run"]["fuse_passes"]))
+                   tree["contact"]["floor"], threads > 1, bool(tree["run"]["fuse_passes"]), sleep)
+
+
+def sleeping_of(scene) -> Sleeping | None:
+    """The thresholds of ``[run.sleep]`` (engine/sleeping.py), None when it is off."""
+    if not scene.tree["run"]["sleep"]["enabled"]:
+        return None
+    si = scene.si
+    return Sleeping(distance=si["run.sleep.distance"], speed=si["run.sleep.speed"],
+                    steps=int(si["run.sleep.steps"]), wake_speed=si["run.sleep.wake_speed"],
+                    wake_force=si["run.sleep.wake_force"])
 
 
 def checked_time_step(scene, contact, d_min: float, choice: tuple | None = None) -> tuple[float, float, float]:
@@ -92,7 +109,7 @@ def settings_for(scene, d_min: float, contact=None, time_step_choice: tuple | No
         initial=InitialFlow(init["mode"], si["flow.initial.bed_fraction"], int(si["flow.initial.spinup_steps"]),
                             si["flow.initial.time_step"], si["flow.initial.tolerance"], si["flow.initial.max_time"]),
         t_c=tc, dt_limit=limit, seed=int(si["grains.seed"]), names=setting_names(scene),
-        schedule=tuple(si["flow.schedule"]))
+        schedule=tuple(si["flow.schedule"]), sleep=sleeping_of(scene))
 
 
 def scene_observers(scene, progress: bool | None = None) -> list:

@@ -63,7 +63,10 @@ DIGEST_IGNORED = ("output.path", "run.progress", "run.fuse_passes")
 #: existed, so that the members of a campaign run before keep their digests (and their files).
 DIGEST_OMITTED_AT_DEFAULT = {"flow.turbulence": {"model": "none"}, "flow.schedule": {"times": [], "shields": []},
                              # what every scene meant before the key existed (its default is now true)
-                             "flow.mixing_length.absolute_wind": False}
+                             "flow.mixing_length.absolute_wind": False,
+                             # no sleeping grains: the step of every record made before the section existed
+                             "run.sleep": {"enabled": False, "distance": "5 um", "speed": "100 mm/s",
+                                           "steps": 1000, "wake_speed": "100 mm/s", "wake_force": 0.1}}
 DIGEST_LENGTH = 20
 
 #: The scene key of the seeds (``campaign.seeds``) and the name, units and description of their dimension; other

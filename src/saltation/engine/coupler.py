@@ -29,6 +29,7 @@ from ..kernels.params import SimParams
 from ..kernels.state import Grains, RunState
 from ..laws.base import StepEnvironment
 from ..laws.slots import SLOTS
+from .sleeping import Sleeping
 
 
 def _checked_laws(laws) -> dict:
@@ -64,6 +65,8 @@ class Coupler:
     floor: bool = True
     parallel: bool = False
     fused: bool = True
+    #: sleeping grains (engine/sleeping.py, ``run.sleep``): the SLEEP flag and the rows it adds
+    sleep: bool = False
 
     def __getattr__(self, name):
         if name != "laws" and name in SLOTS:
@@ -83,7 +86,10 @@ class Coupler:
     @property
     def layout(self) -> GrainLayout:
         """The grain rows of this composition (base rows plus the state its laws declare)."""
-        return GrainLayout.of_laws({slot: law for slot, law, _ in self.filled()})
+        laws = {slot: law for slot, law, _ in self.filled()}
+        if self.sleep:
+            laws["sleep"] = Sleeping
+        return GrainLayout.of_laws(laws)
 
     def composition(self) -> codegen.Composition:
         filled = self.filled()
@@ -91,7 +97,7 @@ class Coupler:
         for _, law, _ in filled:
             flags.update(law.compile_flags())
         flags.update({"HAS_ROTATION": bool(self.rotation), "HAS_FLOOR": bool(self.floor),
-                      "PARALLEL": bool(self.parallel)})
+                      "PARALLEL": bool(self.parallel), "SLEEP": bool(self.sleep)})
         return codegen.Composition(tuple((slot, kernel) for slot, _, kernel in filled), tuple(self.integrator.stages),
                                    tuple(flags.items()), self.layout, bool(self.fused))
 

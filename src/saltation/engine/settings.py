@@ -67,6 +67,8 @@ class RunSettings:
     seed: int = 0  # the scene's grains.seed: keys the random stream of a stochastic law (kernels.rng)
     #: a wind that changes in time: ((time [s], u_* [m/s]), ...), each from its time on (flow.schedule)
     schedule: tuple = ()
+    #: sleeping grains (engine/sleeping.py): their thresholds, or None (run.sleep.enabled = false)
+    sleep: object = None
     names: tuple = ()
 
     def name_of(self, setting: str) -> str:
@@ -84,4 +86,4 @@ class RunSettings:
                          sample=self.sample_every, maxoverlap=self.max_overlap, maxspeed=self.max_speed,
                          dmin=d_min, horizon=self.skin_steps * self.dt, overlapstop=self.overlap_stop,
                          newton=flow.stress_form == "mixing-length", topfree=flow.top_boundary == "velocity",
-                         sort=self.sort_grains)
+                         sort=self.sort_grains, **(self.sleep.parameters() if self.sleep is not None else {}))

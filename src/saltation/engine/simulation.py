@@ -58,7 +58,9 @@ class Simulation:
                  start_check=None):
         self.coupler = coupler
         self.settings = settings
-        self.module = coupler.compile()
+        # built, not warmed up: numba compiles each entry point at its first call, so a run that never
+        # prepares the flow never compiles spinup_flow and steady_residual (7 s of a fresh paper composition)
+        self.module = coupler.build()
         grains = grains.ordered()
         self.grains0 = grains
         self.dt, self.t_c, self.dt_limit = settings.dt, settings.t_c, settings.dt_limit
@@ -171,6 +173,13 @@ class Simulation:
     def instantaneous_flux(self) -> float:
         """``sum_i V_i u_x,i / (d_i Lx)`` over the mobile grains [m^2/s]."""
         return diagnostics.flux_of(self.G, self.nm, self.params.lx)
+
+    def awake_fraction(self) -> float:
+        """The share of the mobile grains awake (engine/sleeping.py): 1 without sleeping grains."""
+        row = self.coupler.layout.extra_rows().get("SLEEP_AWAKE")
+        if row is None or self.nm == 0:
+            return 1.0
+        return float(np.mean(self.G[row, : self.nm]))
 
     def kinetic_energy(self) -> float:
         """Kinetic energy of the mobile grains [J]."""

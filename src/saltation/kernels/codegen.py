@@ -230,6 +230,8 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
         "    Lx = sp[SP_LX]",
         "    every = int(sp[SP_FLOWEVERY])",
         "    sample = int(sp[SP_SAMPLE])",
+        "    if SLEEP:",
+        "        held_drag(G, n, u, sp, dp)  # the wind may have changed since the last chunk",
         "    for s in range(nsteps):",
         "        step = step0 + s",
     ]
@@ -237,6 +239,9 @@ def generate_source(comp: Composition) -> tuple[str, dict, bool]:
     for module in extensions(comp):
         kinds.update(getattr(module, "STAGE_KINDS", {}))
     fused = fused_stage_code(comp.stages, kinds) if comp.fused else None
+    if fused is None and dict(comp.flags).get("SLEEP"):
+        raise ValueError("sleeping grains (run.sleep.enabled) need the fused step: run.fuse_passes = true and an "
+                         "integrator with one force stage whose kicks and drifts are the base ones")
     if fused is None:
         footer += ["        " + line for line in stage_code(comp.stages, kinds)]
     else:

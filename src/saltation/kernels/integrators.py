@@ -37,7 +37,9 @@ STAGE_KINDS = {
               "    stats[ST_STEPS] = s",
               "    return s",
               "if FLOW_KIND == 2 and step % every == 0:",
-              "    flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, every * dt, float(every))"),
+              "    flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, every * dt, float(every))",
+              "    if SLEEP:",
+              "        held_drag(G, n, u, sp, dp)"),
 }
 
 
@@ -68,7 +70,7 @@ def fused_stage_code(stages, kinds=None) -> tuple[list[str], list[str], list[str
         return [PER_GRAIN[st[0]].format(h=float(st[1]) if len(st) > 1 else 1.0) for st in part] or ["return"]
 
     step = [line.replace(FORCE_CALL, FUSED_FORCE_CALL) for line in force]
-    step.append("after_pass(G, nm, cp, dt, Lx)")
+    step.append("after_pass(G, nm, cp, dt, Lx, sp, u, dp)")
     return step, per_grain(stages[:k]), per_grain(stages[k + 1:])
 
 

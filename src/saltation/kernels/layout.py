@@ -127,6 +127,12 @@ class GrainLayout:
         """Row index -> the value the field starts with."""
         return {NROWS + k: f.initial for k, (_, f) in enumerate(self.fields)}
 
+    def initial_fixed_values(self) -> dict[int, float]:
+        """Row index -> the value the field starts with on the fixed grains, where it differs from
+        :meth:`initial_values`."""
+        return {NROWS + k: f.initial_fixed for k, (_, f) in enumerate(self.fields)
+                if getattr(f, "initial_fixed", None) is not None}
+
     def describe(self) -> list[tuple[str, str, str]]:
         """(name, unit, meaning) of every row, base rows first."""
         extra = [(n, f.units, f.doc) for n, (_, f) in zip(self.extra_rows(), self.fields)]

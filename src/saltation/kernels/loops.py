@@ -29,7 +29,8 @@ from saltation.kernels.layout import (BELOW_FLOOR, D, FDA, FDX, FX, FZ, ID, INV_
                                       XREF, Z, ZREF)
 from saltation.kernels.params import (NSP, SP_DMIN, SP_DT, SP_DZ, SP_FLOWEVERY, SP_G, SP_HORIZON,  # noqa: F401
                                       SP_LX, SP_MAXOVERLAP, SP_MAXSPEED, SP_NEWTON, SP_NU, SP_NZ, SP_OVERLAPSTOP,
-                                      SP_PHIMAX, SP_RANGES, SP_SAMPLE, SP_SKIN, SP_SORT, SP_TOPFREE, SP_USTAR,
+                                      SP_PHIMAX, SP_RANGES, SP_SAMPLE, SP_SKIN, SP_SLEEP_DISTANCE, SP_SLEEP_SPEED,
+                                      SP_SLEEP_STEPS, SP_SORT, SP_TOPFREE, SP_USTAR, SP_WAKE_FORCE, SP_WAKE_SPEED,
                                       SP_ZTOP)
 from saltation.kernels.neighbours import _minimum_image, build_neighbours, sort_by_cell  # noqa: F401
 from saltation.kernels.slabs import deposit, slab_range, slab_volume
@@ -46,7 +47,8 @@ from saltation.laws.mixing import duran2012_mixing_kernel as mixing_length_kerne
 # range of owners per thread, each summing into a buffer of its own (contact_forces). The list build, the
 # grain sort and the flow update stay serial. For the 1600-grain paper scene on two cores the parallel step is
 # slower than the serial one (docs/performance.md); the engine uses it from run.parallel_min_grains. CACHE is numba's on-disk cache (off for a
-# composition with a kernel that cannot be imported by name).
+# composition with a kernel that cannot be imported by name). SLEEP: sleeping grains (run.sleep,
+# engine/sleeping.py; the fused step only): a grain at rest leaves the step until something wakes it.
 # <flags>
 PARALLEL = False
 CACHE = True
@@ -54,8 +56,18 @@ HAS_DRAG = True
 FLOW_KIND = 2
 HAS_ROTATION = True
 HAS_FLOOR = True
+SLEEP = False
 # </flags>
 # FLOW_KIND: 0 none (still air), 1 frozen, 2 dynamic
+
+# The rows of the sleeping grains (engine/sleeping.py: SLEEP_ROWS), set by the code generator after this template
+# in a composition with SLEEP; read only under ``if SLEEP:``
+SLEEP_AWAKE = -1  # 1 for an awake mobile grain, 0 for a sleeping or fixed one
+SLEEP_QUIET = -1  # quiet steps in a row
+SLEEP_WAKE = -1  # 1: wake at the end of this step (an awake neighbour moved too fast)
+SLEEP_FDX = -1  # the drag F_x [N] when the grain fell asleep
+SLEEP_X0 = -1  # where the grain was at its last step that was not quiet [m]
+SLEEP_Z0 = -1
 
 
 @numba.njit(cache=CACHE, error_model="numpy", inline="always")
@@ -179,7 +191,7 @@ def needs_rebuild(G, nm, Lx, half_skin, vmax, stats):
 
 
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
-def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=True, ranges=1):
+def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=True, ranges=1, wake_speed=math.inf):
     """Sec. 2.2 over the Verlet list: the law gives (fn, ft), the loop applies them (Eq. 1–2).
 
     An overlap above ``max_overlap`` times the contact distance ``(d_i + d_j)/2``
@@ -194,6 +206,10 @@ def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=Tru
     each range sums its pairs, both sides, into a buffer of its own, and the buffers are added to the grains'
     forces in range order. Each pair is evaluated once, as in the serial step; the sums differ from the serial
     ones in round-off only, and not at all from one run to the next at the same thread count.
+
+    With SLEEP (engine/sleeping.py) a pair of two sleeping or fixed grains is skipped, the force of a pair with one
+    sleeping side acts on the awake side only, and a sleeping grain with an awake neighbour in the list faster
+    than ``wake_speed`` [m/s] is marked to wake (row SLEEP_WAKE).
     """
     fx = G[FX]
     fz = G[FZ]
@@ -215,7 +231,7 @@ def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=Tru
             b = buf[c]
             b[:] = 0.0  # by the thread that fills it
             dp_, w_, bi, bj = _contact_range(G, start, nbr, cut[c], cut[c + 1], Lx, cp, max_overlap, d_min,
-                                             b[0], b[1], b[2])
+                                             b[0], b[1], b[2], wake_speed)
             deeps[c] = dp_
             worsts[c] = w_
             pairs[c, 0] = bi
@@ -242,7 +258,8 @@ def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=Tru
                 bad_i = pairs[c, 0]
                 bad_j = pairs[c, 1]
     else:
-        deep, worst, bad_i, bad_j = _contact_range(G, start, nbr, 0, n, Lx, cp, max_overlap, d_min, fx, fz, tq)
+        deep, worst, bad_i, bad_j = _contact_range(G, start, nbr, 0, n, Lx, cp, max_overlap, d_min, fx, fz, tq,
+                                                   wake_speed)
     if bad_i >= 0:  # reported after the loop: no store to an int array inside it
         stats[ST_GRAIN] = bad_i
         stats[ST_OTHER] = bad_j
@@ -250,14 +267,15 @@ def contact_forces(G, n, start, nbr, Lx, cp, max_overlap, d_min, stats, stop=Tru
 
 
 @numba.njit(cache=CACHE, error_model="numpy")
-def _contact_range(G, start, nbr, lo, hi, Lx, cp, max_overlap, d_min, fx, fz, tq):
+def _contact_range(G, start, nbr, lo, hi, Lx, cp, max_overlap, d_min, fx, fz, tq, wake_speed=math.inf):
     """The pairs of owners ``lo .. hi-1`` of the half list (Sec. 2.2), each pair's force added to both grains
     (Eq. 1-2, equal and opposite): ``fx``, ``fz`` [N] and the torques ``tq`` [N m] (the grains' rows, or a
     buffer of the parallel step). Returns the count of overlaps deeper than
     ``max_overlap`` of the contact distance, the deepest ratio and its first pair (-1, -1 when none).
 
     ``d_min`` (the smallest diameter present, below every contact distance) makes the depth test a single
-    comparison for nearly every contact."""
+    comparison for nearly every contact. With SLEEP, the sleeping grains as :func:`contact_forces` says; an awake
+    pair's force is multiplied by 1.0 on each side (``aw``), the same bits."""
     pre = max_overlap * d_min
     x = G[X]
     z = G[Z]
@@ -270,9 +288,23 @@ def _contact_range(G, start, nbr, lo, hi, Lx, cp, max_overlap, d_min, fx, fz, tq
     bad_i = -1
     bad_j = -1
     worst = 0.0
+    if SLEEP:
+        aw = G[SLEEP_AWAKE]
+        wake2 = wake_speed * wake_speed
     for i in range(lo, hi):
+        if SLEEP:
+            ai = aw[i]
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
+            if SLEEP:
+                aj = aw[j]
+                if ai == 0.0 and aj == 0.0:
+                    continue  # two grains held still: no force that acts
+                if ai == 0.0 or aj == 0.0:
+                    s = i if ai == 0.0 else j  # the sleeping (or fixed) side
+                    a = j if ai == 0.0 else i
+                    if im[s] != 0.0 and vx[a] * vx[a] + vz[a] * vz[a] > wake2:
+                        G[SLEEP_WAKE, s] = 1.0
             px, pz, ft, delta = _pair(x, z, vx, vz, om, d, im, i, j, Lx, cp)
             if delta <= 0.0:
                 continue
@@ -284,12 +316,20 @@ def _contact_range(G, start, nbr, lo, hi, Lx, cp, max_overlap, d_min, fx, fz, tq
                         worst = delta / R
                         bad_i = i
                         bad_j = j
-            fx[i] += px
-            fz[i] += pz
-            fx[j] -= px
-            fz[j] -= pz
-            tq[i] += 0.5 * d[i] * ft
-            tq[j] += 0.5 * d[j] * ft
+            if SLEEP:
+                fx[i] += ai * px
+                fz[i] += ai * pz
+                fx[j] -= aj * px
+                fz[j] -= aj * pz
+                tq[i] += ai * (0.5 * d[i] * ft)
+                tq[j] += aj * (0.5 * d[j] * ft)
+            else:
+                fx[i] += px
+                fz[i] += pz
+                fx[j] -= px
+                fz[j] -= pz
+                tq[i] += 0.5 * d[i] * ft
+                tq[j] += 0.5 * d[j] * ft
     return deep, worst, bad_i, bad_j
 
 
@@ -492,7 +532,7 @@ def grain_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats):
         build_neighbours(G, n, nm, Lx, sp[SP_SKIN], start, nbl, stats, sp[SP_HORIZON], sp[SP_SORT] != 0.0)
     body_and_fluid_forces(G, n, nm, sp[SP_G], u, sp[SP_DZ], int(sp[SP_NZ]), sp[SP_ZTOP], dp)
     contact_forces(G, n, start, nbl[0], Lx, cp, sp[SP_MAXOVERLAP], sp[SP_DMIN], stats, sp[SP_OVERLAPSTOP] != 0.0,
-                   int(sp[SP_RANGES]))
+                   int(sp[SP_RANGES]), sp[SP_WAKE_SPEED])
     if HAS_FLOOR:
         floor_forces(G, nm, cp)
     return stats[ST_STATUS] == OK
@@ -537,6 +577,16 @@ def _fused_range(G, lo, hi, nm, dt, Lx, half_skin, vmax2, g_eff, u, dz, nz, ztop
     bad = -1
     code = OK
     for i in range(lo, hi):
+        if SLEEP and G[SLEEP_AWAKE, i] == 0.0:
+            # a held grain (asleep or fixed) stays where it is, and its drag at rest in the wind now (row FDX,
+            # held_drag) goes to the wind; its list-check excess does not change while it is held, but counts
+            if i < nm and bad < 0:
+                m1, m2, k = _check_one(G, i, Lx, vmax2, m1, m2)
+                if k != OK:
+                    bad = i
+                    code = k
+            G[FDA, i] += G[FDX, i]
+            continue
         if i < nm:
             _before_forces(G, i, dt, Lx)
             if bad < 0:
@@ -602,19 +652,92 @@ def fused_forces(G, n, nm, start, nbl, u, sp, cp, dp, stats, dt):
     if rebuild:
         build_neighbours(G, n, nm, Lx, sp[SP_SKIN], start, nbl, stats, sp[SP_HORIZON], sp[SP_SORT] != 0.0)
     contact_forces(G, n, start, nbl[0], Lx, cp, sp[SP_MAXOVERLAP], sp[SP_DMIN], stats, sp[SP_OVERLAPSTOP] != 0.0,
-                   int(sp[SP_RANGES]))
+                   int(sp[SP_RANGES]), sp[SP_WAKE_SPEED])
     return stats[ST_STATUS] == OK
 
 
+@numba.njit(cache=CACHE, error_model="numpy", inline="always")
+def _held_fdx(G, i, u, sp, dp):
+    """The drag F_x [N] (Eq. 3-5) of grain ``i`` held at rest in the wind ``u`` (its velocity is zero)."""
+    zi = G[Z, i]
+    ztop = sp[SP_ZTOP]
+    wx, wz = _slip(G, i, _wind_at(u, zi, sp[SP_DZ], int(sp[SP_NZ]), ztop))
+    fx, fz, fdx, fda = _body_values(False, G[M, i], 0.0, zi, ztop, wx, wz, G[D, i], dp)
+    return fdx
+
+
+@numba.njit(cache=CACHE, error_model="numpy")
+def held_drag(G, n, u, sp, dp):
+    """With SLEEP: row FDX of every held grain (asleep, or fixed) set to its drag at rest in the wind ``u`` now
+    (as :func:`_held_fdx`, written out: 36 us a pass over the paper bed against 108 through the helper).
+    Called where the wind changes (the start of a chunk, after each flow update), so the drag a held grain
+    gives the wind at every step (:func:`_fused_range`) is that of the wind of the step, whatever the
+    chunks."""
+    if SLEEP:
+        dz = sp[SP_DZ]
+        nz = int(sp[SP_NZ])
+        ztop = sp[SP_ZTOP]
+        for i in range(n):
+            if G[SLEEP_AWAKE, i] == 0.0:
+                zi = G[Z, i]
+                wx, wz = _slip(G, i, _wind_at(u, zi, dz, nz, ztop))
+                fx, fz, fdx, fda = _body_values(False, G[M, i], 0.0, zi, ztop, wx, wz, G[D, i], dp)
+                G[FDX, i] = fdx
+
+
 @numba.njit(cache=CACHE, error_model="numpy", parallel=PARALLEL)
-def after_pass(G, nm, cp, dt, Lx):
-    """The floor (with HAS_FLOOR) and the stages after the force stage, one pass over the mobile grains."""
+def after_pass(G, nm, cp, dt, Lx, sp, u, dp):
+    """The floor (with HAS_FLOOR) and the stages after the force stage, one pass over the mobile grains.
+
+    With SLEEP (engine/sleeping.py), written out here (an inlined helper that takes G costs reference counts on
+    every grain: 64 us a pass over the sleeping paper bed against 4):
+
+    - a sleeping grain wakes (from the next step on) when an awake neighbour was too fast (row SLEEP_WAKE, set by
+      the contact loop) or its drag changed by more than ``SP_WAKE_FORCE`` of its weight since it fell asleep;
+      it does not move in this step either way;
+    - an awake grain has a quiet step when it is within ``SP_SLEEP_DISTANCE`` of where its last step that was
+      not quiet left it (rows SLEEP_X0, SLEEP_Z0), its speed ``|v| + |w| d/2`` is below ``SP_SLEEP_SPEED`` and
+      no neighbour asked it to wake; after ``SP_SLEEP_STEPS`` quiet steps in a row it sleeps, at rest where it
+      is, with its drag at rest (rows FDX and SLEEP_FDX, :func:`_held_fdx`). A distance, not a speed alone:
+      the grains of a bed under impacts vibrate at mm/s with amplitudes near a micrometre.
+    """
     for i in prange(nm):
-        if HAS_FLOOR:
-            touches, fn = _floor_normal(cp, G[D, i], G[Z, i], G[VZ, i], G[M, i])
-            if touches:
-                G[FZ, i] += fn
-        _after_forces(G, i, dt, Lx)
+        if SLEEP and G[SLEEP_AWAKE, i] == 0.0:
+            if G[SLEEP_WAKE, i] != 0.0 or abs(G[FDX, i] - G[SLEEP_FDX, i]) > sp[SP_WAKE_FORCE] * G[M, i] * sp[SP_G]:
+                G[SLEEP_AWAKE, i] = 1.0
+                G[SLEEP_QUIET, i] = 0.0
+            G[SLEEP_WAKE, i] = 0.0
+        else:
+            if HAS_FLOOR:
+                touches, fn = _floor_normal(cp, G[D, i], G[Z, i], G[VZ, i], G[M, i])
+                if touches:
+                    G[FZ, i] += fn
+            _after_forces(G, i, dt, Lx)
+            if SLEEP:
+                vx = G[VX, i]
+                vz = G[VZ, i]
+                speed = math.sqrt(vx * vx + vz * vz) + 0.5 * G[D, i] * abs(G[OM, i])
+                ddx = _minimum_image(G[X, i] - G[SLEEP_X0, i], Lx)
+                ddz = G[Z, i] - G[SLEEP_Z0, i]
+                r = sp[SP_SLEEP_DISTANCE]
+                q = G[SLEEP_QUIET, i]
+                if speed < sp[SP_SLEEP_SPEED] and ddx * ddx + ddz * ddz < r * r and G[SLEEP_WAKE, i] == 0.0:
+                    q += 1.0
+                else:
+                    q = 0.0
+                    G[SLEEP_X0, i] = G[X, i]
+                    G[SLEEP_Z0, i] = G[Z, i]
+                G[SLEEP_WAKE, i] = 0.0
+                if q >= sp[SP_SLEEP_STEPS]:
+                    G[SLEEP_AWAKE, i] = 0.0
+                    G[VX, i] = 0.0
+                    G[VZ, i] = 0.0
+                    G[OM, i] = 0.0
+                    fdx = _held_fdx(G, i, u, sp, dp)
+                    G[FDX, i] = fdx
+                    G[SLEEP_FDX, i] = fdx
+                    q = 0.0
+                G[SLEEP_QUIET, i] = q
 
 
 @numba.njit(cache=CACHE, error_model="numpy")
@@ -753,6 +876,8 @@ def accumulate(G, nm, t, weight, windows, wtime, Qg, Qz, sp):
             continue
         wtime[w] += weight
         for i in prange(nm):  # each grain writes its own entries only
+            if SLEEP and G[SLEEP_AWAKE, i] == 0.0:
+                continue  # at rest: it adds nothing
             k = int(G[ID, i])  # the accumulators are in the user's order
             vx = G[VX, i]
             di = G[D, i]

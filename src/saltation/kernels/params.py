@@ -52,6 +52,15 @@ class SimParams:
     topfree: bool = _field(False, "1", "the flow holds u at the top node (its equation is not in the residual)")
     sort: bool = _field(True, "1", "renumber the grains in cell order at each neighbour-list build")
     ranges: int = _field(1, "1", "ranges of the parallel step's contact loop (its thread count; 1 when serial)")
+    # sleeping grains (run.sleep, engine/sleeping.py); read only by a step compiled with SLEEP
+    sleep_distance: float = _field(0.0, "m", "a mobile grain is quiet in a step when it is within this distance of "
+                                             "where its last step that was not quiet left it ...")
+    sleep_speed: float = _field(0.0, "m/s", "... and its speed |v| + |w| d/2 is below this")
+    sleep_steps: int = _field(1, "1", "quiet steps in a row after which a grain sleeps")
+    wake_speed: float = _field(math.inf, "m/s", "a sleeping grain wakes when a listed awake neighbour moves "
+                                                 "faster than this")
+    wake_force: float = _field(math.inf, "N/N", "a sleeping grain wakes when its drag changes by more than "
+                                                 "this fraction of its weight m g since it fell asleep")
 
     def pack(self) -> np.ndarray:
         """The ``sp`` array of the compiled step (booleans as 0/1)."""
@@ -89,3 +98,8 @@ SP_NEWTON: int
 SP_TOPFREE: int
 SP_SORT: int
 SP_RANGES: int
+SP_SLEEP_SPEED: int
+SP_SLEEP_DISTANCE: int
+SP_SLEEP_STEPS: int
+SP_WAKE_SPEED: int
+SP_WAKE_FORCE: int

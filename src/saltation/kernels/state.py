@@ -106,6 +106,8 @@ class Grains:
         G[layout.ID] = np.arange(n)
         for row, value in lay.initial_values().items():
             G[row] = value
+        for row, value in lay.initial_fixed_values().items():
+            G[row, g.fixed] = value
         return G
 
 

@@ -36,12 +36,14 @@ from ..core.spec import Declared, param  # noqa: F401  (param is re-exported for
 
 @attrs.frozen
 class GrainField:
-    """One row of per-grain state a law declares: name (a Python identifier), SI unit, meaning, start value."""
+    """One row of per-grain state a law declares: name (a Python identifier), SI unit, meaning, start value
+    (``initial_fixed`` for the fixed grains, when it differs)."""
 
     name: str
     units: str
     doc: str
     initial: float = 0.0
+    initial_fixed: float | None = None
 
     def __attrs_post_init__(self):
         if not self.name.isidentifier():

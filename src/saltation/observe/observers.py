@@ -113,30 +113,40 @@ class ProfileRecorder(Observer):
         Output("wind_speed", ("time", "z"), "m/s", "horizontal wind speed u(z, t)"),
         Output("volume_fraction", ("time", "z"), "1", "grain volume fraction Phi(z, t) (Eq. 11)"),
         Output("flux", ("time",), "m^2/s", "instantaneous volume flux per unit width sum_i V_i u_x,i / (d_i Lx)"),
+        Output("awake_fraction", ("time",), "1", "share of the mobile grains awake (run.sleep; 1 without "
+                                                 "sleeping grains)"),
     )
-    record = ("t", "u", "phi", "q")
+    record = ("t", "u", "phi", "q", "awake")
 
     interval: float = _interval("10 ms", "wind / Phi / flux records")
     t: list = attrs.field(factory=list, init=False)
     u: list = attrs.field(factory=list, init=False)
     phi: list = attrs.field(factory=list, init=False)
     q: list = attrs.field(factory=list, init=False)
+    awake: list = attrs.field(factory=list, init=False)
 
     def attach(self, sim):
         self.trigger = Periodic.every_time(self.interval, sim.dt)
         if not self.restored:
-            self.t, self.u, self.phi, self.q = [], [], [], []
+            self.t, self.u, self.phi, self.q, self.awake = [], [], [], [], []
             self.fire(sim)
+
+    def set_state(self, state: dict):
+        if "awake" not in state:  # a checkpoint from before sleeping grains existed: every grain awake
+            state = {**state, "awake": np.ones(len(state["t"]))}
+        super().set_state(state)
 
     def fire(self, sim):
         self.t.append(sim.time)
         self.u.append(sim.wind.copy())
         self.phi.append(sim.volume_fraction())
         self.q.append(sim.instantaneous_flux())
+        self.awake.append(sim.awake_fraction())
 
     def variables(self, sim):
         return {"time": np.array(self.t), "wind_speed": np.array(self.u).reshape(len(self.t), -1),
-                "volume_fraction": np.array(self.phi).reshape(len(self.t), -1), "flux": np.array(self.q)}
+                "volume_fraction": np.array(self.phi).reshape(len(self.t), -1), "flux": np.array(self.q),
+                "awake_fraction": np.array(self.awake)}
 
 
 SNAPSHOT_ROWS = (("grain_x", "X", "m", "horizontal grain position"),

@@ -115,6 +115,18 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "max_speed": Q("50 m/s", "[length]/[time]", "stop when a grain moves faster (an energy jump)", 0.0, True),
         "progress": Spec("bool", True, "show progress on stderr"),
     },
+"run.sleep": {
+        "enabled": Spec("bool", False, "sleeping grains: a grain at rest leaves the step until an awake neighbour "
+                        "or its drag wakes it (engine/sleeping.py; docs/accuracy.md for its error)"),
+        "distance": Q("5 um", "[length]", "a grain is quiet in a step when it is within this distance of where its "
+                      "last step that was not quiet left it ...", 0.0),
+        "speed": Q("100 mm/s", "[length]/[time]", "... and its speed |v| + |w| d/2 is below this", 0.0),
+        "steps": Spec("int", 1000, "quiet steps in a row after which a grain sleeps", minimum=1),
+        "wake_speed": Q("100 mm/s", "[length]/[time]", "a sleeping grain wakes when a listed awake neighbour moves "
+                        "faster than this", 0.0),
+        "wake_force": Spec("float", 0.1, "a sleeping grain wakes when its drag has changed by more than this "
+                           "fraction of its weight since it fell asleep", minimum=0.0),
+    },
     "output": {
         "path": Spec("str", "saltation_run.nc", "netCDF file of the run"),
         "snapshot_interval": Q("0.1 s", "[time]", "simulated time between grain snapshots", 0.0, True),

@@ -1,0 +1,135 @@
+"""The paired study of sleeping grains (docs/accuracy.md, Sleeping grains): each metric on - off, per cell.
+
+    python benchmarks/sleeping_study.py DIR [--markdown FILE]
+
+``DIR`` is the folder of ``saltation campaign run sleeping -o DIR``. For every member pair (the same
+sigma_phi, Theta and seed, ``run.sleep.enabled`` false and true) it reads the two outputs (``runs/<digest>.nc``)
+and computes the metrics below; per cell (sigma_phi, Theta) the paired differences on - off over the seeds
+where both transport (the onset fraction over all seeds), their mean, the 90 % interval of a two one-sided
+test (``studies/paper/verdicts.py: paired_equivalence``) and the verdict against the margin stated in
+docs/accuracy.md before the runs. Relative margins are taken on the cell's mean with sleeping off.
+
+Metrics of one run (steady window):
+
+- ``Q``: ``total_flux`` [m^2/s];
+- ``d50t``: ``d50_transport`` [m] (Eq. 15);
+- ``share_above_2cm``: the part of ``flux_profile`` more than 2 cm above the bed surface ``bed_surface_z``;
+- ``d50t_0_5mm``, ``d50t_1_2cm``, ``d50t_3_5cm``: d50,t of the band above ``bed_surface_z``, the
+  flux-weighted mean of the node medians ``d50_transport_profile`` in it (weights ``flux_profile``);
+- ``surface_d50``: at the last snapshot, the volume median of the mobile grains whose tops lie within
+  2 d50,b of ``bed_surface_z``;
+- ``transports``: steady scaled flux ``Q / (d50,b sqrt(g' d50,b))`` above 1e-4 (the campaigns' criterion).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from saltation.laws.sizes import volume_median
+from saltation.studies.paper.statistics import TRANSPORT_THRESHOLD
+from saltation.studies.paper.verdicts import paired_equivalence
+
+#: metric -> (margin, relative to the cell's mean off?) as stated in docs/accuracy.md before the runs
+MARGINS = {"Q": (0.05, True), "d50t": (0.03, True), "share_above_2cm": (0.02, False),
+           "d50t_0_5mm": (0.03, True), "d50t_1_2cm": (0.03, True), "d50t_3_5cm": (0.03, True),
+           "surface_d50": (0.03, True)}
+ONSET_MARGIN = 0.1
+BANDS = {"d50t_0_5mm": (0.0, 0.005), "d50t_1_2cm": (0.01, 0.02), "d50t_3_5cm": (0.03, 0.05)}
+SLEEP_KEY = "run.sleep.enabled"
+
+
+def _band_d50(h, q, d50, lo, hi):
+    sel = (h >= lo) & (h < hi) & np.isfinite(d50) & (q > 0)
+    return float(np.sum(q[sel] * d50[sel]) / np.sum(q[sel])) if sel.any() else math.nan
+
+
+def metrics(path: Path) -> dict:
+    """The metrics of one member's output (module docstring)."""
+    with xr.open_dataset(path) as ds:
+        w = "steady"
+        zb = float(ds.attrs["bed_surface_z"])
+        h = ds["z"].values - zb
+        q = ds["flux_profile"].sel(window=w).values
+        d50z = ds["d50_transport_profile"].sel(window=w).values
+        total = np.sum(np.clip(q, 0, None))
+        out = {"Q": float(ds["total_flux"].sel(window=w)), "d50t": float(ds["d50_transport"].sel(window=w)),
+               "share_above_2cm": float(np.sum(np.clip(q[h > 0.02], 0, None)) / total) if total > 0 else math.nan}
+        for name, (lo, hi) in BANDS.items():
+            out[name] = _band_d50(h, q, d50z, lo, hi)
+        d = ds["grain_diameter"].values
+        mobile = ds["grain_fixed"].values == 0
+        d50b = float(ds["d50_bed"])
+        ztop = ds["grain_z"].isel(snapshot=-1).values + 0.5 * d
+        near = mobile & (np.abs(ztop - zb) <= 2 * d50b)
+        out["surface_d50"] = float(volume_median(d[near])) if near.any() else math.nan
+        g_red = 9.81 * (1 - float(ds.attrs.get("fluid_density", 1.225)) / float(ds.attrs.get("grain_density", 2650.0)))
+        out["transports"] = out["Q"] / (d50b * math.sqrt(g_red * d50b)) > TRANSPORT_THRESHOLD
+    return out
+
+
+def pairs(folder: Path) -> dict:
+    """(sigma_phi, shields) -> {seed: (metrics off, metrics on)} of the complete pairs in ``folder``."""
+    index = json.loads((folder / "campaign.json").read_text())
+    runs = {}
+    for m in index["members"]:
+        p = {k: v for k, v in m["overrides"]}
+        f = folder / m["file"]
+        if not f.exists():
+            continue
+        with xr.open_dataset(f) as ds:
+            if not int(ds.attrs.get("complete", 0)):
+                continue
+        cell = (float(p["grains.size.sigma_phi"]), float(p["flow.shields"]))
+        seed = int(p["grains.seed"])
+        runs.setdefault(cell, {}).setdefault(seed, {})[bool(p[SLEEP_KEY])] = f
+    out = {}
+    for cell, seeds in sorted(runs.items()):
+        for seed, both in sorted(seeds.items()):
+            if False in both and True in both:
+                out.setdefault(cell, {})[seed] = (metrics(both[False]), metrics(both[True]))
+    return out
+
+
+def report(folder: Path) -> str:
+    lines = ["| sigma_phi | Theta | metric | seeds | mean off | mean on - off | 90 % interval | margin | verdict |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for (sig, th), seeds in pairs(folder).items():
+        offs = [a for a, _ in seeds.values()]
+        ons = [b for _, b in seeds.values()]
+        frac_off = np.mean([a["transports"] for a in offs])
+        frac_on = np.mean([b["transports"] for b in ons])
+        verdict = "inside" if abs(frac_on - frac_off) <= ONSET_MARGIN else "outside"
+        lines.append(f"| {sig:g} | {th:g} | onset fraction | {len(offs)} | {frac_off:.2f} | {frac_on - frac_off:+.2f} "
+                     f"| | ±{ONSET_MARGIN} | {verdict} |")
+        both = [(a, b) for a, b in seeds.values() if a["transports"] and b["transports"]]
+        for name, (margin, relative) in MARGINS.items():
+            a = np.array([x[name] for x, _ in both])
+            b = np.array([y[name] for _, y in both])
+            ref = float(np.nanmean(a)) if len(a) else math.nan
+            m = margin * abs(ref) if relative else margin
+            r = paired_equivalence(b, a, m) if len(a) else {"mean": math.nan, "low": math.nan, "high": math.nan,
+                                                            "verdict": "undecided", "n": 0}
+            lines.append(f"| {sig:g} | {th:g} | {name} | {r['n']} | {ref:.4g} | {r['mean']:+.3g} | "
+                         f"[{r['low']:+.3g}, {r['high']:+.3g}] | ±{m:.3g} | {r['verdict']} |")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("folder", type=Path)
+    p.add_argument("--markdown", type=Path, default=None, help="also write the table here")
+    a = p.parse_args(argv)
+    text = report(a.folder)
+    print(text)
+    if a.markdown:
+        a.markdown.write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
