@@ -18,7 +18,9 @@ Metrics of one run (steady window):
   flux-weighted mean of the node medians ``d50_transport_profile`` in it (weights ``flux_profile``);
 - ``surface_d50``: at the last snapshot, the volume median of the mobile grains whose tops lie within
   2 d50,b of ``bed_surface_z``;
-- ``transports``: steady scaled flux ``Q / (d50,b sqrt(g' d50,b))`` above 1e-4 (the campaigns' criterion).
+- ``transports``: steady scaled flux ``Q / (d50,b sqrt(g' d50,b))`` above 1e-4 (the campaigns' criterion);
+- ``wall``: ``wall_time_run_s``, the run's wall time (the speed: wall off / on per pair, its median per cell,
+  beside the mean share of grains awake over the second half of the run with sleeping on).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -70,6 +73,8 @@ def metrics(path: Path) -> dict:
         out["surface_d50"] = float(volume_median(d[near])) if near.any() else math.nan
         g_red = 9.81 * (1 - float(ds.attrs.get("fluid_density", 1.225)) / float(ds.attrs.get("grain_density", 2650.0)))
         out["transports"] = out["Q"] / (d50b * math.sqrt(g_red * d50b)) > TRANSPORT_THRESHOLD
+        out["wall"] = float(ds.attrs["wall_time_run_s"])
+        out["awake"] = float(ds["awake_fraction"].values[-max(1, ds["awake_fraction"].size // 2):].mean())
     return out
 
 
@@ -85,7 +90,8 @@ def pairs(folder: Path) -> dict:
         with xr.open_dataset(f) as ds:
             if not int(ds.attrs.get("complete", 0)):
                 continue
-        cell = (float(p["grains.size.sigma_phi"]), float(p["flow.shields"]))
+            scene = tomllib.loads(ds.attrs["scene"])  # the resolved scene: the keys the campaign did not sweep
+        cell = (float(scene["grains"]["size"]["sigma_phi"]), float(scene["flow"]["shields"]))
         seed = int(p["grains.seed"])
         runs.setdefault(cell, {}).setdefault(seed, {})[bool(p[SLEEP_KEY])] = f
     out = {}
@@ -105,13 +111,17 @@ def report(folder: Path) -> str:
         frac_off = np.mean([a["transports"] for a in offs])
         frac_on = np.mean([b["transports"] for b in ons])
         verdict = "inside" if abs(frac_on - frac_off) <= ONSET_MARGIN else "outside"
+        ratio = np.median([a["wall"] / b["wall"] for a, b in seeds.values()])
+        awake = np.mean([b["awake"] for b in ons])
+        lines.append(f"| {sig:g} | {th:g} | speed (wall off / on, median; share awake, second half) | {len(offs)} | | "
+                     f"{ratio:.2f}x; {awake:.2f} | | | |")
         lines.append(f"| {sig:g} | {th:g} | onset fraction | {len(offs)} | {frac_off:.2f} | {frac_on - frac_off:+.2f} "
                      f"| | ±{ONSET_MARGIN} | {verdict} |")
         both = [(a, b) for a, b in seeds.values() if a["transports"] and b["transports"]]
         for name, (margin, relative) in MARGINS.items():
             a = np.array([x[name] for x, _ in both])
             b = np.array([y[name] for _, y in both])
-            ref = float(np.nanmean(a)) if len(a) else math.nan
+            ref = float(np.nanmean(a)) if np.isfinite(a).any() else math.nan
             m = margin * abs(ref) if relative else margin
             r = paired_equivalence(b, a, m) if len(a) else {"mean": math.nan, "low": math.nan, "high": math.nan,
                                                             "verdict": "undecided", "n": 0}
