@@ -176,9 +176,15 @@ def test_findings_all_hold_on_a_summary_made_to_agree(tmp_path):
     assert rows[4]["statistic"] == "onset fractions 0/1, 0/1, 0/1, 1/1"
     table = findings_table(tmp_path / "agree" / "summary.nc")
     lines = table.splitlines()
-    assert len(lines) == 7 and lines[0] == "| finding of the paper | this campaign | decided by | agree? |"
+    assert len(lines) == 7 and lines[0] == ("| finding of the paper | this campaign | decided by | agree? | "
+                                            "verdict (test, margin) |")
     assert all("| agree (" in line for line in lines[2:])
-    assert lines[2].count(" | ") == 3 and "| coefficient of variation over sigma_phi 7%; growth 8.0x |" in lines[2]
+    assert lines[2].count(" | ") == 4 and "| coefficient of variation over sigma_phi 7%; growth 8.0x |" in lines[2]
+    # one seed: the tolerance rules decide findings 1-4; an onset fraction of one seed decides nothing (1/1 has the
+    # exact 95 % interval [0.025, 1])
+    assert [r["verdict"] for r in rows] == ["holds"] * 4 + ["undecided"]
+    assert rows[4]["values"]["intervals"][3] == pytest.approx([0.025, 1.0])
+    assert "**undecided**" in lines[6] and "seeds per cell would decide it" in lines[6]
 
 
 @pytest.mark.parametrize("change, fails, measured", [
@@ -427,6 +433,22 @@ def test_findings_decided_by_the_ensemble(tmp_path):
     assert rows[4]["statistic"] == "onset fractions 0/3, 0/3, 1/3, 3/3"
     lines = findings_table(folder).splitlines()
     assert len(lines) == 7 and all("| agree (" in line for line in lines[2:])
+    # the verdicts. Q of each sample within +-10 % of the mean over the samples (two one-sided tests): each cell's
+    # relative deviation f_i / 1.0 - 1 = -0.02, 0, +0.02, 0, the scatter of a seed about its cell 0.1 / f_i, pooled
+    # with 2 dof a cell; three seeds cannot show it: the 90 % interval of the f = 1.02 sample reaches 10.5 %
+    from scipy import stats as st
+
+    f = np.array([0.98, 1.0, 1.02, 1.0])
+    scatter = np.sqrt(np.mean((0.1 / f) ** 2))
+    assert v[0]["scatter"] == pytest.approx(scatter, rel=1e-9) and v[0]["scatter_dof"] == 24
+    se = scatter * np.sqrt(0.75**2 * 1.02**2 / 3 + np.sum(f[[0, 1, 3]] ** 2) / (16 * 3))
+    assert v[0]["widest"] == pytest.approx(0.02 + st.t.ppf(0.95, 24) * se, rel=1e-9)
+    assert rows[0]["verdict"] == "undecided" and v[0]["equivalence"] == {0.02: "undecided", 0.04: "undecided",
+                                                                         0.08: "undecided"}
+    assert [r["verdict"] for r in rows[1:3]] == ["holds", "holds"] and rows[3]["verdict"] == "undecided"
+    # the onsets 0/3 ... 3/3 are undecided by their exact intervals (3/3: [0.29, 1])
+    assert rows[4]["verdict"] == "undecided" and v[4]["intervals"][3] == pytest.approx([0.025 ** (1 / 3), 1.0])
+    assert all("margin" in r and r["test"] for r in rows)
 
 
 @pytest.mark.parametrize("override, finding, agree, check", [
@@ -775,3 +797,22 @@ def test_d50_profile_reports_the_flux_profile_shape(tmp_path):
     qq = np.concatenate([[np.interp(0.02, h, shape)], shape[above]])
     assert n == 3 and share == pytest.approx(np.trapezoid(qq, zz), rel=1e-9)
     assert r["efold"][0] == pytest.approx(5e-3, rel=1e-9)
+
+
+def test_the_onset_verdict_is_decided_by_exact_intervals(tmp_path):
+    """Eight seeds: sigma_phi = 0.5 moves in all 8 at Theta = 0.01 (exact 95 % interval [0.631, 1]), the others in
+    none ([0, 0.369]): the finding holds; with sigma_phi = 0.3 moving in 4 of 8 ([0.157, 0.843]) it is undecided,
+    and with it moving in all 8 it fails."""
+    from saltation.studies.paper.findings import measure
+
+    def seeds(moves_03):
+        return [dict(_seeds()[k % 3], at_001=(0.0, 0.0, 1e-6 if k < moves_03 else 0.0, 2e-6)) for k in range(8)]
+
+    verdicts = []
+    for moves_03 in (0, 4, 8):
+        rows = measure(_ensemble_summary(tmp_path / f"eight-{moves_03}", seeds(moves_03)))
+        verdicts.append(rows[4]["verdict"])
+        if moves_03 == 0:
+            assert rows[4]["values"]["intervals"][3] == pytest.approx([0.025 ** (1 / 8), 1.0], rel=1e-6)
+            assert rows[4]["values"]["intervals"][0] == pytest.approx([0.0, 1 - 0.025 ** (1 / 8)], rel=1e-6)
+    assert verdicts == ["holds", "undecided", "fails"]

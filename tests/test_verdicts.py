@@ -81,3 +81,29 @@ def test_seeds_to_decide_an_equivalence():
     ref = next(m for m in range(2, 1000) if 0.02 + stats.t.ppf(0.95, m - 1) * 0.1 / math.sqrt(m) < 0.1)
     assert n == ref
     assert seeds_to_decide_equivalence(0.1, 0.1, 0.1) is None
+
+
+def test_group_equivalence_is_the_two_one_sided_tests_written_out():
+    """Two groups of three seeds, means 1.0 and 1.3 (grand mean 1.15): each deviates by -+0.1304 from it; the scatter
+    pooled within the groups is s^2 = sum (x/m - 1)^2 / 4; the variance of m_1 - M is s^2 [(1/2)^2 m_1^2 / 3 +
+    m_2^2 / (4 * 3)] (and the same with 1 and 2 swapped), over M^2; the 90 % interval t_(0.95, 4) SE either side.
+    Against +-10 % neither interval lies inside nor wholly outside: undecided; against +-40 % both inside: holds;
+    against +-5 %, with the scatter pooled over many more seeds (s = 0.01, 100 dof), both wholly outside: fails."""
+    from scipy import stats as st
+
+    from saltation.studies.paper.verdicts import group_equivalence
+
+    a, b = np.array([1.0, 1.1, 0.9]), np.array([1.3, 1.4, 1.2])
+    m1, m2 = a.mean(), b.mean()
+    M = 0.5 * (m1 + m2)
+    s2 = (np.sum((a / m1 - 1) ** 2) + np.sum((b / m2 - 1) ** 2)) / 4
+    se1 = np.sqrt(s2 * (0.25 * m1**2 / 3 + m2**2 / 12)) / M
+    t = st.t.ppf(0.95, 4)
+    r = group_equivalence([a, b], 0.1)
+    g1 = r["groups"][0]
+    assert g1["mean"] == pytest.approx(m1 / M - 1, rel=1e-12) and g1["se"] == pytest.approx(se1, rel=1e-12)
+    assert (g1["low"], g1["high"]) == pytest.approx((m1 / M - 1 - t * se1, m1 / M - 1 + t * se1), rel=1e-12)
+    assert r["verdict"] == "undecided" and r["dof"] == 4 and r["seeds"] >= 4
+    assert group_equivalence([a, b], 0.4)["verdict"] == "holds"
+    assert group_equivalence([a, b], 0.05, scatter=(0.01, 100))["verdict"] == "fails"
+    assert group_equivalence([a], 0.1)["verdict"] == "undecided"  # one group compares with nothing

@@ -18,6 +18,13 @@ is decided by the ensemble, in units of the standard errors:
 - the onset (Theta = 0.01) is decided by onset fractions: a cell transports when more
   than half of its seeds do.
 
+Beside that rule (``agree``), each finding carries a ``verdict`` (holds, fails or undecided) decided by a
+named ``test`` against a ``margin`` stated before it (:data:`MARGIN_Q`, :data:`MARGIN_LAYER`), and
+``seeds_to_decide`` for an undecided one: F1 by two one-sided tests of each sample's Q against the mean over
+the samples within +-10 % (the scatter of a seed pooled over the cells), F4 by the same test of the absolute
+flux in each layer (0-5 mm, 5-10 mm, 1-2 cm), F5 by the exact 95 % interval of each onset fraction against
+one half; F2 and F3 by their rule. ``findings_table`` shows both.
+
 Only cells with at least two moving seeds (so with an SE) enter an SE-based test. With one
 seed (no SE) the single-seed rules of the earlier version apply: size tolerances, stated
 in each verdict.
@@ -61,6 +68,7 @@ from .profiles import efold_height, layer_integral
 from .statistics import (SEED, TRANSPORT_THRESHOLD, mean_all, mean_moving, mean_se, number, onset, steady_window,
                          transports, with_seed)
 from .summaries import open_summaries
+from .verdicts import binomial_interval, fraction_verdict, group_equivalence, seeds_to_decide_fraction
 
 #: A change counts when it exceeds this many standard errors.
 Z_MIN = 2.0
@@ -68,6 +76,41 @@ Z_MIN = 2.0
 P_MIN = 0.05
 #: A cell transports when more than this fraction of its seeds do.
 MAJORITY = 0.5
+#: The equivalence margins, stated before any test (docs/reproduction.md, The verdicts): F1, each sample's steady
+#: Q within +-10 % of the mean over the samples at each Theta; F4, each sample's flux in each layer above the
+#: bed (0-5 mm, 5-10 mm, 1-2 cm) within +-10 % of the mean over the samples.
+MARGIN_Q = 0.10
+MARGIN_LAYER = 0.10
+#: F4's layers above the bed surface [m]
+LAYERS = ((0.0, 0.005), (0.005, 0.01), (0.01, 0.02))
+
+
+def _seed_values(da, moving, **sel):
+    """The values of ``da`` at ``sel`` of the seeds that transport there (a 1-D array)."""
+    v = da.sel(**sel).values
+    m = moving.sel(**sel).values
+    return np.asarray(v, float)[np.asarray(m, bool)]
+
+
+def _pooled(groups) -> tuple[float, int]:
+    """The relative scatter of a seed about its group's mean, pooled over ``groups`` (those with >= 2 values):
+    ``(s, dof)`` with ``s^2 = sum (x / m_g - 1)^2 / sum (n_g - 1)``."""
+    dev2, dof = 0.0, 0
+    for g in groups:
+        g = np.asarray(g, float)
+        g = g[np.isfinite(g)]
+        if g.size >= 2:
+            dev2 += float(np.sum((g / g.mean() - 1.0) ** 2))
+            dof += g.size - 1
+    return (math.sqrt(dev2 / dof), dof) if dof else (math.nan, 0)
+
+
+def _combine(verdicts) -> str:
+    """``fails`` if one fails, ``holds`` if all hold, else ``undecided``."""
+    verdicts = list(verdicts)
+    if "fails" in verdicts:
+        return "fails"
+    return "holds" if verdicts and all(v == "holds" for v in verdicts) else "undecided"
 
 
 def _nearest(values, x):
@@ -175,6 +218,18 @@ def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
         else:
             lo = hi = z_grow = math.nan
         agree = bool(cols and p >= P_MIN and z_grow >= Z_MIN and not still)
+        # the verdict: equivalence of the samples' Q within +-MARGIN_Q at each Theta (two one-sided tests, the
+        # scatter of a seed pooled over every cell), and the growth with Theta; the onset is finding 5's
+        Qall = ds["total_flux"].sel(window=w, drop=True)
+        cells = {j: [_seed_values(Qall, moving, sigma_phi=sig[i], shields=th[j]) for i in range(len(sig))
+                     if usable[i, j]] for j in cols}
+        scatter = _pooled([g for gs in cells.values() for g in gs])
+        eq = {j: group_equivalence(cells[j], MARGIN_Q, scatter=scatter) for j in cols}
+        worst = max((max(abs(r["low"]), abs(r["high"])) for e in eq.values() for r in e["groups"]), default=math.nan)
+        eq_verdict = _combine(e["verdict"] for e in eq.values())
+        grow = "holds" if z_grow >= Z_MIN else "fails" if z_grow <= -Z_MIN else "undecided"
+        verdict = _combine([eq_verdict, grow]) if cols else "undecided"
+        need = [e["seeds"] for e in eq.values() if e["verdict"] == "undecided"]
         span = f"Theta = {th[cols[0]]:g}...{th[cols[-1]]:g}" if cols else "no Theta with two sigma_phi of >= 2 " \
                                                                            "moving seeds"
         out.append({
@@ -187,8 +242,15 @@ def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
                    f"sigma_phi means are consistent with one value at each Theta (chi-square p >= {P_MIN}) and Q "
                    f"grows over the Theta range by >= {Z_MIN:g} SE",
             "statistic": f"chi-square over sigma_phi p = {p:.2g}; growth with Theta {_z(z_grow)}",
+            "verdict": verdict,
+            "test": f"two one-sided tests at 5 % each (90 % interval) of each sample's Q against the mean over the "
+                    f"samples at each {span}, the scatter of a seed pooled over the cells ({scatter[0]:.1%}, "
+                    f"{scatter[1]} dof); growth of Q over the range >= {Z_MIN:g} SE",
+            "margin": f"+-{MARGIN_Q:.0%}; the widest 90 % interval reaches {worst:.1%}",
+            "seeds_to_decide": (None if any(n is None for n in need) else max(need)) if need else None,
             "values": {"chi2": chi2, "dof": dof, "p": p, "cv": cv, "growth": hi / lo, "z_growth": z_grow,
-                       "still": still}})
+                       "still": still, "scatter": scatter[0], "scatter_dof": scatter[1], "widest": worst,
+                       "equivalence": {th[j]: e["verdict"] for j, e in eq.items()}}})
     else:
         cols = [j for j in range(len(th)) if cell_on[:, j].sum() >= 2]
         cv = float(np.mean([np.std(Qm[cell_on[:, j], j]) / np.mean(Qm[cell_on[:, j], j]) for j in cols])) \
@@ -318,10 +380,12 @@ def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
 
     # 4. q(z) shapes, per moving seed
     fold, fold_se, low, low_se = [], [], [], []
+    layer_seeds = {layer: [] for layer in LAYERS}  # per layer, per sigma_phi: each moving seed's flux in it [m^2/s]
     qz_all = ds["flux_profile"].sel(window=w, shields=t04)
     Q = ds["total_flux"].sel(window=w, shields=t04)
     for s in sig:
         f_k, l_k = [], []
+        per_layer = {layer: [] for layer in LAYERS}
         mv = moving.sel(sigma_phi=s, shields=t04).values
         for k in range(ds.sizes[SEED]):
             if not mv[k]:
@@ -331,6 +395,10 @@ def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
             qtot = float(Q.sel(sigma_phi=s).isel({SEED: k}))
             f_k.append(efold_height(z - zb, qz))
             l_k.append(layer_integral(z, qz, zb, zb + 0.02) / qtot if qtot > 0 else math.nan)
+            for lo_, hi_ in LAYERS:
+                per_layer[(lo_, hi_)].append(layer_integral(z, qz, zb + lo_, zb + hi_))
+        for layer in LAYERS:
+            layer_seeds[layer].append(per_layer[layer])
         for vals, m_out, s_out in ((f_k, fold, fold_se), (l_k, low, low_se)):
             m, se, _ = mean_se(vals)
             m_out.append(m)
@@ -340,6 +408,16 @@ def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
         chi2, dof, p = homogeneity(low, low_se)
         trend = falls(fold, fold_se)
         agree = bool(dof >= 1 and p >= P_MIN and trend["agree"])
+        # the verdict: each layer's absolute flux equivalent over sigma_phi within +-MARGIN_LAYER (the share of Q
+        # below 2 cm depends on the decay above by construction), and the decay height falling
+        leq = {layer: group_equivalence(groups, MARGIN_LAYER) for layer, groups in layer_seeds.items()}
+        decay = "holds" if trend["agree"] else "fails" if trend["z_fall"] <= -Z_MIN else "undecided"
+        verdict4 = _combine([*(e["verdict"] for e in leq.values()), decay])
+        need4 = [e["seeds"] for e in leq.values() if e["verdict"] == "undecided"]
+        layer_text = "; ".join(
+            f"{lo_ * 1e3:g}-{hi_ * 1e3:g} mm: {e['verdict']} (widest 90 % interval "
+            + (f"{max(max(abs(r['low']), abs(r['high'])) for r in e['groups']):.0%})" if e["groups"] else "n/a)")
+            for (lo_, hi_), e in leq.items())
         out.append({
             "finding": "q(z) is alike for all sigma_phi in the lowest ~2 cm, and decays faster above it for "
                        "larger sigma_phi",
@@ -355,8 +433,15 @@ def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
                    f"{Z_MIN:g} SE with no rise of {Z_MIN:g} SE between neighbours",
             "statistic": f"chi-square of the shares p = {p:.2g}; e-folding height fall {_z(trend['z_fall'])}, "
                          f"largest rise {_z(trend['z_rise'])}",
+            "verdict": verdict4,
+            "test": "two one-sided tests at 5 % each (90 % interval) of each sample's absolute flux in each layer "
+                    "above the bed against the mean over the samples, the scatter of a seed pooled within the "
+                    f"layer's cells: {layer_text}; the e-folding height falling by >= {Z_MIN:g} SE",
+            "margin": f"+-{MARGIN_LAYER:.0%} per layer",
+            "seeds_to_decide": (None if any(n is None for n in need4) else max(need4)) if need4 else None,
             "values": {"low": low, "low_se": low_se, "fold": fold, "fold_se": fold_se, "chi2": chi2, "dof": dof,
-                       "p": p, **{k: trend[k] for k in ("z_rise", "z_fall")}}})
+                       "p": p, **{k: trend[k] for k in ("z_rise", "z_fall")},
+                       "layers": {f"{lo_ * 1e3:g}-{hi_ * 1e3:g} mm": e["verdict"] for (lo_, hi_), e in leq.items()}}})
     else:
         lo_arr, fo_arr = np.array(low), np.array(fold)
         finite = fo_arr[np.isfinite(fo_arr)]
@@ -387,6 +472,18 @@ def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
     agree = bool(f01[i_hi] > MAJORITY and all(v < MAJORITY for i, v in enumerate(f01) if i != i_hi))
     fractions = ", ".join(f"{int(a)}/{int(b)}" for a, b in zip(k, n))
     statistic = f"onset fractions {fractions}"
+    # the verdict: each fraction against one half by its exact 95 % interval (Clopper-Pearson)
+    sides = [fraction_verdict(a, b) if b > 0 else "undecided" for a, b in zip(k, n)]
+    intervals = [binomial_interval(a, b) for a, b in zip(k, n)]
+    others = [v for i, v in enumerate(sides) if i != i_hi]
+    if sides[i_hi] == "below" or "above" in others:
+        verdict5 = "fails"
+    elif sides[i_hi] == "above" and all(v == "below" for v in others):
+        verdict5 = "holds"
+    else:
+        verdict5 = "undecided"
+    need5 = [seeds_to_decide_fraction(a, b) for a, b, v in zip(k, n, sides) if v == "undecided" and b > 0]
+    interval_text = ", ".join(f"{int(a)}/{int(b)} [{lo_:.2f}, {hi_:.2f}]" for a, b, (lo_, hi_) in zip(k, n, intervals))
     if ensemble:
         qa = mean_all(ds, "total_flux", threshold).sel(window=w, shields=t01)
         measured = (f"seeds that transport at Theta = {t01:g}: {fractions}{sig_text}; in more than half of its "
@@ -402,14 +499,34 @@ def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
                 "why": f"agree when sigma_phi = {s_hi:g} transports (steady Q* > {number(threshold)}) in more than "
                        f"half "
                        f"of its seeds and every other sigma_phi in less than half",
-                "statistic": statistic, "values": {"fraction": [float(v) for v in f01], "transporting": who}})
+                "statistic": statistic, "verdict": verdict5,
+                "test": f"exact (Clopper-Pearson) 95 % interval of each onset fraction against one half: "
+                        f"{interval_text}{sig_text}; holds when sigma_phi = {s_hi:g} is above one half and every "
+                        f"other below, fails when one says the opposite",
+                "margin": "one half",
+                "seeds_to_decide": (None if any(m is None for m in need5) else max(need5)) if need5 else None,
+                "values": {"fraction": [float(v) for v in f01], "transporting": who,
+                           "intervals": [list(iv) for iv in intervals], "sides": sides}})
+    for f in out:  # the findings whose rule has no statistic of its own yet: the rule decides
+        f.setdefault("verdict", "holds" if f["agree"] else "fails")
+        f.setdefault("test", f["why"])
+        f.setdefault("margin", "-")
+        f.setdefault("seeds_to_decide", None)
     return out
 
 
 def findings_table(source, threshold: float = TRANSPORT_THRESHOLD) -> str:
-    """The findings as a Markdown table (finding | measured | decided by | agree?)."""
-    rows = ["| finding of the paper | this campaign | decided by | agree? |", "|---|---|---|---|"]
+    """The findings as a Markdown table (finding | measured | decided by | agree? | verdict): ``agree?`` is the rule
+    of the point estimates (``why``), ``verdict`` the decision of the test it names (``test``, ``margin``), with
+    the seeds that would decide an undecided one."""
+    rows = ["| finding of the paper | this campaign | decided by | agree? | verdict (test, margin) |",
+            "|---|---|---|---|---|"]
     for f in measure(source, threshold):
+        need = f.get("seeds_to_decide")
+        more = ""
+        if f["verdict"] == "undecided":
+            more = f"; about {need} seeds per cell would decide it" if need else "; no seed count up to 10,000 would"
         rows.append(f"| {f['finding']} | {f['measured']} | {f['statistic']} | "
-                    f"{'agree' if f['agree'] else 'disagree'} ({f['why']}) |")
+                    f"{'agree' if f['agree'] else 'disagree'} ({f['why']}) | "
+                    f"**{f['verdict']}** ({f['test']}; margin {f['margin']}{more}) |")
     return "\n".join(rows)

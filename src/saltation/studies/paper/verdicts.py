@@ -119,3 +119,53 @@ def seeds_to_decide_equivalence(mean: float, sd: float, margin: float, alpha: fl
         if equivalence(mean, sd / math.sqrt(n), n - 1, margin, alpha)["verdict"] != "undecided":
             return n
     return None
+
+
+def group_equivalence(groups, margin: float, alpha: float = 0.05, scatter: tuple[float, int] | None = None) -> dict:
+    """Is each group's mean within ``+-margin`` (a fraction) of the mean over the groups? Two one-sided tests per
+    group (:func:`equivalence`) on its relative deviation ``m_i / M - 1`` (``M`` the unweighted mean of the group
+    means), with the scatter of a seed pooled within the groups: the relative deviations ``x / m_i - 1`` of every
+    seed from its group's mean, ``s^2 = sum (x / m_i - 1)^2 / sum (n_i - 1)`` (or ``scatter``: such an ``(s, dof)``
+    pooled more widely). The standard error of ``m_i - M`` propagates the scatter of every group mean into it:
+    ``Var = s^2 [(1 - 1/k)^2 m_i^2 / n_i + sum_(j != i) m_j^2 / (k^2 n_j)]``, over ``M^2``.
+
+    ``groups``: a list of arrays of seed values (groups with fewer than two finite values left out). Returns the
+    verdict over all groups (``holds`` when every group holds, ``fails`` when one fails, else ``undecided``),
+    the per-group results (``mean``, ``low``, ``high`` as fractions), ``s`` and ``dof``, and ``seeds``: how many
+    seeds per group would decide the undecided groups (the largest over them; None where none would).
+
+    >>> r = group_equivalence([[1.0, 1.1, 0.9], [1.02, 1.12, 0.92]], 0.1)
+    >>> r["verdict"], round(r["s"], 4), r["dof"]
+    ('holds', 0.099, 4)
+    """
+    vals = [np.asarray(g, float)[np.isfinite(np.asarray(g, float))] for g in groups]
+    vals = [v for v in vals if v.size >= 2]
+    k = len(vals)
+    if k < 2:
+        return {"verdict": "undecided", "groups": [], "s": math.nan, "dof": 0, "seeds": None, "k": k}
+    means = np.array([v.mean() for v in vals])
+    n = np.array([v.size for v in vals], float)
+    if scatter is None:
+        dev2 = sum(float(np.sum((v / m - 1.0) ** 2)) for v, m in zip(vals, means))
+        dof = int(np.sum(n - 1))
+        s = math.sqrt(dev2 / dof)
+    else:
+        s, dof = scatter
+    M = float(means.mean())
+    out = []
+    for i in range(k):
+        var = (1 - 1 / k) ** 2 * means[i] ** 2 / n[i] + sum(means[j] ** 2 / (k**2 * n[j]) for j in range(k) if j != i)
+        se = s * math.sqrt(var) / M
+        r = equivalence(means[i] / M - 1.0, se, dof, margin, alpha) if se > 0 else \
+            {"mean": float(means[i] / M - 1.0), "se": 0.0, "low": float(means[i] / M - 1.0),
+             "high": float(means[i] / M - 1.0), "margin": margin, "p": math.nan,
+             "verdict": "holds" if abs(means[i] / M - 1.0) < margin else "fails"}
+        out.append(r)
+    verdicts = [r["verdict"] for r in out]
+    verdict = "fails" if "fails" in verdicts else "holds" if all(v == "holds" for v in verdicts) else "undecided"
+    seeds = None
+    if verdict == "undecided":
+        need = [seeds_to_decide_equivalence(r["mean"], r["se"] * math.sqrt(n[i]), margin, alpha)
+                for i, r in enumerate(out) if r["verdict"] == "undecided"]
+        seeds = None if any(m is None for m in need) else max(need)
+    return {"verdict": verdict, "groups": out, "s": float(s), "dof": int(dof), "seeds": seeds, "k": k}
