@@ -816,3 +816,20 @@ def test_the_onset_verdict_is_decided_by_exact_intervals(tmp_path):
             assert rows[4]["values"]["intervals"][3] == pytest.approx([0.025 ** (1 / 8), 1.0], rel=1e-6)
             assert rows[4]["values"]["intervals"][0] == pytest.approx([0.0, 1 - 0.025 ** (1 / 8)], rel=1e-6)
     assert verdicts == ["holds", "undecided", "fails"]
+
+
+def test_the_theta_dependence_of_d50t_is_tested_paired_by_seed(tmp_path):
+    """F2's "hardly depends on Theta" at sigma_phi = 0.5, seed by seed (the same bed at every Theta): each seed's
+    d50,t at a Theta over its own mean over Theta. The agreeing seeds vary by -0.5, 0, +0.5 % over Theta (inside
+    +-5 %: holds); with 0.85, 1.00, 1.15 the same in every seed the deviations are -+15 %: wholly outside, fails;
+    with a seed-to-seed spread of the trend (0.97 + 0.06 d at the first Theta) the paired interval straddles the
+    margin: undecided, with the seeds that would decide it."""
+    from saltation.studies.paper.findings import measure
+
+    rows = measure(_ensemble_summary(tmp_path / "agree", _seeds()))
+    assert rows[1]["verdict"] == "holds" and "paired over the 3 seeds" in rows[1]["test"]
+    rows = measure(_ensemble_summary(tmp_path / "steep", _seeds(over_theta=lambda k, d: (0.85, 1.0, 1.15))))
+    assert rows[1]["verdict"] == "fails"
+    rows = measure(_ensemble_summary(tmp_path / "spread", _seeds(over_theta=lambda k, d: (0.97 + 0.06 * d, 1.0,
+                                                                                          1.0))))
+    assert rows[1]["verdict"] == "undecided" and rows[1]["seeds_to_decide"] is not None

@@ -23,7 +23,8 @@ named ``test`` against a ``margin`` stated before it (:data:`MARGIN_Q`, :data:`M
 ``seeds_to_decide`` for an undecided one: F1 by two one-sided tests of each sample's Q against the mean over
 the samples within +-10 % (the scatter of a seed pooled over the cells), F4 by the same test of the absolute
 flux in each layer (0-5 mm, 5-10 mm, 1-2 cm), F5 by the exact 95 % interval of each onset fraction against
-one half; F2 and F3 by their rule. ``findings_table`` shows both.
+one half; F2 by its fall and, paired by seed (the same bed at every Theta), each Theta's d50,t at sigma_phi = 0.5
+within +-5 % of the seed's own mean over Theta; F3 by its rule. ``findings_table`` shows both.
 
 Only cells with at least two moving seeds (so with an SE) enter an SE-based test. With one
 seed (no SE) the single-seed rules of the earlier version apply: size tolerances, stated
@@ -68,7 +69,8 @@ from .profiles import efold_height, layer_integral
 from .statistics import (SEED, TRANSPORT_THRESHOLD, mean_all, mean_moving, mean_se, number, onset, steady_window,
                          transports, with_seed)
 from .summaries import open_summaries
-from .verdicts import binomial_interval, fraction_verdict, group_equivalence, seeds_to_decide_fraction
+from .verdicts import (binomial_interval, equivalence, fraction_verdict, group_equivalence, seeds_to_decide_equivalence,
+                       seeds_to_decide_fraction)
 
 #: A change counts when it exceeds this many standard errors.
 Z_MIN = 2.0
@@ -78,9 +80,11 @@ P_MIN = 0.05
 MAJORITY = 0.5
 #: The equivalence margins, stated before any test (docs/reproduction.md, The verdicts): F1, each sample's steady
 #: Q within +-10 % of the mean over the samples at each Theta; F4, each sample's flux in each layer above the
-#: bed (0-5 mm, 5-10 mm, 1-2 cm) within +-10 % of the mean over the samples.
+#: bed (0-5 mm, 5-10 mm, 1-2 cm) within +-10 % of the mean over the samples; F2, below.
 MARGIN_Q = 0.10
 MARGIN_LAYER = 0.10
+#: F2: d50,t at sigma_phi = 0.5 at each Theta within +-5 % of its mean over Theta, paired by seed
+MARGIN_D50 = 0.05
 #: F4's layers above the bed surface [m]
 LAYERS = ((0.0, 0.005), (0.005, 0.01), (0.01, 0.02))
 
@@ -292,8 +296,34 @@ def measure(source, threshold: float = TRANSPORT_THRESHOLD) -> list[dict]:
         chi2, dof, p = homogeneity(Dm[i_hi, js], Ds[i_hi, js])
         spread = float(np.std(Dm[i_hi, js]) / np.mean(Dm[i_hi, js])) if js else math.nan
         agree = bool(trend["agree"] and dof >= 1 and p >= P_MIN)
+        # the verdict: the fall over sigma_phi (>= Z_MIN SE), and d50,t at sigma_phi = 0.5 within +-MARGIN_D50 of
+        # its mean over Theta, seed by seed: the same bed at every Theta, so the comparison is paired (each
+        # seed's d50,t at a Theta over its own mean over the Theta values, two one-sided tests over the seeds)
+        d_hi = dm.sel(sigma_phi=s_hi).transpose(SEED, "shields").values[:, from_002]
+        mv_hi = moving.sel(sigma_phi=s_hi).transpose(SEED, "shields").values[:, from_002]
+        full = np.all(mv_hi, axis=1) & np.all(np.isfinite(d_hi), axis=1)  # seeds that move at every Theta
+        rel = d_hi[full] / d_hi[full].mean(axis=1, keepdims=True) - 1.0
+        paired = []
+        for c in range(rel.shape[1]) if rel.shape[0] >= 2 else ():
+            m_, se_ = float(rel[:, c].mean()), float(rel[:, c].std(ddof=1) / math.sqrt(rel.shape[0]))
+            paired.append(equivalence(m_, se_, rel.shape[0] - 1, MARGIN_D50) if se_ > 0 else
+                          {"mean": m_, "low": m_, "high": m_, "se": 0.0,
+                           "verdict": "holds" if abs(m_) < MARGIN_D50 else "fails"})
+        eq2 = _combine(r["verdict"] for r in paired) if paired else "undecided"
+        fall2 = "holds" if trend["agree"] else "fails" if (trend["z_fall"] <= -Z_MIN or trend["z_rise"] >= Z_MIN) \
+            else "undecided"
+        need2 = [seeds_to_decide_equivalence(r["mean"], r["se"] * math.sqrt(rel.shape[0]), MARGIN_D50)
+                 for r in paired if r["verdict"] == "undecided"]
+        widest2 = max((max(abs(r["low"]), abs(r["high"])) for r in paired), default=math.nan)
         out.append({
             "finding": "d50,t falls as sigma_phi grows and hardly depends on Theta",
+            "verdict": _combine([fall2, eq2]),
+            "test": f"the fall of d50,t/d50,b over sigma_phi >= {Z_MIN:g} SE with no rise of {Z_MIN:g} SE between "
+                    f"neighbours; at sigma_phi = {s_hi:g}, paired over the {int(full.sum())} seeds that move at every "
+                    f"Theta >= 0.02 (the same bed at each), two one-sided tests at 5 % each of each Theta's d50,t "
+                    f"against the seed's own mean over Theta",
+            "margin": f"+-{MARGIN_D50:.0%} over Theta; the widest 90 % interval reaches {widest2:.1%}",
+            "seeds_to_decide": (None if any(n is None for n in need2) else max(need2)) if need2 else None,
             "measured": "d50,t/d50,b of the moving seeds (mean over Theta >= 0.02 of the cells with >= 2 moving "
                         "seeds), by sigma_phi: " + ", ".join(_pm(m, s) for m, s in zip(per, per_se))
                         + f"; largest rise between neighbours {_z(trend['z_rise'])}, fall from first to last "
