@@ -121,3 +121,21 @@ def test_the_output_records_the_share_awake():
     share = ds["awake_fraction"].values
     assert ds["awake_fraction"].attrs["units"] == "1"
     assert share[0] == 1.0 and share[-1] < 0.1
+
+
+def test_a_bed_settles_without_sleeping_and_the_turbulence_reaches_the_held_grains():
+    """A scene with sleeping grains settles its bed without them (the settling composition has no SLEEP rows);
+    with the Langevin model, the held grains' drag is evaluated again after each update of the fluctuations (so
+    the fluctuations can wake a surface grain: its drag changes by them), in the generated step itself."""
+    from saltation.application.bed import settling_coupler, settling_settings
+    from saltation.application.compose import coupler_for
+    from saltation.kernels import codegen
+
+    scene = load_scene(overrides=["run.sleep.enabled=true", "flow.turbulence.model=langevin"])
+    assert coupler_for(scene).sleep and not settling_coupler(scene).sleep
+    assert "SLEEP_AWAKE" not in settling_coupler(scene).layout.extra_rows()
+    assert settling_settings(scene, 50e-6).sleep is None
+    step = codegen.generate_source(coupler_for(scene).composition())[0].split("def run_chunk")[1]
+    step = step.split("return nsteps")[0]
+    turb = step.index("turbulence_update(")
+    assert "held_drag(" in step[turb:], "no refresh of the held grains' drag after the fluctuations' update"

@@ -62,11 +62,15 @@ TURBULENCE_WG = _ROWS["TURBULENCE_WG"]
 SLIP_MIN = 1e-6
 
 #: the force stage of a composition with a turbulence model: the template's, then the update of the
-#: fluctuations every flow.update_interval steps (after the flow update, from the new wind)
+#: fluctuations every flow.update_interval steps (after the flow update, from the new wind), and with sleeping
+#: grains the drag of the held grains again, with their new fluctuations
 STAGE_KINDS = {
     "force": _BASE_STAGES["force"] + (
         "if FLOW_KIND != 0 and step % every == 0:",
         "    turbulence_update(G, nm, u, l, sp, dp, tp, step, every * dt)",
+        # sleeping grains (kernels/loops.py, SLEEP): a held grain's drag with its new fluctuation, which can wake it
+        "    if SLEEP:",
+        "        held_drag(G, n, u, sp, dp)",
     ),
 }
 
