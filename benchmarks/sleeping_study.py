@@ -1,6 +1,6 @@
 """The paired study of sleeping grains (docs/accuracy.md, Sleeping grains): each metric on - off, per cell.
 
-    python benchmarks/sleeping_study.py DIR [--markdown FILE]
+    python benchmarks/sleeping_study.py DIR [--markdown FILE] [--paused START END]
 
 ``DIR`` is the folder of ``saltation campaign run sleeping -o DIR``. For every member pair (the same
 sigma_phi, Theta and seed, ``run.sleep.enabled`` false and true) it reads the two outputs (``runs/<digest>.nc``)
@@ -20,12 +20,15 @@ Metrics of one run (steady window):
   2 d50,b of ``bed_surface_z``;
 - ``transports``: steady scaled flux ``Q / (d50,b sqrt(g' d50,b))`` above 1e-4 (the campaigns' criterion);
 - ``wall``: ``wall_time_run_s``, the run's wall time (the speed: wall off / on per pair, its median per cell,
-  beside the mean share of grains awake over the second half of the run with sleeping on).
+  beside the mean share of grains awake over the second half of the run with sleeping on). ``--paused START
+  END`` (ISO times, as ``campaign.log`` writes them) leaves out of the speed the pairs with a member that was
+  running in that interval (its end in the log minus its wall time).
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import math
 import tomllib
@@ -78,10 +81,26 @@ def metrics(path: Path) -> dict:
     return out
 
 
+def _running_in(folder: Path, start: str, end: str) -> set:
+    """Digests of the members whose run (as campaign.log records it) overlapped the interval [start, end]."""
+    lo, hi = datetime.datetime.fromisoformat(start), datetime.datetime.fromisoformat(end)
+    out = set()
+    for line in (folder / "campaign.log").read_text().splitlines():
+        e = json.loads(line)
+        if e.get("event") != "run":
+            continue
+        t1 = datetime.datetime.fromisoformat(e["time"])
+        t0 = t1 - datetime.timedelta(seconds=float(e["wall_s"]))
+        if t0 < hi and t1 > lo:
+            out.add(e["digest"])
+    return out
+
+
 def pairs(folder: Path) -> dict:
     """(sigma_phi, shields) -> {seed: (metrics off, metrics on)} of the complete pairs in ``folder``."""
     index = json.loads((folder / "campaign.json").read_text())
     runs = {}
+    digests = {}
     for m in index["members"]:
         p = {k: v for k, v in m["overrides"]}
         f = folder / m["file"]
@@ -94,15 +113,18 @@ def pairs(folder: Path) -> dict:
         cell = (float(scene["grains"]["size"]["sigma_phi"]), float(scene["flow"]["shields"]))
         seed = int(p["grains.seed"])
         runs.setdefault(cell, {}).setdefault(seed, {})[bool(p[SLEEP_KEY])] = f
+        digests[f] = m["digest"]
     out = {}
     for cell, seeds in sorted(runs.items()):
         for seed, both in sorted(seeds.items()):
             if False in both and True in both:
-                out.setdefault(cell, {})[seed] = (metrics(both[False]), metrics(both[True]))
+                a, b = metrics(both[False]), metrics(both[True])
+                a["digest"], b["digest"] = digests[both[False]], digests[both[True]]
+                out.setdefault(cell, {})[seed] = (a, b)
     return out
 
 
-def report(folder: Path) -> str:
+def report(folder: Path, paused: tuple | None = None) -> str:
     lines = ["| sigma_phi | Theta | metric | seeds | mean off | mean on - off | 90 % interval | margin | verdict |",
              "|---|---|---|---|---|---|---|---|---|"]
     for (sig, th), seeds in pairs(folder).items():
@@ -111,7 +133,9 @@ def report(folder: Path) -> str:
         frac_off = np.mean([a["transports"] for a in offs])
         frac_on = np.mean([b["transports"] for b in ons])
         verdict = "inside" if abs(frac_on - frac_off) <= ONSET_MARGIN else "outside"
-        ratio = np.median([a["wall"] / b["wall"] for a, b in seeds.values()])
+        skip = _running_in(folder, *paused) if paused else set()
+        timed = [(a, b) for a, b in seeds.values() if a["digest"] not in skip and b["digest"] not in skip]
+        ratio = np.median([a["wall"] / b["wall"] for a, b in timed]) if timed else math.nan
         awake = np.mean([b["awake"] for b in ons])
         lines.append(f"| {sig:g} | {th:g} | speed (wall off / on, median; share awake, second half) | {len(offs)} | | "
                      f"{ratio:.2f}x; {awake:.2f} | | | |")
@@ -134,8 +158,10 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("folder", type=Path)
     p.add_argument("--markdown", type=Path, default=None, help="also write the table here")
+    p.add_argument("--paused", nargs=2, default=None, metavar=("START", "END"),
+                   help="leave the pairs with a member running in this interval out of the speed")
     a = p.parse_args(argv)
-    text = report(a.folder)
+    text = report(a.folder, tuple(a.paused) if a.paused else None)
     print(text)
     if a.markdown:
         a.markdown.write_text(text + "\n")
