@@ -139,3 +139,17 @@ def test_a_bed_settles_without_sleeping_and_the_turbulence_reaches_the_held_grai
     step = step.split("return nsteps")[0]
     turb = step.index("turbulence_update(")
     assert "held_drag(" in step[turb:], "no refresh of the held grains' drag after the fluctuations' update"
+
+
+def test_a_grain_the_wind_works_on_stays_awake():
+    """Under the wind near the threshold (Theta = 0.02, its steady start) the exposed grains of the surface, whose
+    drag is at least run.sleep.drag = 1 % of their weight, never sleep, however still they are, while the bed
+    below, where the drag is far smaller, falls asleep: a bed put to sleep whole before it ignites never would."""
+    sim = _sim("run.progress=false", "flow.shields=0.02", "run.duration=1 s", *SLEEP)
+    sim.advance(1500)
+    G, nm, rows = sim.G, sim.nm, _rows(sim)
+    aw = G[rows["SLEEP_AWAKE"], :nm]
+    exposed = np.abs(G[L.FDX, :nm]) >= 0.01 * G[L.M, :nm] * sim.params.g
+    assert exposed.sum() >= 10 and np.all(aw[exposed] == 1.0)
+    deep = G[L.Z, :nm] < sim.z_bed - 1e-3
+    assert deep.sum() > 500 and aw[deep].mean() < 0.2

@@ -54,7 +54,7 @@ def sleeping_of(scene) -> Sleeping | None:
     if not scene.tree["run"]["sleep"]["enabled"]:
         return None
     si = scene.si
-    return Sleeping(distance=si["run.sleep.distance"], speed=si["run.sleep.speed"],
+    return Sleeping(distance=si["run.sleep.distance"], speed=si["run.sleep.speed"], drag=si["run.sleep.drag"],
                     steps=int(si["run.sleep.steps"]), wake_speed=si["run.sleep.wake_speed"],
                     wake_force=si["run.sleep.wake_force"])
 

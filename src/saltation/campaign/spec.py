@@ -66,7 +66,8 @@ DIGEST_OMITTED_AT_DEFAULT = {"flow.turbulence": {"model": "none"}, "flow.schedul
                              "flow.mixing_length.absolute_wind": False,
                              # no sleeping grains: the step of every record made before the section existed
                              "run.sleep": {"enabled": False, "distance": "5 um", "speed": "100 mm/s",
-                                           "steps": 1000, "wake_speed": "100 mm/s", "wake_force": 0.1}}
+                                           "drag": 0.01, "steps": 1000, "wake_speed": "100 mm/s",
+                                           "wake_force": 0.1}}
 DIGEST_LENGTH = 20
 
 #: The scene key of the seeds (``campaign.seeds``) and the name, units and description of their dimension; other

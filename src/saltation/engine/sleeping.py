@@ -4,7 +4,11 @@ Most mobile grains of a bed under transport lie below its top layers, at rest, i
 balance their weight. With ``run.sleep.enabled`` such a grain *sleeps*:
 
 - **Falling asleep.** A mobile grain is quiet in a step when it is within ``distance`` [m] of where its last
-  step that was not quiet left it and its speed ``|v| + |w| d/2`` is below ``speed`` [m/s]; after ``steps``
+  step that was not quiet left it, its speed ``|v| + |w| d/2`` is below ``speed`` [m/s] and its drag below
+  ``drag`` of its weight ``m g`` (a grain the wind works on stays awake: near the threshold the wind sets
+  the exposed grains of the surface creeping for longer than any count of quiet steps, and a bed put to
+  sleep before it ignites never does; at Theta = 0.02 the drag on an exposed grain is about 0.04 m g, deep in
+  the bed below 1e-4 m g); after ``steps``
   quiet steps in a row it sleeps, with ``v = w = 0``, where it is. A distance and not a speed alone: under
   impacts the grains of a bed vibrate (the paper bed at Theta 0.04, 0.2-0.3 s: median 4-13 mm/s below the
   surface, moving about 0.4 um in 25 steps), so no speed threshold a bed grain stays under for long is also
@@ -65,11 +69,13 @@ class Sleeping:
 
     distance: float = 5e-6  # m
     speed: float = 0.1  # m/s
+    drag: float = 0.01  # fraction of the weight m g
     steps: int = 1000
     wake_speed: float = 0.1  # m/s
     wake_force: float = 0.1  # fraction of the weight m g
 
     def parameters(self) -> dict:
         """The :class:`~saltation.kernels.params.SimParams` fields they set."""
-        return {"sleep_distance": self.distance, "sleep_speed": self.speed, "sleep_steps": self.steps,
+        return {"sleep_distance": self.distance, "sleep_speed": self.speed, "sleep_drag": self.drag,
+                "sleep_steps": self.steps,
                 "wake_speed": self.wake_speed, "wake_force": self.wake_force}

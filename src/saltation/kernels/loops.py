@@ -29,7 +29,7 @@ from saltation.kernels.layout import (BELOW_FLOOR, D, FDA, FDX, FX, FZ, ID, INV_
                                       XREF, Z, ZREF)
 from saltation.kernels.params import (NSP, SP_DMIN, SP_DT, SP_DZ, SP_FLOWEVERY, SP_G, SP_HORIZON,  # noqa: F401
                                       SP_LX, SP_MAXOVERLAP, SP_MAXSPEED, SP_NEWTON, SP_NU, SP_NZ, SP_OVERLAPSTOP,
-                                      SP_PHIMAX, SP_RANGES, SP_SAMPLE, SP_SKIN, SP_SLEEP_DISTANCE, SP_SLEEP_SPEED,
+                                      SP_PHIMAX, SP_RANGES, SP_SAMPLE, SP_SKIN, SP_SLEEP_DISTANCE, SP_SLEEP_DRAG, SP_SLEEP_SPEED,
                                       SP_SLEEP_STEPS, SP_SORT, SP_TOPFREE, SP_USTAR, SP_WAKE_FORCE, SP_WAKE_SPEED,
                                       SP_ZTOP)
 from saltation.kernels.neighbours import _minimum_image, build_neighbours, sort_by_cell  # noqa: F401
@@ -696,8 +696,9 @@ def after_pass(G, nm, cp, dt, Lx, sp, u, dp):
       the contact loop) or its drag changed by more than ``SP_WAKE_FORCE`` of its weight since it fell asleep;
       it does not move in this step either way;
     - an awake grain has a quiet step when it is within ``SP_SLEEP_DISTANCE`` of where its last step that was
-      not quiet left it (rows SLEEP_X0, SLEEP_Z0), its speed ``|v| + |w| d/2`` is below ``SP_SLEEP_SPEED`` and
-      no neighbour asked it to wake; after ``SP_SLEEP_STEPS`` quiet steps in a row it sleeps, at rest where it
+      not quiet left it (rows SLEEP_X0, SLEEP_Z0), its speed ``|v| + |w| d/2`` is below ``SP_SLEEP_SPEED``, its
+      drag below ``SP_SLEEP_DRAG`` of its weight (a grain the wind works on stays awake) and no neighbour asked
+      it to wake; after ``SP_SLEEP_STEPS`` quiet steps in a row it sleeps, at rest where it
       is, with its drag at rest (rows FDX and SLEEP_FDX, :func:`_held_fdx`). A distance, not a speed alone:
       the grains of a bed under impacts vibrate at mm/s with amplitudes near a micrometre.
     """
@@ -721,7 +722,9 @@ def after_pass(G, nm, cp, dt, Lx, sp, u, dp):
                 ddz = G[Z, i] - G[SLEEP_Z0, i]
                 r = sp[SP_SLEEP_DISTANCE]
                 q = G[SLEEP_QUIET, i]
-                if speed < sp[SP_SLEEP_SPEED] and ddx * ddx + ddz * ddz < r * r and G[SLEEP_WAKE, i] == 0.0:
+                exposed = abs(G[FDX, i]) >= sp[SP_SLEEP_DRAG] * G[M, i] * sp[SP_G]  # the wind works on it
+                if (speed < sp[SP_SLEEP_SPEED] and ddx * ddx + ddz * ddz < r * r and G[SLEEP_WAKE, i] == 0.0
+                        and not exposed):
                     q += 1.0
                 else:
                     q = 0.0

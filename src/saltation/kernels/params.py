@@ -56,6 +56,7 @@ class SimParams:
     sleep_distance: float = _field(0.0, "m", "a mobile grain is quiet in a step when it is within this distance of "
                                              "where its last step that was not quiet left it ...")
     sleep_speed: float = _field(0.0, "m/s", "... and its speed |v| + |w| d/2 is below this")
+    sleep_drag: float = _field(math.inf, "N/N", "... and its drag below this fraction of its weight m g")
     sleep_steps: int = _field(1, "1", "quiet steps in a row after which a grain sleeps")
     wake_speed: float = _field(math.inf, "m/s", "a sleeping grain wakes when a listed awake neighbour moves "
                                                  "faster than this")
@@ -99,6 +100,7 @@ SP_TOPFREE: int
 SP_SORT: int
 SP_RANGES: int
 SP_SLEEP_SPEED: int
+SP_SLEEP_DRAG: int
 SP_SLEEP_DISTANCE: int
 SP_SLEEP_STEPS: int
 SP_WAKE_SPEED: int

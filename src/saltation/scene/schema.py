@@ -120,7 +120,9 @@ SCHEMA: dict[str, dict[str, Spec]] = {
                         "or its drag wakes it (engine/sleeping.py; docs/accuracy.md for its error)"),
         "distance": Q("5 um", "[length]", "a grain is quiet in a step when it is within this distance of where its "
                       "last step that was not quiet left it ...", 0.0),
-        "speed": Q("100 mm/s", "[length]/[time]", "... and its speed |v| + |w| d/2 is below this", 0.0),
+        "speed": Q("100 mm/s", "[length]/[time]", "... and its speed |v| + |w| d/2 is below this ...", 0.0),
+        "drag": Spec("float", 0.01, "... and its drag below this fraction of its weight (a grain the wind works on "
+                     "stays awake)", minimum=0.0),
         "steps": Spec("int", 1000, "quiet steps in a row after which a grain sleeps", minimum=1),
         "wake_speed": Q("100 mm/s", "[length]/[time]", "a sleeping grain wakes when a listed awake neighbour moves "
                         "faster than this", 0.0),
