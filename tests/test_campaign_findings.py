@@ -322,7 +322,7 @@ def test_ensemble_statistics_known_by_hand(tmp_path):
         pytest.approx(3.3e-5, rel=1e-12)
     assert bool(one["total_flux_seed_se"].isnull().all()) and bool(one["d50_transport_moving_se"].isnull().all())
     rows = [line for line in ensemble_tables(one).splitlines() if line.startswith("| ")]
-    assert len(rows) == 4 * (1 + 4) and not any("±" in line for line in rows)
+    assert len(rows) == 5 * (1 + 4) and not any("±" in line for line in rows)  # five tables of four samples
     assert "| 0.5 | 0/1 | 1/1 | 1/1 | 1/1 |" in rows
 
 
@@ -833,3 +833,17 @@ def test_the_theta_dependence_of_d50t_is_tested_paired_by_seed(tmp_path):
     rows = measure(_ensemble_summary(tmp_path / "spread", _seeds(over_theta=lambda k, d: (0.97 + 0.06 * d, 1.0,
                                                                                           1.0))))
     assert rows[1]["verdict"] == "undecided" and rows[1]["seeds_to_decide"] is not None
+
+
+def test_the_onset_table_gives_each_fraction_its_exact_interval(tmp_path):
+    """The tables add, beside the onset fractions, each with its exact 95 % interval: 1 of 3 seeds is [0.0084,
+    0.9057] (scipy's Clopper-Pearson; 1 - 0.975^(1/3) = 0.0084 by hand), 3 of 3 is [0.025^(1/3), 1] = [0.29, 1]."""
+    from saltation.studies.paper.tables import ensemble_tables
+
+    folder = _ensemble_summary(tmp_path / "agree", _seeds())
+    from saltation.campaign.sources import open_summaries
+
+    text = ensemble_tables(open_summaries(folder))
+    assert 1 - 0.975 ** (1 / 3) == pytest.approx(0.0084, abs=5e-5)
+    part = text.split("Clopper-Pearson")[1].split("Steady flux")[0]
+    assert "| 0.3 | 1/3 [0.01, 0.91] |" in part and "| 0.5 | 3/3 [0.29, 1.00] |" in part

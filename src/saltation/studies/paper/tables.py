@@ -9,6 +9,7 @@ import numpy as np
 
 from ...core.errors import SceneError
 from .statistics import TRANSPORT_THRESHOLD, mean_all, mean_moving, number, onset, steady_window
+from .verdicts import binomial_interval
 
 
 def _cell(mean, se, scale, digits):
@@ -19,8 +20,9 @@ def _cell(mean, se, scale, digits):
 
 
 def ensemble_tables(ds, threshold: float = TRANSPORT_THRESHOLD) -> str:
-    """Markdown tables of the steady results per (sigma_phi, Theta): the onset fraction, rho_p Q over all seeds
-    and over the moving seeds, and d50,t over the moving seeds, each mean ± 1 SE (no ± for a single value)."""
+    """Markdown tables of the steady results per (sigma_phi, Theta): the onset fraction, the same with its exact
+    (Clopper-Pearson) 95 % interval, rho_p Q over all seeds and over the moving seeds, and d50,t over the moving
+    seeds, each mean ± 1 SE (no ± for a single value)."""
     for name in ("sigma_phi", "shields"):
         if name not in ds.dims:
             raise SceneError("summary", str(ds.attrs.get("campaign", "?")), f"expected a campaign over {name} for "
@@ -39,6 +41,14 @@ def ensemble_tables(ds, threshold: float = TRANSPORT_THRESHOLD) -> str:
         n = int(on["seeds_complete"].sel(sigma_phi=s, shields=t))
         return f"{int(on['seeds_transporting'].sel(sigma_phi=s, shields=t))}/{n}" if n else "—"
 
+    def interval(s, t):
+        n = int(on["seeds_complete"].sel(sigma_phi=s, shields=t))
+        k = int(on["seeds_transporting"].sel(sigma_phi=s, shields=t))
+        if not n:
+            return "—"
+        lo, hi = binomial_interval(k, n)
+        return f"{k}/{n} [{lo:.2f}, {hi:.2f}]"
+
     mass_all = mean_all(ds, "mass_flux", threshold).sel(window=w)
     mass_mov = mean_moving(ds, "mass_flux", threshold).sel(window=w)
     d50 = mean_moving(ds, "d50_transport", threshold).sel(window=w)
@@ -50,6 +60,8 @@ def ensemble_tables(ds, threshold: float = TRANSPORT_THRESHOLD) -> str:
     n_max = int(on["seeds_complete"].max())
     lines = [f"Onset fraction: seeds that transport (steady Q* > {number(threshold)}) of the complete seeds "
              f"({n_max} at most per cell):", ""] + table(frac)
+    lines += ["", "The same with the exact (Clopper-Pearson) 95 % interval of each fraction "
+                  "(studies/paper/verdicts.py: binomial_interval):", ""] + table(interval)
     lines += ["", f"Steady flux rho_p Q [g/m/s], mean over all seeds (a seed without transport counts as 0) ± 1 SE "
                   f"({w} window):", ""] + table(est(mass_all, 1e3, 1))
     lines += ["", "Steady flux rho_p Q [g/m/s], mean over the seeds that transport ± 1 SE (—: no seed transports):",
