@@ -59,7 +59,7 @@ class Simulation:
         self.coupler = coupler
         self.settings = settings
         # built, not warmed up: numba compiles each entry point at its first call, so a run that never
-        # prepares the flow never compiles spinup_flow and steady_residual (7 s of a fresh paper composition)
+        # prepares the flow never compiles spinup_flow and steady_residual
         self.module = coupler.build()
         grains = grains.ordered()
         self.grains0 = grains

@@ -38,9 +38,12 @@ STAGE_KINDS = {
               "    return s",
               "if FLOW_KIND == 2 and step % every == 0:",
               "    flow_update(G, n, u, l, Fx, Phi, Fd, beta, work, sp, fp, mp, every * dt, float(every))",
-              "    if SLEEP:",
-              "        held_drag(G, n, u, sp, dp)"),
+              *("    " + line for line in ("if SLEEP:", "    held_drag(G, n, u, sp, dp)"))),
 }
+#: the last lines of the force stage: with sleeping grains, the held grains' drag in the new wind
+#: (kernels/loops.py: held_drag); an optional slot that changes the drag after the flow update (the
+#: turbulence model) takes them off and puts them after its own update, so the pass is made once
+HELD_DRAG = STAGE_KINDS["force"][-2:]
 
 
 #: the call of the force stage that the fused step replaces, and what replaces it (kernels/loops.py, "the fused

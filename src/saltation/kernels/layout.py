@@ -130,8 +130,7 @@ class GrainLayout:
     def initial_fixed_values(self) -> dict[int, float]:
         """Row index -> the value the field starts with on the fixed grains, where it differs from
         :meth:`initial_values`."""
-        return {NROWS + k: f.initial_fixed for k, (_, f) in enumerate(self.fields)
-                if getattr(f, "initial_fixed", None) is not None}
+        return {NROWS + k: f.initial_fixed for k, (_, f) in enumerate(self.fields) if f.initial_fixed is not None}
 
     def describe(self) -> list[tuple[str, str, str]]:
         """(name, unit, meaning) of every row, base rows first."""

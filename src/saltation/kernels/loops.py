@@ -669,7 +669,8 @@ def _held_fdx(G, i, u, sp, dp):
 @numba.njit(cache=CACHE, error_model="numpy")
 def held_drag(G, n, u, sp, dp):
     """With SLEEP: row FDX of every held grain (asleep, or fixed) set to its drag at rest in the wind ``u`` now
-    (as :func:`_held_fdx`, written out: 36 us a pass over the paper bed against 108 through the helper).
+    (as :func:`_held_fdx`, written out: through the helper, which takes G, the pass paid reference counts on
+    every grain and was several times slower).
     Called where the wind changes (the start of a chunk, after each flow update), so the drag a held grain
     gives the wind at every step (:func:`_fused_range`) is that of the wind of the step, whatever the
     chunks."""
@@ -690,7 +691,7 @@ def after_pass(G, nm, cp, dt, Lx, sp, u, dp):
     """The floor (with HAS_FLOOR) and the stages after the force stage, one pass over the mobile grains.
 
     With SLEEP (engine/sleeping.py), written out here (an inlined helper that takes G costs reference counts on
-    every grain: 64 us a pass over the sleeping paper bed against 4):
+    every grain: through two such helpers the pass over a sleeping bed was several times slower):
 
     - a sleeping grain wakes (from the next step on) when an awake neighbour was too fast (row SLEEP_WAKE, set by
       the contact loop) or its drag changed by more than ``SP_WAKE_FORCE`` of its weight since it fell asleep;

@@ -35,6 +35,7 @@ import math
 import numba
 from numba import prange
 
+from saltation.kernels.integrators import HELD_DRAG
 from saltation.kernels.integrators import STAGE_KINDS as _BASE_STAGES
 from saltation.kernels.layout import D, FDA, FDX, FX, FZ, ID, M, TQ, VX, VZ, Z
 from saltation.kernels.params import SP_DZ, SP_NZ, SP_USTAR, SP_ZTOP
@@ -65,12 +66,11 @@ SLIP_MIN = 1e-6
 #: fluctuations every flow.update_interval steps (after the flow update, from the new wind), and with sleeping
 #: grains the drag of the held grains again, with their new fluctuations
 STAGE_KINDS = {
-    "force": _BASE_STAGES["force"] + (
+    "force": _BASE_STAGES["force"][: -len(HELD_DRAG)] + (
         "if FLOW_KIND != 0 and step % every == 0:",
         "    turbulence_update(G, nm, u, l, sp, dp, tp, step, every * dt)",
-        # sleeping grains (kernels/loops.py, SLEEP): a held grain's drag with its new fluctuation, which can wake it
-        "    if SLEEP:",
-        "        held_drag(G, n, u, sp, dp)",
+        # sleeping grains: a held grain's drag with its new fluctuation (which can wake it), once per update
+        *HELD_DRAG,
     ),
 }
 
