@@ -666,6 +666,81 @@ def test_flux_level_pools_the_moving_runs_and_measures_the_near_bed_share(tmp_pa
     assert "| 0.04 | 12/12 |" in out and "| model - data |" in out
 
 
+def test_each_rendering_of_the_wind_tunnel_data_scaled_by_hand():
+    """The table quoted with rho_p = 2500, rho_f = 1.2365 kg/m^3: its first row (u* = 0.24 m/s, 5.25 g/m/s), scaled
+    here by Eq. 16 and Q* = Q / (rho_p d sqrt((s - 1) g d)), gives the Theta and Q* quoted with it to their three
+    digits; the other rows' quoted scaled values lie 0-5 % above the scaled rounded (u*, Q) (what the data file
+    says); a scaled source is read as it is; the digitised source takes the density it is given."""
+    from saltation.studies.paper.reference import FLUX_SOURCES, scaled_source, source_density
+
+    d, g = 242e-6, 9.81
+    rp, rf = 2500.0, 1.2365
+    th, q = scaled_source("creyssels2009-table")
+    assert th[0] == pytest.approx(rf * 0.24**2 / ((rp - rf) * g * d), rel=1e-12)
+    assert q[0] == pytest.approx(5.25e-3 / rp / (d * np.sqrt((rp / rf - 1) * g * d)), rel=1e-12)
+    assert round(th[0], 3) == 0.012 and round(q[0], 5) == 0.00396
+    th_q, q_q = scaled_source("creyssels2009-table-scaled")
+    assert list(th_q) == [0.012, 0.022, 0.035, 0.05, 0.068, 0.098]
+    assert np.all(th_q / th >= 0.999) and np.all(th_q / th < 1.05)
+    assert np.all(q_q / q > 0.999) and np.all(q_q / q < 1.03)
+    th_s, q_s = scaled_source("creyssels2009-scaled")
+    assert th_s[0] == 0.01 and q_s[-1] == 0.06
+    th_d, q_d = scaled_source("creyssels2009-digitised", rho_p=2650.0)
+    assert th_d[3] == pytest.approx(1.225 * 0.4928**2 / ((2650 - 1.225) * g * d), rel=1e-12)
+    assert source_density("creyssels2009-table") == 2500.0 and source_density("creyssels2009-scaled") is None
+    assert source_density("creyssels2009-digitised") == 2650.0 and len(FLUX_SOURCES) == 4
+    with pytest.raises(SceneError, match="flux source"):
+        scaled_source("bagnold1941")
+
+
+def test_the_flux_level_per_source_is_the_geometric_mean_of_the_ratios(tmp_path, capsys):
+    """On the synthetic 3-seed summary: per source, the level is exp(mean log(model / data)) over the Shields
+    numbers inside the data's range with at least 3 moving runs, recomputed here from the factors that made the
+    summary; sigma_phi = 0.5 alone takes that sample's seeds only; against the paper's own points, a point is the
+    mean of the moving seeds over the paper's value."""
+    from saltation.studies.paper.flux_sources import levels_by_source, paper_points_comparison
+    from saltation.studies.paper.reference import paper_fig4_points, scaled_source
+    from saltation.cli import main
+
+    per_seed = [dict(factor=(0.9, 1.0, 1.1, 1.0)), dict(factor=(0.8, 1.0, 1.2, 1.1)),
+                dict(factor=(1.0, 0.9, 1.0, 1.2), off=((0.0, 0.02),))]
+    folder = _ensemble_summary(tmp_path / "ens", per_seed)
+    rows = {r["source"]: r for r in levels_by_source(folder)}
+    for name, r in rows.items():
+        th, qd = scaled_source(name)
+        logs, logs_wide = [], []
+        if th[0] <= 0.01:  # only sigma_phi = 0.5 moves at 0.01: Q = 2e-6 m^2/s in each of its 3 seeds
+            logs.append(np.log(2e-6 / SCALE / np.interp(0.01, th, qd)))
+            logs_wide.append(logs[-1])
+        for j, t in enumerate(THETAS[1:]):
+            if not th[0] <= t <= th[-1]:
+                continue
+            f = [k["factor"][i] for k in per_seed for i in range(len(SIGMAS))]
+            if t == 0.02:
+                f = f[:8] + f[9:]
+            logs.append(np.log(np.mean(f) * Q_OF_THETA[j] / SCALE / np.interp(t, th, qd)))
+            wide = [k["factor"][3] for k in per_seed]
+            logs_wide.append(np.log(np.mean(wide) * Q_OF_THETA[j] / SCALE / np.interp(t, th, qd)))
+        # Theta = 0.02, 0.04, 0.08 (inside every source's range) and, in the scaled source's, 0.01
+        assert len(r["pooled"]["points"]) == len(logs) == (4 if th[0] <= 0.01 else 3)
+        assert r["pooled"]["level"] == pytest.approx(np.exp(np.mean(logs)), rel=1e-9)
+        assert r["wide"]["level"] == pytest.approx(np.exp(np.mean(logs_wide)), rel=1e-9)
+        assert r["pooled"]["level_se"] > 0
+    cmp = paper_points_comparison(folder)
+    paper = paper_fig4_points()
+    s, t = 0.5, 0.04
+    qp = float(paper[s][1][list(paper[s][0]).index(t)])
+    wide = np.array([k["factor"][3] for k in per_seed]) * Q_OF_THETA[1] / SCALE
+    pt = next(p for p in cmp["samples"][s]["points"] if p[0] == t)
+    assert pt[1] == pytest.approx(wide.mean(), rel=1e-9) and pt[3] == pytest.approx(wide.std(ddof=1), rel=1e-9)
+    assert pt[6] == pytest.approx(wide.mean() / qp, rel=1e-9) and pt[4] == 3
+    assert 0.01 not in [p[0] for p in cmp["samples"][s]["points"]] or cmp["samples"][s]["points"][0][4] >= 2
+    assert 0.1 in cmp["samples"] and all(p[0] == 0.04 for p in cmp["samples"][0.1]["points"])  # 0.02 not digitised
+    assert main(["campaign", "flux-sources", str(folder)]) == 0
+    out = capsys.readouterr().out
+    assert "| creyssels2009-table |" in out and "| all |" in out
+
+
 def test_height_bins_weight_the_node_medians_by_the_flux():
     """Nodes every 1 mm from 0.5 mm below the bed: a 2.5 mm bin holds the nodes inside it, its d50,t is the
     q-weighted mean of theirs (a node without flux or without a median does not count), its q their mean."""

@@ -50,6 +50,20 @@ def cmd_flux_level(args):
     return 0
 
 
+def _flux_sources_args(p):
+    _dirs(p)
+    p.add_argument("--grain-density", type=float, default=None, metavar="KG_M3",
+                   help="grain density to scale every dimensional source with (default: each source's own, "
+                        "2650 where it gives none)")
+
+
+def cmd_flux_sources(args):
+    from .flux_sources import flux_sources_table
+
+    print(flux_sources_table(args.dir, rho_p=args.grain_density))
+    return 0
+
+
 def _d50_profile_args(p):
     _dirs(p)
     p.add_argument("--figure", default=None, metavar="PATH", help="also draw the profiles (PNG or PDF)")
@@ -88,6 +102,9 @@ COMMANDS = [
     Command("flux-level", "the steady Q* per Theta of the runs that transport against the wind-tunnel data of "
                           "Creyssels et al. (2009), mean +- 1 SE, and straight-line fits", _flux_level_args,
             cmd_flux_level, read_only=True),
+    Command("flux-sources", "the level of the steady Q* against each public rendering of the Creyssels et al. "
+                            "(2009) data, pooled and for sigma_phi = 0.5 alone, and against the paper's own Fig. 4 "
+                            "points", _flux_sources_args, cmd_flux_sources, read_only=True),
     Command("d50-profile", "steady d50,t(z) and q(z) per cell, binned above the bed, mean +- 1 SE over the seeds, "
                            "and the test for a minimum of d50,t(z) up to 5 cm", _d50_profile_args, cmd_d50_profile,
             read_only=True, writing_options=("--figure",)),
