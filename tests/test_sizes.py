@@ -37,6 +37,33 @@ def test_same_seed_same_sample_other_seed_other_sample():
     assert np.all(a.z[m] + a.d[m] / 2 <= 0.01) and np.all(a.z[m] - a.d[m] / 2 >= 125e-6)
 
 
+def test_a_jittered_fixed_row_changes_the_row_alone_and_is_kept_out_of_the_keys_at_zero():
+    """bed.fixed_jitter: the mobile grains' diameters are the same draw (the first stream), each fixed grain is
+    raised by a height in [0, jitter], the same for the same seed and another for another; the mobile grains are
+    placed above the raised row; at 0 the sample, its key and a member's digest are those of a scene without it."""
+    from saltation.application.bed import sample_key
+    from saltation.campaign.spec import member_digest
+
+    base = ["grains.count=50", "bed.fixed_count=20", "domain.length=5 mm", "bed.placement_height=10 mm"]
+    flat = unsettled_sample(load_scene(overrides=base))
+    zero = unsettled_sample(load_scene(overrides=base + ["bed.fixed_jitter=0 um"]))
+    rough = unsettled_sample(load_scene(overrides=base + ["bed.fixed_jitter=250 um"]))
+    again = unsettled_sample(load_scene(overrides=base + ["bed.fixed_jitter=250 um"]))
+    other = unsettled_sample(load_scene(overrides=base + ["bed.fixed_jitter=250 um", "grains.seed=2"]))
+    for c in ("x", "z", "d", "fixed"):
+        assert np.array_equal(getattr(flat, c), getattr(zero, c))
+    m, f = ~rough.fixed, rough.fixed
+    assert np.array_equal(rough.d[m], flat.d[m]) and np.array_equal(rough.x[f], flat.x[f])
+    assert np.all(flat.z[f] == 0.0) and np.all((rough.z[f] >= 0.0) & (rough.z[f] <= 250e-6))
+    assert np.ptp(rough.z[f]) > 125e-6  # 20 uniform draws on [0, 250 um] spread over more than half of it
+    assert np.array_equal(rough.z[f], again.z[f]) and not np.array_equal(rough.z[f], other.z[f][: f.sum()])
+    assert np.all(rough.z[m] - rough.d[m] / 2 >= 125e-6 + 250e-6)  # above the highest a fixed top can reach
+    assert sample_key(load_scene(overrides=base)) == sample_key(load_scene(overrides=base + ["bed.fixed_jitter=0 m"]))
+    assert sample_key(load_scene(overrides=base)) != sample_key(load_scene(overrides=base + ["bed.fixed_jitter=1 um"]))
+    assert member_digest(load_scene()) == member_digest(load_scene(overrides=["bed.fixed_jitter=0 m"]))
+    assert member_digest(load_scene()) != member_digest(load_scene(overrides=["bed.fixed_jitter=1 um"]))
+
+
 def test_unplaceable_sample_is_refused():
     from saltation import SceneError
 

@@ -59,6 +59,8 @@ from .compose import checked_time_step, coupler_for, settings_for
 SAMPLE_KEYS = ("domain.length", "domain.gravity", "fluid.density", "fluid.viscosity", "grains.count",
                "grains.density", "grains.seed", "bed.fixed_count", "bed.fixed_diameter", "bed.placement_height",
                "bed.rest_speed", "bed.min_settle_time", "bed.max_settle_time", "bed.medium", "bed.keep_velocities")
+#: Sample keys whose default (0) means what every sample meant before they existed: in the key only when set.
+SAMPLE_KEYS_IF_SET = ("bed.fixed_jitter",)
 
 #: how a bed settles (step 3): a fixed fraction of the smallest contact time, velocity Verlet, a fixed list
 #: skin (it orders the force sums), one thread: the settling numerics are part of the sample, not of the run
@@ -107,6 +109,9 @@ def sample_key(scene) -> str:
         return v
 
     items = {k: norm(scene.si[k]) for k in SAMPLE_KEYS}
+    for k in SAMPLE_KEYS_IF_SET:  # keys added later: in the key only where they change the sample
+        if scene.si[k]:
+            items[k] = norm(scene.si[k])
     for slot in SLOTS:  # the laws that shape the bed (the slots marked sample): their names and parameters
         if not slot.sample:
             continue
@@ -129,11 +134,13 @@ def _lookup(tree, dotted):
     return node
 
 
-def fixed_row(count: int, d: float, Lx: float) -> Grains:
-    """The fixed grains: centres at z = 0, evenly spaced over [0, Lx)."""
+def fixed_row(count: int, d: float, Lx: float, jitter: float = 0.0, rng=None) -> Grains:
+    """The fixed grains: centres evenly spaced over [0, Lx), at z = 0, or with ``jitter`` > 0 each raised by a
+    height drawn uniformly from [0, jitter] by ``rng`` (``bed.fixed_jitter``: a rough bottom row)."""
     x = (np.arange(count) + 0.5) * Lx / max(count, 1)
-    z = np.zeros(count)
-    return Grains(x, z, np.full(count, d), z.copy(), z.copy(), z.copy(), np.ones(count, bool))
+    z = np.zeros(count) if jitter <= 0.0 else rng.uniform(0.0, jitter, count)
+    zero = np.zeros(count)
+    return Grains(x, z, np.full(count, d), zero.copy(), zero.copy(), zero.copy(), np.ones(count, bool))
 
 
 def place_random(d, Lx, z_low, z_high, rng, key="grains.count", max_tries=20000) -> tuple[np.ndarray, np.ndarray]:
@@ -200,6 +207,12 @@ def _streams(seed: int):
     return [np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(2)]
 
 
+def _jitter_stream(seed: int):
+    """The third random stream of a bed seed: the fixed row's heights (``bed.fixed_jitter``); the first two
+    (:func:`_streams`) are the same with or without it."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(3)[2])
+
+
 def sample_diameters(scene) -> np.ndarray:
     """The mobile grains' diameters [m] of the scene's sample (the first random stream of the seed).
 
@@ -234,10 +247,11 @@ def unsettled_sample(scene) -> Grains:
     if nfix and nfix * dfix > Lx * (1 + 1e-9):
         raise SceneError("bed.fixed_count", nfix, f"expected at most {int(Lx / dfix)} fixed grains of "
                                                   f"{dfix:.3g} m in domain.length = {Lx:.3g} m")
-    x, z = place_random(d, Lx, 0.5 * dfix if nfix else 0.0, si["bed.placement_height"], place_rng)
+    jitter = si["bed.fixed_jitter"] if nfix else 0.0
+    x, z = place_random(d, Lx, 0.5 * dfix + jitter if nfix else 0.0, si["bed.placement_height"], place_rng)
     zero = np.zeros(d.size)
     mobile = Grains(x, z, d, zero.copy(), zero.copy(), zero.copy(), np.zeros(d.size, bool))
-    fixed = fixed_row(nfix, dfix, Lx)
+    fixed = fixed_row(nfix, dfix, Lx, jitter, _jitter_stream(si["grains.seed"]) if jitter > 0.0 else None)
     return Grains(*(np.concatenate([getattr(mobile, c), getattr(fixed, c)]) for c in
                     ("x", "z", "d", "vx", "vz", "omega", "fixed")))
 

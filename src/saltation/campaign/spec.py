@@ -64,6 +64,8 @@ DIGEST_IGNORED = ("output.path", "run.progress", "run.fuse_passes")
 DIGEST_OMITTED_AT_DEFAULT = {"flow.turbulence": {"model": "none"}, "flow.schedule": {"times": [], "shields": []},
                              # what every scene meant before the key existed (its default is now true)
                              "flow.mixing_length.absolute_wind": False,
+                             # the flat fixed row of every bed before the key existed
+                             "bed.fixed_jitter": "0 m",
                              # no sleeping grains: the step of every record made before the section existed
                              "run.sleep": {"enabled": False, "distance": "5 um", "speed": "100 mm/s",
                                            "drag": 0.01, "steps": 1000, "wake_speed": "100 mm/s",

@@ -39,6 +39,9 @@ SCHEMA: dict[str, dict[str, Spec]] = {
     "bed": {
         "fixed_count": Spec("int", 100, "number of fixed grains in the row at z = 0", minimum=0),
         "fixed_diameter": Q("250 um", "[length]", "diameter of the fixed grains", 0.0, True),
+        "fixed_jitter": Q("0 m", "[length]", "each fixed grain's centre raised by a height drawn uniformly from "
+                          "[0, fixed_jitter] (from grains.seed): a rough bottom row that the bed above cannot settle "
+                          "into a crystal on; 0: the paper's flat, evenly spaced row", 0.0),
         "placement_height": Q("0.07 m", "[length]", "mobile grains are placed at random below this height",
                               0.0, True),
         "rest_speed": Q("1 mm/s", "[length]/[time]", "the bed is at rest when no mobile grain moves faster", 0.0,

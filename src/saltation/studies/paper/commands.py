@@ -64,6 +64,13 @@ def cmd_flux_sources(args):
     return 0
 
 
+def cmd_bed_order(args):
+    from .bed_order import bed_order_table
+
+    print(bed_order_table(args.dir))
+    return 0
+
+
 def _d50_profile_args(p):
     _dirs(p)
     p.add_argument("--figure", default=None, metavar="PATH", help="also draw the profiles (PNG or PDF)")
@@ -105,6 +112,8 @@ COMMANDS = [
     Command("flux-sources", "the level of the steady Q* against each public rendering of the Creyssels et al. "
                             "(2009) data, pooled and for sigma_phi = 0.5 alone, and against the paper's own Fig. 4 "
                             "points", _flux_sources_args, cmd_flux_sources, read_only=True),
+    Command("bed-order", "the hexagonal order psi6 of the settled beds in DIR/beds/, per sigma_phi, mean +- SE "
+                         "over the seeds", _dirs, cmd_bed_order, read_only=True),
     Command("d50-profile", "steady d50,t(z) and q(z) per cell, binned above the bed, mean +- 1 SE over the seeds, "
                            "and the test for a minimum of d50,t(z) up to 5 cm", _d50_profile_args, cmd_d50_profile,
             read_only=True, writing_options=("--figure",)),
