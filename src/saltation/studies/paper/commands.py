@@ -5,6 +5,9 @@
     saltation campaign flux-level DIR [DIR ...] [--grain-density KG_M3]
     saltation campaign d50-profile DIR [DIR ...] [--figure PATH] [--top CM]
     saltation campaign sensitivity DIR [DIR ...] [--reference VARIANT]
+    saltation campaign flux-sources DIR [DIR ...] [--grain-density KG_M3]
+    saltation campaign bed-order DIR [DIR ...]
+    saltation campaign thresholds [DIR ...] [--cessation DIR [DIR ...]]
 
 Several DIRs (e.g. ``results/paper results/paper-onset``) are summaries of one study with other seeds,
 combined along ``seed``. Each only reads the folders and prints text (``d50-profile --figure`` also draws),
@@ -14,6 +17,7 @@ so a block of a page may be its output (``saltation campaign doc-blocks``).
 from __future__ import annotations
 
 from ...campaign.study import Command
+from ...core.errors import SceneError
 
 SEVERAL = "campaign folder or summary.nc; several: summaries of one study with other seeds, combined along seed"
 
@@ -71,6 +75,22 @@ def cmd_bed_order(args):
     return 0
 
 
+def _thresholds_args(p):
+    p.add_argument("dir", nargs="*", help="campaign folders over Theta whose beds give the ignition thresholds "
+                                          "(e.g. the paper ensemble)")
+    p.add_argument("--cessation", nargs="+", default=None, metavar="DIR",
+                   help="campaign folders of the cessation protocol (campaigns/cessation.toml)")
+
+
+def cmd_thresholds(args):
+    from .thresholds import threshold_table
+
+    if not args.dir and not args.cessation:
+        raise SceneError("saltation campaign thresholds", "", "expected folders over Theta, --cessation DIR, or both")
+    print(threshold_table(args.dir or None, args.cessation))
+    return 0
+
+
 def _d50_profile_args(p):
     _dirs(p)
     p.add_argument("--figure", default=None, metavar="PATH", help="also draw the profiles (PNG or PDF)")
@@ -114,6 +134,9 @@ COMMANDS = [
                             "points", _flux_sources_args, cmd_flux_sources, read_only=True),
     Command("bed-order", "the hexagonal order psi6 of the settled beds in DIR/beds/, per sigma_phi, mean +- SE "
                          "over the seeds", _dirs, cmd_bed_order, read_only=True),
+    Command("thresholds", "the ignition (from folders over Theta) and cessation (--cessation: the stepped-down "
+                          "wind) threshold Shields numbers per sigma_phi, mean +- SE over the beds, beside Bagnold's",
+            _thresholds_args, cmd_thresholds, read_only=True),
     Command("d50-profile", "steady d50,t(z) and q(z) per cell, binned above the bed, mean +- 1 SE over the seeds, "
                            "and the test for a minimum of d50,t(z) up to 5 cm", _d50_profile_args, cmd_d50_profile,
             read_only=True, writing_options=("--figure",)),

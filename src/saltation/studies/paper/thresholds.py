@@ -1,0 +1,169 @@
+"""Thresholds that are thresholds: the ignition (fluid) and cessation (impact) Shields numbers of each bed.
+
+Ignition
+    under the paper's start (a still bed suddenly under a full steady wind, Sec. 2.3), a bed either moves or it
+    does not, and across an ensemble every (sigma_phi, seed) bed is monotone in Theta: once it moves at some Theta
+    it moves at every higher one. Its ignition threshold is then *interval-censored*: it lies between the highest
+    Theta at which the bed stays still and the lowest at which it moves. The estimate of a bed is the midpoint of
+    those two; a bed that moves at the lowest Theta run is *left-censored* (below it), one that never moves
+    *right-censored* (above the highest). Per sample: mean ± SE over the beds bracketed on both sides, with the
+    censored ones counted apart (leaving them out biases the mean toward the middle of the range run: said beside
+    it). A bed that is not monotone is reported as such and not used.
+Cessation
+    from steady transport the wind is lowered in steps (``campaigns/cessation.toml``: Theta 0.05, 0.045, ...,
+    0.005, 3 s each, each step an output window ``wNNN`` with its last second ``eNNN``, Theta = NNN / 1000).
+    Transport has stopped at a step when the mean Q* over its last second is below :data:`CESSATION_FLUX`
+    (1e-4). The cessation threshold of a run lies between the first step at which it has stopped and the step
+    before (the lowest Theta that still carried it): their midpoint. A run still moving at the lowest step is
+    censored below it; one that never carried transport at the first step has no cessation threshold.
+Bagnold's thresholds
+    Theta_t = A^2 with A about 0.1 (fluid) and 0.08 (impact) (Bagnold 1941): 0.010 and 0.0064.
+
+    >>> import numpy as np
+    >>> bed_ignition([0.01, 0.02, 0.03, 0.04], [False, False, True, True])   # still at 0.02, moves at 0.03
+    {'low': 0.02, 'high': 0.03, 'midpoint': 0.025, 'censored': None, 'monotone': True}
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+
+from ...core.errors import SceneError
+from .statistics import SEED, TRANSPORT_THRESHOLD, complete, mean_se, transports, with_seed
+from .summaries import open_summaries
+
+#: Transport has stopped at a step of the cessation protocol when the mean Q* over its last second is below this.
+CESSATION_FLUX = 1e-4
+#: Bagnold's (1941) threshold Shields numbers, Theta_t = A^2: fluid (A ~ 0.1) and impact (A ~ 0.08).
+BAGNOLD_FLUID = 0.010
+BAGNOLD_IMPACT = 0.0064
+#: Window names of the cessation protocol: the whole step and its last second, Theta = NNN / 1000.
+STEP_WINDOW = re.compile(r"^w(\d{3})$")
+END_WINDOW = re.compile(r"^e(\d{3})$")
+
+
+def bed_ignition(shields, moves) -> dict:
+    """The ignition interval of one bed from its outcomes at each Theta (see the module docstring)."""
+    order = np.argsort(np.asarray(shields, float))
+    th = np.asarray(shields, float)[order]
+    mv = np.asarray(moves, bool)[order]
+    first = int(np.argmax(mv)) if mv.any() else None
+    monotone = first is None or bool(mv[first:].all())
+    if first is None:
+        return {"low": float(th[-1]), "high": math.inf, "midpoint": math.nan, "censored": "above",
+                "monotone": True}
+    if first == 0:
+        return {"low": 0.0, "high": float(th[0]), "midpoint": math.nan, "censored": "below", "monotone": monotone}
+    lo, hi = float(th[first - 1]), float(th[first])
+    return {"low": lo, "high": hi, "midpoint": 0.5 * (lo + hi), "censored": None, "monotone": monotone}
+
+
+def ignition(source, threshold: float = TRANSPORT_THRESHOLD) -> dict:
+    """Per sample sigma_phi: the beds' ignition intervals and their mean ± SE (``{sigma_phi: {...}}``)."""
+    ds = with_seed(open_summaries(source))
+    if "shields" not in ds.dims:
+        raise SceneError("summary", ds.attrs.get("campaign", "?"), "expected a study over shields (ignition "
+                                                                   "needs each bed under several Theta)")
+    moving = transports(ds, threshold)
+    done = complete(ds)
+    out = {}
+    sigmas = [float(v) for v in ds["sigma_phi"].values] if "sigma_phi" in ds.dims else [math.nan]
+    for s in sigmas:
+        beds = []
+        for seed in (int(v) for v in ds[SEED].values):
+            sel = {SEED: seed} | ({"sigma_phi": s} if math.isfinite(s) else {})
+            ok = done.sel(**sel).values
+            if not ok.any():
+                continue
+            th = ds["shields"].values[ok]
+            beds.append({"seed": seed, **bed_ignition(th, moving.sel(**sel).values[ok])})
+        used = [b for b in beds if b["monotone"] and b["censored"] is None]
+        m, se, n = mean_se([b["midpoint"] for b in used])
+        out[s] = {"beds": beds, "mean": m, "se": se, "n": n,
+                  "below": sum(b["censored"] == "below" for b in beds),
+                  "above": sum(b["censored"] == "above" for b in beds),
+                  "not_monotone": sum(not b["monotone"] for b in beds)}
+    return out
+
+
+def run_cessation(levels, end_flux, threshold: float = CESSATION_FLUX) -> dict:
+    """The cessation interval of one run from the steps' Theta (any order) and the mean Q* of each step's last
+    second (see the module docstring)."""
+    order = np.argsort(-np.asarray(levels, float))
+    th = np.asarray(levels, float)[order]
+    q = np.asarray(end_flux, float)[order]
+    still = q < threshold
+    if still[0]:
+        return {"low": math.nan, "high": math.nan, "midpoint": math.nan, "censored": "never moved"}
+    if not still.any():
+        return {"low": 0.0, "high": float(th[-1]), "midpoint": math.nan, "censored": "below"}
+    k = int(np.argmax(still))
+    return {"low": float(th[k]), "high": float(th[k - 1]), "midpoint": 0.5 * (th[k] + th[k - 1]),
+            "censored": None, "restarted": bool((~still[k:]).any())}
+
+
+def step_levels(ds) -> list[tuple[float, str, str]]:
+    """The steps of a cessation summary: (Theta, whole-step window, last-second window), Theta descending."""
+    names = [str(w) for w in ds["window"].values]
+    steps = {}
+    for w in names:
+        m = STEP_WINDOW.match(w)
+        if m and f"e{m.group(1)}" in names:
+            steps[int(m.group(1)) / 1000.0] = (w, f"e{m.group(1)}")
+    if not steps:
+        raise SceneError("summary", ds.attrs.get("campaign", "?"),
+                         "expected the windows of the cessation protocol (wNNN and eNNN, campaigns/cessation.toml)")
+    return [(t, *steps[t]) for t in sorted(steps, reverse=True)]
+
+
+def cessation(source, threshold: float = CESSATION_FLUX) -> dict:
+    """Per sample sigma_phi: the runs' cessation intervals and their mean ± SE (``{sigma_phi: {...}}``)."""
+    ds = with_seed(open_summaries(source))
+    levels = step_levels(ds)
+    done = complete(ds)
+    out = {}
+    sigmas = [float(v) for v in ds["sigma_phi"].values] if "sigma_phi" in ds.dims else [math.nan]
+    for s in sigmas:
+        runs = []
+        for seed in (int(v) for v in ds[SEED].values):
+            sel = {SEED: seed} | ({"sigma_phi": s} if math.isfinite(s) else {})
+            if not bool(done.sel(**sel).values):
+                continue
+            q = [float(ds["scaled_flux"].sel(window=e, **sel).values) for _, _, e in levels]
+            runs.append({"seed": seed, **run_cessation([t for t, _, _ in levels], q, threshold)})
+        used = [r for r in runs if r["censored"] is None]
+        m, se, n = mean_se([r["midpoint"] for r in used])
+        out[s] = {"runs": runs, "mean": m, "se": se, "n": n,
+                  "below": sum(r["censored"] == "below" for r in runs),
+                  "never_moved": sum(r["censored"] == "never moved" for r in runs)}
+    return out
+
+
+def _pm(m, se, n, digits=4):
+    if not math.isfinite(m):
+        return "—"
+    return f"{m:.{digits}f}" + (f" ± {se:.{digits}f}" if math.isfinite(se) else "") + f" ({n})"
+
+
+def threshold_table(ignition_source=None, cessation_source=None, threshold: float = TRANSPORT_THRESHOLD) -> str:
+    """Ignition and cessation thresholds per sigma_phi as Markdown, with Bagnold's beside them."""
+    ign = ignition(ignition_source, threshold) if ignition_source else {}
+    ces = cessation(cessation_source) if cessation_source else {}
+    sigmas = sorted(set(ign) | set(ces))
+    lines = ["Threshold Shields numbers per sample, mean ± SE over the beds bracketed on both sides (their number "
+             "in brackets; censored beds counted apart). Bagnold (1941): fluid "
+             f"{BAGNOLD_FLUID:g}, impact {BAGNOLD_IMPACT:g}.", "",
+             "| sigma_phi | ignition (fluid) | moved at the lowest Theta / never moved | cessation (impact) | "
+             "still moving at the lowest step / never moved |", "|---|---|---|---|---|"]
+    for s in sigmas:
+        i, c = ign.get(s), ces.get(s)
+        icell = _pm(i["mean"], i["se"], i["n"]) if i else "—"
+        icens = f"{i['below']} / {i['above']}" + (f" ({i['not_monotone']} not monotone)" if i and i["not_monotone"]
+                                                  else "") if i else "—"
+        ccell = _pm(c["mean"], c["se"], c["n"]) if c else "—"
+        ccens = f"{c['below']} / {c['never_moved']}" if c else "—"
+        lines.append(f"| {s:g} | {icell} | {icens} | {ccell} | {ccens} |")
+    return "\n".join(lines)

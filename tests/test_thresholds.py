@@ -1,0 +1,101 @@
+"""Ignition and cessation thresholds (studies/paper/thresholds.py): intervals by hand, on synthetic summaries."""
+
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from saltation.studies.paper.thresholds import (bed_ignition, cessation, ignition, run_cessation, step_levels,
+                                                threshold_table)
+
+
+def test_a_beds_ignition_is_the_interval_between_its_last_still_and_first_moving_theta():
+    assert bed_ignition([0.04, 0.01, 0.03, 0.02], [True, False, True, False])["midpoint"] == pytest.approx(0.025)
+    below = bed_ignition([0.01, 0.02], [True, True])
+    assert below["censored"] == "below" and below["high"] == 0.01 and math.isnan(below["midpoint"])
+    above = bed_ignition([0.01, 0.02], [False, False])
+    assert above["censored"] == "above" and above["low"] == 0.02 and above["high"] == math.inf
+    odd = bed_ignition([0.01, 0.02, 0.03], [False, True, False])
+    assert not odd["monotone"] and odd["low"] == 0.01
+
+
+def test_a_runs_cessation_is_between_the_first_still_step_and_the_step_before():
+    levels = [0.05, 0.045, 0.04, 0.035, 0.03]
+    r = run_cessation(levels, [0.02, 0.015, 0.01, 5e-5, 0.0])
+    assert (r["low"], r["high"], r["censored"]) == (0.035, 0.04, None) and r["midpoint"] == pytest.approx(0.0375)
+    assert not r["restarted"]
+    assert run_cessation(levels[::-1], [0.0, 5e-5, 0.01, 0.015, 0.02])["midpoint"] == pytest.approx(0.0375)
+    assert run_cessation(levels, [0.02] * 5)["censored"] == "below"
+    assert run_cessation(levels, [0.0] * 5)["censored"] == "never moved"
+    assert run_cessation(levels, [0.02, 0.0, 0.01, 0.0, 0.0])["restarted"]  # stopped at 0.045, moved again at 0.04
+
+
+def _cessation_summary(stop_at):
+    """sigma_phi (0, 0.5) x seed (1, 2, 3); each run carries Q* = 0.02 per step down to the step above
+    ``stop_at[sigma][seed]`` and 0 from it on (None: never stops)."""
+    levels = [0.05 - 0.005 * k for k in range(10)]
+    names = []
+    for t in levels:
+        n = f"{round(t * 1000):03d}"
+        names += [f"w{n}", f"e{n}"]
+    names += ["transient", "steady"]
+    q = np.zeros((2, 3, len(names)))
+    for i, s in enumerate((0.0, 0.5)):
+        for j in range(3):
+            stop = stop_at[s][j]
+            for k, t in enumerate(levels):
+                moving = stop is None or t > stop + 1e-12
+                q[i, j, 2 * k] = q[i, j, 2 * k + 1] = 0.02 if moving else 0.0
+    return xr.Dataset({"scaled_flux": (("sigma_phi", "seed", "window"), q),
+                       "total_flux": (("sigma_phi", "seed", "window"), q * 5.8e-4),
+                       "mass_flux": (("sigma_phi", "seed", "window"), q * 5.8e-4 * 2700),
+                       "d50_transport": (("sigma_phi", "seed", "window"), np.where(q > 0, 2e-4, np.nan)),
+                       "run_complete": (("sigma_phi", "seed"), np.ones((2, 3)))},
+                      coords={"sigma_phi": [0.0, 0.5], "seed": [1, 2, 3], "window": names})
+
+
+def test_cessation_per_sample_is_the_mean_of_the_midpoints_over_the_runs_that_stopped():
+    ds = _cessation_summary({0.0: [0.02, 0.03, 0.025], 0.5: [0.01, None, 0.015]})
+    assert [t for t, _, _ in step_levels(ds)][:3] == pytest.approx([0.05, 0.045, 0.04])
+    res = cessation(ds)
+    mids = [0.0225, 0.0325, 0.0275]  # stopped at 0.02, 0.03, 0.025: midpoints with the step above
+    assert res[0.0]["mean"] == pytest.approx(np.mean(mids)) and res[0.0]["n"] == 3
+    assert res[0.0]["se"] == pytest.approx(np.std(mids, ddof=1) / np.sqrt(3))
+    assert res[0.5]["n"] == 2 and res[0.5]["below"] == 1 and res[0.5]["mean"] == pytest.approx(0.015)
+    table = threshold_table(cessation_source=ds)
+    assert "| 0.5 | — | — | 0.0150 ± 0.0025 (2) | 1 / 0 |" in table
+
+
+def test_ignition_per_sample_from_an_ensemble_over_theta():
+    th = [0.01, 0.02, 0.03, 0.04]
+    first = {0.0: [3, 2, None], 0.5: [1, 0, 1]}  # index of the first Theta that moves; None: none
+    q = np.zeros((2, 4, 3, 2))
+    for i, s in enumerate((0.0, 0.5)):
+        for j in range(3):
+            f = first[s][j]
+            for k in range(4):
+                q[i, k, j, :] = 0.02 if f is not None and k >= f else 0.0
+    ds = xr.Dataset({"scaled_flux": (("sigma_phi", "shields", "seed", "window"), q),
+                     "total_flux": (("sigma_phi", "shields", "seed", "window"), q * 5.8e-4),
+                     "mass_flux": (("sigma_phi", "shields", "seed", "window"), q * 5.8e-4 * 2700),
+                     "d50_transport": (("sigma_phi", "shields", "seed", "window"), np.where(q > 0, 2e-4, np.nan)),
+                     "run_complete": (("sigma_phi", "shields", "seed"), np.ones((2, 4, 3)))},
+                    coords={"sigma_phi": [0.0, 0.5], "shields": th, "seed": [1, 2, 3],
+                            "window": ["transient", "steady"]})
+    res = ignition(ds)
+    assert res[0.0]["mean"] == pytest.approx(np.mean([0.035, 0.025])) and res[0.0]["above"] == 1
+    assert res[0.5]["mean"] == pytest.approx(0.015) and res[0.5]["se"] == 0.0 and res[0.5]["below"] == 1
+    assert "| 0 | 0.0300 ± 0.0050 (2) | 0 / 1 |" in threshold_table(ignition_source=ds)
+
+
+def test_the_command_prints_the_table_and_refuses_no_folder(tmp_path, capsys):
+    from saltation.cli import main
+
+    ds = _cessation_summary({0.0: [0.02, 0.03, 0.025], 0.5: [0.01, None, 0.015]})
+    (tmp_path / "ces").mkdir()
+    ds.to_netcdf(tmp_path / "ces" / "summary.nc")
+    assert main(["campaign", "thresholds", "--cessation", str(tmp_path / "ces")]) == 0
+    assert "| 0 | — | — | 0.0275 ± 0.0029 (3) | 0 / 0 |" in capsys.readouterr().out
+    assert main(["campaign", "thresholds"]) == 2
+    assert "expected folders over Theta" in capsys.readouterr().err
