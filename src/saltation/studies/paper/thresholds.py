@@ -45,6 +45,15 @@ STEP_WINDOW = re.compile(r"^w(\d{3})$")
 END_WINDOW = re.compile(r"^e(\d{3})$")
 
 
+def _samples(ds):
+    """(sigma_phi, selection) per sample: along the dimension sigma_phi, or the one sample of a summary that sets
+    it (a scalar coordinate; NaN where the summary does not say)."""
+    if "sigma_phi" in ds.dims:
+        return [(float(v), {"sigma_phi": float(v)}) for v in ds["sigma_phi"].values]
+    s = float(ds["sigma_phi"].values) if "sigma_phi" in ds.coords else math.nan
+    return [(s, {})]
+
+
 def bed_ignition(shields, moves) -> dict:
     """The ignition interval of one bed from its outcomes at each Theta (see the module docstring)."""
     order = np.argsort(np.asarray(shields, float))
@@ -70,11 +79,10 @@ def ignition(source, threshold: float = TRANSPORT_THRESHOLD) -> dict:
     moving = transports(ds, threshold)
     done = complete(ds)
     out = {}
-    sigmas = [float(v) for v in ds["sigma_phi"].values] if "sigma_phi" in ds.dims else [math.nan]
-    for s in sigmas:
+    for s, by_sample in _samples(ds):
         beds = []
         for seed in (int(v) for v in ds[SEED].values):
-            sel = {SEED: seed} | ({"sigma_phi": s} if math.isfinite(s) else {})
+            sel = {SEED: seed} | by_sample
             ok = done.sel(**sel).values
             if not ok.any():
                 continue
@@ -125,11 +133,10 @@ def cessation(source, threshold: float = CESSATION_FLUX) -> dict:
     levels = step_levels(ds)
     done = complete(ds)
     out = {}
-    sigmas = [float(v) for v in ds["sigma_phi"].values] if "sigma_phi" in ds.dims else [math.nan]
-    for s in sigmas:
+    for s, by_sample in _samples(ds):
         runs = []
         for seed in (int(v) for v in ds[SEED].values):
-            sel = {SEED: seed} | ({"sigma_phi": s} if math.isfinite(s) else {})
+            sel = {SEED: seed} | by_sample
             if not bool(done.sel(**sel).values):
                 continue
             q = [float(ds["scaled_flux"].sel(window=e, **sel).values) for _, _, e in levels]

@@ -1,0 +1,90 @@
+"""The budget of the results issue's runs, in core-hours on this machine, estimated before they run.
+
+Each planned campaign's members carry an estimated work in grain-steps (``campaign/spec.py: member_cost``: grains x
+duration / dt, dt of the smallest grain the sample holds). The time per grain-step is calibrated on a campaign
+that ran here (its log's wall time of every member run in one go, not resumed, over its estimated grain-steps):
+the median over the members, and the spread between the sigma_phi = 0 and 0.5 members, since a bed in transport
+costs more per grain-step than a still one. Members shared with another campaign (the same digest) are counted
+once, where they are first listed.
+
+    python benchmarks/run_budget.py [--calibrate results/paper] [CAMPAIGN ...]
+
+Prints, per campaign, its runs, grain-steps and core-hours (median rate, and the range of the rates per sample),
+and the total. The figures are estimates for planning; the runs' own logs give what they cost.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from pathlib import Path
+
+from saltation.campaign import load_campaign
+
+from common import machine_line
+
+#: the results issue's runs, in its order of priority
+PLAN = ["mixing-abs", "paper", "paper-onset", "restitution", "cessation", "ignition", "ignition-disordered",
+        "domain-long"]
+
+
+def calibrate(folder: Path) -> dict:
+    """Seconds per grain-step of the members of a campaign folder that ran in one go: median, and per sample."""
+    index = json.loads((folder / "campaign.json").read_text())
+    name = index.get("name") or folder.name
+    camp = load_campaign(name)
+    # the folder's members by its own digests (an index written before a default changed keeps the old ones),
+    # their cost from today's member with the same parameters
+    by_params = {json.dumps(m.params, sort_keys=True): m.cost for m in camp.members}
+    cost, sigma = {}, {}
+    for m in index["members"]:
+        key = json.dumps(m["params"], sort_keys=True)
+        if key in by_params:
+            cost[m["digest"]] = by_params[key]
+            sigma[m["digest"]] = m["params"].get("sigma_phi")
+    rates, per = [], {}
+    for line in (folder / "campaign.log").read_text().splitlines():
+        e = json.loads(line)
+        if e.get("event") != "run" or e.get("resumed_from_s") or e.get("digest") not in cost:
+            continue
+        r = e["wall_s"] / cost[e["digest"]]
+        rates.append(r)
+        per.setdefault(sigma[e["digest"]], []).append(r)
+    return {"median": statistics.median(rates), "runs": len(rates),
+            "per_sample": {k: statistics.median(v) for k, v in sorted(per.items(), key=lambda kv: str(kv[0]))}}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("campaigns", nargs="*", default=PLAN)
+    ap.add_argument("--calibrate", default="results/paper", type=Path, help="a campaign folder that ran here")
+    args = ap.parse_args(argv)
+    cal = calibrate(args.calibrate)
+    lo, hi = min(cal["per_sample"].values()), max(cal["per_sample"].values())
+    print(machine_line())
+    print(f"calibrated on {args.calibrate} ({cal['runs']} member runs): median {cal['median'] * 1e9:.0f} ns per "
+          f"grain-step; per sample " + ", ".join(f"{k}: {v * 1e9:.0f}" for k, v in cal["per_sample"].items()))
+    print()
+    print("| campaign | runs | grain-steps | core-hours (median rate) | core-hours (range) |")
+    print("|---|---|---|---|---|")
+    seen, total, total_lo, total_hi = set(), 0.0, 0.0, 0.0
+    for name in args.campaigns:
+        camp = load_campaign(name)
+        new = [m for m in camp.members if m.digest not in seen]
+        seen.update(m.digest for m in camp.members)
+        steps = sum(m.cost for m in new)
+        h = steps * cal["median"] / 3600
+        total += h
+        total_lo += steps * lo / 3600
+        total_hi += steps * hi / 3600
+        shared = len(camp.members) - len(new)
+        print(f"| {name} | {len(new)}" + (f" (+{shared} shared)" if shared else "") + f" | {steps:.3g} | {h:.1f} | "
+              f"{steps * lo / 3600:.1f}-{steps * hi / 3600:.1f} |")
+    print(f"| total | | | {total:.1f} | {total_lo:.1f}-{total_hi:.1f} |")
+    print(f"\non two cores: about {total / 2:.0f} h of wall time")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
