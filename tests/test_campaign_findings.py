@@ -322,7 +322,7 @@ def test_ensemble_statistics_known_by_hand(tmp_path):
         pytest.approx(3.3e-5, rel=1e-12)
     assert bool(one["total_flux_seed_se"].isnull().all()) and bool(one["d50_transport_moving_se"].isnull().all())
     rows = [line for line in ensemble_tables(one).splitlines() if line.startswith("| ")]
-    assert len(rows) == 5 * (1 + 4) and not any("±" in line for line in rows)  # five tables of four samples
+    assert len(rows) == 6 * (1 + 4) and not any("±" in line for line in rows)  # six tables of four samples
     assert "| 0.5 | 0/1 | 1/1 | 1/1 | 1/1 |" in rows
 
 
@@ -664,6 +664,34 @@ def test_flux_level_pools_the_moving_runs_and_measures_the_near_bed_share(tmp_pa
     assert main(["campaign", "flux-level", str(folder)]) == 0
     out = capsys.readouterr().out
     assert "| 0.04 | 12/12 |" in out and "| model - data |" in out
+
+
+def test_the_tables_give_d50t_over_d50b_beside_the_one_speed_value_of_each_bed():
+    """The ratio table: d50,t / d50,b over the moving seeds; the last column Eq. 15 with Q_i = d_i^2 (one speed)
+    over the bed's mobile grains, recomputed here by sorting, divided by d50,b; without grains in the summary, —."""
+    from saltation.studies.paper.tables import ensemble_tables, uniform_speed_ratio
+
+    per_seed = [dict(factor=(0.9, 1.0, 1.1, 1.0)), dict(factor=(0.8, 1.0, 1.2, 1.1))]
+    ds = _ensemble_dataset(per_seed)
+    rng = np.random.default_rng(5)
+    d = np.full((len(SIGMAS), len(THETAS), 2, 12), np.nan)
+    fixed = np.zeros_like(d)
+    grains = {s: D50B * 2.0 ** rng.normal(0, max(s, 1e-9), 10) for s in SIGMAS}
+    for i, s in enumerate(SIGMAS):
+        d[i, :, 0, :10] = grains[s]
+        d[i, :, 0, 10:] = D50B  # two fixed grains, left out
+        fixed[i, :, 0, 10:] = 1
+    ds["grain_diameter"] = (("sigma_phi", "shields", "seed", "grain"), d)
+    ds["grain_fixed"] = (("sigma_phi", "shields", "seed", "grain"), fixed)
+    one = uniform_speed_ratio(ds)
+    for s in SIGMAS:
+        g = np.sort(grains[s])
+        c = np.cumsum(g ** 2)
+        expect = g[np.argmax(c >= 0.5 * c[-1])] / D50B
+        assert one[s] == f"{expect:.3f} (1)"
+    text = ensemble_tables(ds)
+    assert "| one speed |" in text and f"| {one[0.5]} |" in text
+    assert set(uniform_speed_ratio(ds.drop_vars(["grain_diameter", "grain_fixed"])).values()) == {"—"}
 
 
 def test_each_rendering_of_the_wind_tunnel_data_scaled_by_hand():

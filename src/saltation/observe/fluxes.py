@@ -32,6 +32,21 @@ def d50_transport(d, q) -> float:
     return float(d[order][k])
 
 
+def uniform_speed_d50(d) -> float:
+    """Eq. 15 if every grain moved at one speed u: Eq. 14 gives Q_i = V_i u / (d_i Lx) ∝ d_i^2 (V_i = pi d_i^3 / 6),
+    so the flux-weighted median of the diameters with weights d_i^2 [m]. It is what the V/d weighting alone does to
+    d50,t, below the bed's volume median (weights d_i^3): the sorting is what d50,t adds beyond it (issue of the
+    results: 0.885 d50,b for sigma_phi = 0.5).
+
+    >>> uniform_speed_d50([1.0, 2.0, 3.0])   # weights 1, 4, 9: the running sum first reaches 7 at d = 3
+    3.0
+    >>> uniform_speed_d50([1.0, 1.0, 1.0, 2.0])   # weights 1, 1, 1, 4: half of 7 is reached at d = 2
+    2.0
+    """
+    d = np.asarray(d, dtype=float)
+    return d50_transport(d, d * d)
+
+
 def flux_outputs(Qg, Qz, d, wtime):
     """The output variables of Eq. 14–15 for every window (see docs/output.md).
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...core.errors import SceneError
+from ...observe.fluxes import uniform_speed_d50
 from .statistics import TRANSPORT_THRESHOLD, mean_all, mean_moving, number, onset, steady_window
 from .verdicts import binomial_interval
 
@@ -68,4 +69,39 @@ def ensemble_tables(ds, threshold: float = TRANSPORT_THRESHOLD) -> str:
               ""] + table(est(mass_mov, 1e3, 1))
     lines += ["", "Steady d50,t [um], mean over the seeds that transport ± 1 SE (—: no seed transports):", ""] \
         + table(est(d50, 1e6, 1))
+    ratio = mean_moving(ds, ds["d50_transport"] / ds["d50_bed"], threshold).sel(window=w)
+    one = uniform_speed_ratio(ds)
+    lines += ["", "Steady d50,t / d50,b, mean over the seeds that transport ± 1 SE, and (last column) what it would be "
+                  "if every grain moved at one speed (Q_i ∝ V_i / d_i, observe/fluxes.py: uniform_speed_d50; mean over "
+                  "the beds whose grains the summary holds): the sorting is the difference.", "",
+              head[:-1] + "| one speed |", rule + "---|"]
+    for s in sig:
+        lines.append("| " + f"{s:g} | " + " | ".join(est(ratio, 1.0, 3)(s, t) for t in th) + f" | {one[s]} |")
     return "\n".join(lines)
+
+
+def uniform_speed_ratio(ds) -> dict:
+    """Per sample sigma_phi: uniform_speed_d50 / d50,b of its beds (each seed's grains, where the summary holds
+    them: a campaign keeps them for seed 1), as text ``mean ± SE (beds)``."""
+    out = {}
+    if "grain_diameter" not in ds or "grain_fixed" not in ds:
+        return {float(s): "—" for s in ds["sigma_phi"].values}
+    d = ds["grain_diameter"]
+    fixed = ds["grain_fixed"]
+    for s in (float(v) for v in ds["sigma_phi"].values):
+        vals = []
+        for seed in ds["seed"].values if "seed" in d.dims else [None]:
+            sel = {"sigma_phi": s} | ({"seed": seed} if seed is not None else {})
+            dd = d.sel(**sel).isel(shields=0).values
+            ff = fixed.sel(**sel).isel(shields=0).values
+            db = float(ds["d50_bed"].sel(**sel).isel(shields=0))
+            ok = np.isfinite(dd) & (np.nan_to_num(ff) == 0)
+            if ok.sum() and np.isfinite(db):
+                vals.append(uniform_speed_d50(dd[ok]) / db)
+        if not vals:
+            out[s] = "—"
+        else:
+            m = float(np.mean(vals))
+            out[s] = f"{m:.3f}" + (f" ± {np.std(vals, ddof=1) / np.sqrt(len(vals)):.3f}" if len(vals) > 1 else "") \
+                + f" ({len(vals)})"
+    return out
