@@ -8,6 +8,7 @@
     saltation campaign flux-sources DIR [DIR ...] [--grain-density KG_M3]
     saltation campaign bed-order DIR [DIR ...]
     saltation campaign thresholds [DIR ...] [--cessation DIR [DIR ...]]
+    saltation campaign paired DIR [DIR ...] --dim NAME
 
 Several DIRs (e.g. ``results/paper results/paper-onset``) are summaries of one study with other seeds,
 combined along ``seed``. Each only reads the folders and prints text (``d50-profile --figure`` also draws),
@@ -91,6 +92,19 @@ def cmd_thresholds(args):
     return 0
 
 
+def _paired_args(p):
+    _dirs(p)
+    p.add_argument("--dim", required=True, metavar="NAME", help="the dimension with two values to compare, paired by "
+                                                               "seed (e.g. absolute_wind)")
+
+
+def cmd_paired(args):
+    from .paired import paired_table
+
+    print(paired_table(args.dir, args.dim))
+    return 0
+
+
 def _d50_profile_args(p):
     _dirs(p)
     p.add_argument("--figure", default=None, metavar="PATH", help="also draw the profiles (PNG or PDF)")
@@ -137,6 +151,9 @@ COMMANDS = [
     Command("thresholds", "the ignition (from folders over Theta) and cessation (--cessation: the stepped-down "
                           "wind) threshold Shields numbers per sigma_phi, mean +- SE over the beds, beside Bagnold's",
             _thresholds_args, cmd_thresholds, read_only=True),
+    Command("paired", "two values of a swept switch on the same beds: the paired differences of Q, d50,t and the "
+                      "onset per cell with their 90 % intervals and verdicts", _paired_args, cmd_paired,
+            read_only=True),
     Command("d50-profile", "steady d50,t(z) and q(z) per cell, binned above the bed, mean +- 1 SE over the seeds, "
                            "and the test for a minimum of d50,t(z) up to 5 cm", _d50_profile_args, cmd_d50_profile,
             read_only=True, writing_options=("--figure",)),
