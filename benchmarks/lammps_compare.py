@@ -1,10 +1,10 @@
 """DEM only, side by side with LAMMPS: the same grains, contact law, time step and skin.
 
-    python benchmarks/lammps_compare.py [--steps 3000] [--repeats 5] [--lammps-python PATH]
+    python benchmarks/lammps_compare.py [--steps 3000] [--repeats 5] [--lammps-python PATH] [--sleep]
 
 LAMMPS lives in its own environment, never in this package's dependencies::
 
-    python3 -m venv /work/venv-lammps && /work/venv-lammps/bin/pip install "lammps[mpi]"
+    python3 -m venv /work/venv-lammps && /work/venv-lammps/bin/pip install "lammps[mpi]" numpy
 
 The scene is the paper's settled bed (1500 mobile + 100 fixed grains,
 sigma_phi = 0.5) with no wind and no drag, reduced gravity, no floor and no
@@ -20,6 +20,11 @@ rho_p pi d^3/6, 3D spheres as in the paper). dt = 0.05 t_c of the smallest
 grain in both. Each side runs ``--steps`` steps ``--repeats`` times from the
 same state, one core; the medians of the process CPU time per step are
 compared. docs/performance.md quotes ``--steps 3000 --repeats 5``.
+
+``--sleep`` runs our side with sleeping grains (``run.sleep.enabled = true``, its defaults; LAMMPS has no such
+option, so it does the whole work): the bed is at rest, so after ``run.sleep.steps`` quiet steps every mobile grain
+sleeps and the rest of each repeat costs only the list check of the held grains. Printed beside it: the share of
+the mobile grains awake at the end of the last repeat.
 """
 
 from __future__ import annotations
@@ -102,6 +107,7 @@ def main(argv=None):
     p.add_argument("--lammps-python", default=os.environ.get("SALTATION_LAMMPS_PYTHON",
                                                              "/work/venv-lammps/bin/python"))
     p.add_argument("--json", default=None)
+    p.add_argument("--sleep", action="store_true", help="our side with sleeping grains (run.sleep.enabled = true)")
     a = p.parse_args(argv)
 
     from saltation import load_scene
@@ -109,7 +115,7 @@ def main(argv=None):
     from saltation.kernels import loops
     from saltation import build_simulation
 
-    scene = load_scene(None, DEM_ONLY)
+    scene = load_scene(None, DEM_ONLY + (["run.sleep.enabled=true"] if a.sleep else []))
     sim = build_simulation(scene, observers=[], progress=False)
     G0 = sim.G.copy()
     cp = sim.coupler.contact
@@ -127,6 +133,9 @@ def main(argv=None):
         sim.advance(a.steps)
         ours.append(time.process_time() - c0)
     res["saltation_us_per_step"] = statistics.median(ours) / a.steps * 1e6
+    res["sleep"] = bool(a.sleep)
+    if a.sleep:
+        res["awake_fraction_end"] = float(sim.awake_fraction())
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -157,8 +166,9 @@ def main(argv=None):
             res["speedup"] = res["lammps_us_per_step"] / res["saltation_us_per_step"]
     print(f"DEM only, {sim.n} grains, dt = {sim.dt:.3g} s, {a.steps} steps x {a.repeats}, one core "
           f"({res['machine']['cpu']}):")
-    print(f"  saltation: {res['saltation_us_per_step']:.1f} us/step "
-          f"({res['saltation_us_per_step'] * 1e3 / sim.n:.1f} ns/grain-step)")
+    print(f"  saltation{' with sleeping grains' if a.sleep else ''}: {res['saltation_us_per_step']:.1f} us/step "
+          f"({res['saltation_us_per_step'] * 1e3 / sim.n:.1f} ns/grain-step)"
+          + (f"; {res['awake_fraction_end']:.0%} of the mobile grains awake at the end" if a.sleep else ""))
     if res.get("lammps_us_per_step"):
         print(f"  LAMMPS {res['lammps_version']}: {res['lammps_us_per_step']:.1f} us/step "
               f"({res['lammps_us_per_step'] * 1e3 / sim.n:.1f} ns/grain-step); saltation is "

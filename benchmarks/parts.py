@@ -1,6 +1,7 @@
 """Where the time of one step goes: each part of the compiled step timed on its own, on one state.
 
     python benchmarks/parts.py [--state static|transport] [--set KEY=VALUE ...] [--calls N]     # the stages
+    python benchmarks/parts.py --fused [--state ...] [--set ...] [--steps N] [--repeats R]        # fused, 1 thread
     python benchmarks/parts.py --threads 1 2 [--tiles 16] [--mode coupled|dem] [--steps N] [--repeats R]
                                [--calls N] [--bed FILE]                                           # by threads
     python benchmarks/parts.py --accumulator-layout [--tiles 1 16] [--calls N] [--repeats R]       # Eq. 14 layout
@@ -13,6 +14,14 @@ mixing length, Eq. 14 accumulators, kicks and drifts) is called ``--calls`` time
 of the same state; printed: its median time per call over 5 repeats, per step at the scene's intervals
 (the flow every ``flow.update_interval`` steps, the accumulators every ``output.sample_interval``, the list
 rebuild at the interval measured over 2000 steps from the state, or ``--rebuild-every``) and its share.
+
+**The fused step, one thread** (``--fused``): the parts of the fused step (``run.fuse_passes``, what the
+engine runs) on the same kind of state, each timed on copies as below ("by threads"), beside the whole step
+(``Simulation.advance``, median of ``--repeats`` (5) repeats of ``--steps`` (400) steps from the state): the
+table of where the time goes. With ``--set run.sleep.enabled=true`` the state is that of a run with sleeping
+grains (``--spinup`` seconds in, the share of the mobile grains awake printed), so the parts are those of the
+step over a partly sleeping bed. docs/performance.md quotes ``--fused --state transport --spinup 0.5`` with and
+without ``--set run.sleep.enabled=true``.
 
 **By threads** (``--threads``). The fused step (``run.fuse_passes``) part by part, on the paper bed tiled
 ``--tiles`` times (default 16: 25,600 grains; ``common.tiled_simulation``), static, coupled or DEM only.
@@ -143,6 +152,29 @@ def stages(a) -> None:
     for k, v in res["times"].items():
         print(f"{k:42s} {v * 1e6:9.2f} {steps[k] * 1e6:9.2f} {steps[k] / total:6.1%}")
     print(f"{'sum':42s} {'':9s} {total * 1e6:9.2f}")
+
+
+def fused_stages(a) -> None:
+    sim = simulation_at(a.state, a.overrides, a.spinup)
+    calls = a.calls or 2000
+    parts = fused_part_times(sim, 1, calls, 1.0)  # the list rebuild per call here; scaled below
+    awake = sim.awake_fraction()
+    r0 = int(sim.stats[sim.module.ST_REBUILDS])
+    saved = sim.state.checkpoint()
+    sim.advance(2000)
+    every = a.rebuild_every or 2000 / max(int(sim.stats[sim.module.ST_REBUILDS]) - r0, 1)
+    sim.state.restore(saved)
+    parts[SERIAL[1]] /= every
+    whole = statistics.median(timed_steps(sim, a.steps, a.repeats or 5))
+    total = sum(parts.values())
+    print(f"fused step, one thread; state {a.state} ({a.spinup:g} s in), {sim.n} grains, {sim.start[sim.n]} listed "
+          f"pairs, {awake:.0%} of the mobile grains awake, a list rebuild every {every:.1f} steps, overrides "
+          f"{a.overrides}")
+    print(f"{'part (per step)':52s} {'us/step':>9s} {'share':>6s}")
+    for k, v in parts.items():
+        print(f"{k:52s} {v * 1e6:9.2f} {v / total:6.1%}")
+    print(f"{'sum of the parts':52s} {total * 1e6:9.2f}")
+    print(f"{'whole step (Simulation.advance)':52s} {whole / a.steps * 1e6:9.2f}")
 
 
 # -- by threads ------------------------------------------------------------------------------------------
@@ -302,11 +334,14 @@ def main(argv=None):
     p.add_argument("--steps", type=int, default=400, help="by threads: steps per repeat of the whole step")
     p.add_argument("--repeats", type=int, default=None, help="repeats of the whole step (5) or of the calls (7)")
     p.add_argument("--bed", default=None, help="a bed file (default: the paper scene's bed)")
+    p.add_argument("--fused", action="store_true", help="the fused step's parts on one thread, and the whole step")
     a = p.parse_args(argv)
     print(machine_line())
     if a.accumulator_layout:
         a.repeats = a.repeats or 7
         accumulator_layout(a)
+    elif a.fused:
+        fused_stages(a)
     elif a.threads:
         a.repeats = a.repeats or 5
         a.tiles = (a.tiles or [16])[0]
