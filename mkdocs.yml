@@ -71,6 +71,7 @@ nav:
   - Five-minute tutorial: tutorial.md
   - Reproducing the paper: reproduction.md
   - Turbulent dispersion and d50,t(z): dispersion.md
+  - From grains to the landscape: landscape.md
   - User guide:
       - Scene reference: scene.md
       - Output reference: output.md

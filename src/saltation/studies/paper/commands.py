@@ -9,6 +9,7 @@
     saltation campaign bed-order DIR [DIR ...]
     saltation campaign thresholds [DIR ...] [--cessation DIR [DIR ...]]
     saltation campaign paired DIR [DIR ...] --dim NAME
+    saltation campaign fractional DIR [DIR ...] [--figure PATH] [--shields THETA]
 
 Several DIRs (e.g. ``results/paper results/paper-onset``) are summaries of one study with other seeds,
 combined along ``seed``. Each only reads the folders and prints text (``d50-profile --figure`` also draws),
@@ -105,6 +106,21 @@ def cmd_paired(args):
     return 0
 
 
+def _fractional_args(p):
+    _dirs(p)
+    p.add_argument("--figure", default=None, metavar="PATH", help="also draw q_i / (f_i Q) against d_i / d50,b")
+    p.add_argument("--shields", type=float, default=0.04, help="the Theta of the figure (default 0.04)")
+
+
+def cmd_fractional(args):
+    from .fractional import fractional_figure, fractional_table
+
+    print(fractional_table(args.dir))
+    if args.figure:
+        print(fractional_figure(args.dir, args.figure, shields=args.shields))
+    return 0
+
+
 def _d50_profile_args(p):
     _dirs(p)
     p.add_argument("--figure", default=None, metavar="PATH", help="also draw the profiles (PNG or PDF)")
@@ -154,6 +170,9 @@ COMMANDS = [
     Command("paired", "two values of a swept switch on the same beds: the paired differences of Q, d50,t and the "
                       "onset per cell with their 90 % intervals and verdicts", _paired_args, cmd_paired,
             read_only=True),
+    Command("fractional", "the fractional transport rate q_i / (f_i Q) of the size classes: where it falls through "
+                          "1 and the largest size that moves, per cell", _fractional_args, cmd_fractional,
+            read_only=True, writing_options=("--figure",)),
     Command("d50-profile", "steady d50,t(z) and q(z) per cell, binned above the bed, mean +- 1 SE over the seeds, "
                            "and the test for a minimum of d50,t(z) up to 5 cm", _d50_profile_args, cmd_d50_profile,
             read_only=True, writing_options=("--figure",)),
