@@ -10,6 +10,7 @@
     saltation campaign thresholds [DIR ...] [--cessation DIR [DIR ...]]
     saltation campaign paired DIR [DIR ...] --dim NAME
     saltation campaign fractional DIR [DIR ...] [--figure PATH] [--shields THETA]
+    saltation campaign transport-law DIR [DIR ...]
 
 Several DIRs (e.g. ``results/paper results/paper-onset``) are summaries of one study with other seeds,
 combined along ``seed``. Each only reads the folders and prints text (``d50-profile --figure`` also draws),
@@ -121,6 +122,13 @@ def cmd_fractional(args):
     return 0
 
 
+def cmd_transport_law(args):
+    from .transport_law import transport_law_table
+
+    print(transport_law_table(args.dir))
+    return 0
+
+
 def _d50_profile_args(p):
     _dirs(p)
     p.add_argument("--figure", default=None, metavar="PATH", help="also draw the profiles (PNG or PDF)")
@@ -173,6 +181,9 @@ COMMANDS = [
     Command("fractional", "the fractional transport rate q_i / (f_i Q) of the size classes: where it falls through "
                           "1 and the largest size that moves, per cell", _fractional_args, cmd_fractional,
             read_only=True, writing_options=("--figure",)),
+    Command("transport-law", "AeoLiS's Bagnold form per fraction (Cb, Aa) fitted to the steady flux per sigma_phi, "
+                             "with the fit's Q(Theta) and fractional rates against the DEM's", _dirs,
+            cmd_transport_law, read_only=True),
     Command("d50-profile", "steady d50,t(z) and q(z) per cell, binned above the bed, mean +- 1 SE over the seeds, "
                            "and the test for a minimum of d50,t(z) up to 5 cm", _d50_profile_args, cmd_d50_profile,
             read_only=True, writing_options=("--figure",)),
