@@ -159,6 +159,20 @@ def _check_writable(path, scene=None):
                                                        f"{int(si['grains.count'])} grains; {free / 1e6:.0f} MB are free")
 
 
+def cmd_export(args):
+    from .campaign.study import study_of_sources
+    from .core.errors import SceneError
+
+    exporters = study_of_sources(args.dir).exporters()
+    if args.format not in exporters:
+        raise SceneError("format", args.format, "expected one of the study's formats: "
+                                                + (", ".join(exporters) or "none"))
+    path = exporters[args.format](args.dir, args.output, sigma_phi=args.sigma_phi, shields=args.shields,
+                                  defaults=args.defaults)
+    print(path)
+    return 0
+
+
 def build_parser():
     from .core.version import __version__
 
@@ -194,6 +208,15 @@ def build_parser():
     p.add_argument("groups", nargs="*", type=_group, metavar="GROUP",
                    help=f"only these groups ({', '.join(all_groups())}); default: all")
     p.set_defaults(func=cmd_plugins)
+    p = sub.add_parser("export", help="write a kept campaign in another program's format (aeolis: an AeoLiS 3.x "
+                                      "model of a 1D strip of the bed, with the fitted transport law)")
+    p.add_argument("format", help="the format, one of the campaign's study's exporters (the paper's: aeolis)")
+    p.add_argument("dir", nargs="+", help="campaign folders or summary.nc files (several: combined along seed)")
+    p.add_argument("-o", "--output", required=True, help="the folder to write")
+    p.add_argument("--sigma-phi", type=float, default=None, help="the sample (default: the widest)")
+    p.add_argument("--shields", type=float, default=0.04, help="the Shields number of the wind (default 0.04)")
+    p.add_argument("--defaults", action="store_true", help="the target's own transport constants, not the fit")
+    p.set_defaults(func=cmd_export)
     # -- campaigns (saltation.campaign.cli) --
     from .campaign.cli import add_parser as add_campaign_parser
 

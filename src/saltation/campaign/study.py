@@ -104,6 +104,11 @@ class Study:
         """The study's own subcommands of ``saltation campaign``."""
         return []
 
+    def exporters(self) -> Mapping[str, Callable[..., Path]]:
+        """The formats ``saltation export FORMAT DIR -o OUT`` writes for this study: name -> ``f(sources, out,
+        **options)`` returning the main file written."""
+        return {}
+
 
 _loaded: dict[str, Study] = {}
 

@@ -37,3 +37,8 @@ class PaperStudy(PaperSummary):
         from . import commands
 
         return commands.COMMANDS
+
+    def exporters(self):
+        from .aeolis_export import export_aeolis
+
+        return {"aeolis": export_aeolis}

@@ -1,0 +1,84 @@
+"""saltation export aeolis (studies/paper/aeolis_export.py, io/aeolis.py): the written model checked against
+AeoLiS 3.0.1's keys and value syntax, without AeoLiS."""
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from saltation.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+KEYS = {line.strip() for line in (ROOT / "tests" / "data" / "aeolis_3_0_1_keys.txt").read_text().splitlines()
+        if line.strip() and not line.startswith("#")}
+
+
+def _parse(path):
+    """``key = value`` lines as AeoLiS reads them (inout.py: a value is T / F, an int, a float by -?[0-9.]+,
+    None, a file, a list if it has spaces, else a string)."""
+    out = {}
+    for line in path.read_text().splitlines():
+        line = line.split("%")[0].strip()
+        if not line:
+            continue
+        k, v = (s.strip() for s in line.split("=", 1))
+        out[k] = v
+    return out
+
+
+def _number(v):
+    assert re.match(r"^-?[\d\.]+$", v), f"{v!r} is not a number AeoLiS reads"
+    return float(v)
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory):
+    out = tmp_path_factory.mktemp("aeolis") / "model"
+    assert main(["export", "aeolis", str(ROOT / "results" / "paper"), "-o", str(out)]) == 0
+    return out
+
+
+def test_every_key_is_one_of_aeolis_3_0_1_and_every_file_it_names_exists(model):
+    p = _parse(model / "aeolis.txt")
+    assert len(KEYS) == 179 and set(p) <= KEYS, set(p) - KEYS  # 180 entries, one key twice
+    for k in ("xgrid_file", "ygrid_file", "bed_file", "wind_file"):
+        assert (model / p[k]).is_file()
+    nx = int(p["nx"])
+    x = np.loadtxt(model / p["xgrid_file"])
+    assert x.size == nx + 1 and np.allclose(np.diff(x), _number(p["dx"]))
+    assert np.loadtxt(model / p["ygrid_file"]).size == nx + 1 and p["ny"] == "0"
+    assert p["method_transport"] == "bagnold" and p["process_transport"] == "T"
+
+
+def test_the_fractions_the_transport_law_and_the_wind(model):
+    p = _parse(model / "aeolis.txt")
+    d = np.array([_number(v) for v in p["grain_size"].split()])
+    w = np.array([_number(v) for v in p["grain_dist"].split()])
+    assert d.size == w.size >= 5 and np.all(np.diff(d) > 0)
+    assert w.sum() == pytest.approx(1.0, abs=1e-12)
+    # the widest sample of the paper campaign: its classes span 0.5 phi each around d50,b = 250 um
+    assert d.min() < 100e-6 < 500e-6 < d.max()
+    assert _number(p["layer_thickness"]) == pytest.approx(2 * 250e-6, rel=1e-9)
+    from saltation.studies.paper.transport_law import fit_bagnold
+
+    fit = fit_bagnold(ROOT / "results" / "paper")[0.5]
+    assert _number(p["Cb"]) == pytest.approx(fit["cb"], rel=1e-12) and _number(p["bi"]) == 1.0
+    # the wind at z over roughness k gives back the u* of Theta = 0.04 (Eq. 16) as AeoLiS computes it
+    t, u, direction = np.loadtxt(model / p["wind_file"]).T
+    u_star = _number(p["kappa"]) * u[0] / math.log(_number(p["z"]) / _number(p["k"]))
+    expect = math.sqrt(0.04 * (2700 - 1.225) * 9.81 * 250e-6 / 1.225)
+    assert u_star == pytest.approx(expect, rel=1e-5) and set(direction) == {270.0}
+    assert t[-1] == _number(p["tstop"]) and p["method_roughness"] == "constant"
+
+
+def test_defaults_and_a_bad_sample_or_format(tmp_path, capsys):
+    out = tmp_path / "d"
+    assert main(["export", "aeolis", str(ROOT / "results" / "paper"), "-o", str(out), "--defaults"]) == 0
+    p = _parse(out / "aeolis.txt")
+    assert _number(p["Cb"]) == 1.5 and _number(p["Aa"]) == 0.085
+    assert main(["export", "aeolis", str(ROOT / "results" / "paper"), "-o", str(out), "--sigma-phi", "0.7"]) == 2
+    assert "--sigma-phi" in capsys.readouterr().err
+    assert main(["export", "netlogo", str(ROOT / "results" / "paper"), "-o", str(out)]) == 2
+    assert "expected one of the study's formats: aeolis" in capsys.readouterr().err
