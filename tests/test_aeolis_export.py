@@ -82,3 +82,36 @@ def test_defaults_and_a_bad_sample_or_format(tmp_path, capsys):
     assert "--sigma-phi" in capsys.readouterr().err
     assert main(["export", "netlogo", str(ROOT / "results" / "paper"), "-o", str(out)]) == 2
     assert "expected one of the study's formats: aeolis" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_aeolis_runs_the_export_and_saturates_at_the_bagnold_flux_of_its_fractions(model, tmp_path):
+    """With AeoLiS installed (``aeolis`` on the path, or SALTATION_AEOLIS naming it; skipped otherwise): the exported
+    model runs, and downwind the flux saturates at sum_i w_i Cb rho_a/g (u* - u*th,i)^3 of its own fractions,
+    computed here (within 2 %: the strip's last cells after 600 s)."""
+    import os
+    import shutil
+    import subprocess
+
+    import xarray as xr
+
+    from saltation.studies.paper.transport_law import bagnold_flux
+
+    exe = os.environ.get("SALTATION_AEOLIS") or shutil.which("aeolis")
+    if not exe:
+        pytest.skip("AeoLiS is not installed (python -m pip install '.[aeolis]', or set SALTATION_AEOLIS)")
+    run = tmp_path / "run"
+    shutil.copytree(model, run)
+    text = (run / "aeolis.txt").read_text().replace("tstop = 3600.0", "tstop = 600.0")
+    (run / "aeolis.txt").write_text(text)
+    r = subprocess.run([exe, "run", "aeolis.txt"], cwd=run, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    p = _parse(run / "aeolis.txt")
+    d = np.array([_number(v) for v in p["grain_size"].split()])
+    w = np.array([_number(v) for v in p["grain_dist"].split()])
+    u = np.loadtxt(run / p["wind_file"])[0, 1]
+    u_star = _number(p["kappa"]) * u / math.log(_number(p["z"]) / _number(p["k"]))
+    expect = bagnold_flux(u_star, d, w, _number(p["Cb"]), _number(p["Aa"]), _number(p["rhoa"]), _number(p["rhog"]))
+    with xr.open_dataset(run / "aeolis.nc") as ds:
+        q = ds["qs"].values[-1].sum(axis=-1).ravel()
+    assert q[-1] == pytest.approx(expect, rel=0.02) and q[0] < 0.1 * q[-1]
