@@ -3,8 +3,8 @@
 Each planned campaign's members carry an estimated work in grain-steps (``campaign/spec.py: member_cost``: grains x
 duration / dt, dt of the smallest grain the sample holds). The time per grain-step is calibrated on a campaign
 that ran here (its log's wall time of every member run in one go, not resumed, over its estimated grain-steps):
-the median over the members, and the spread between the sigma_phi = 0 and 0.5 members, since a bed in transport
-costs more per grain-step than a still one. Members shared with another campaign (the same digest) are counted
+the median over the members, and for the range the fastest and the slowest sample's median rate (a bed in
+transport costs more per grain-step than a still one). Members shared with another campaign (the same digest) are counted
 once, where they are first listed.
 
     python benchmarks/run_budget.py [--calibrate results/paper] [CAMPAIGN ...]

@@ -88,7 +88,7 @@ def test_defaults_and_a_bad_sample_or_format(tmp_path, capsys):
 def test_aeolis_runs_the_export_and_saturates_at_the_bagnold_flux_of_its_fractions(model, tmp_path):
     """With AeoLiS installed (``aeolis`` on the path, or SALTATION_AEOLIS naming it; skipped otherwise): the exported
     model runs, and downwind the flux saturates at sum_i w_i Cb rho_a/g (u* - u*th,i)^3 of its own fractions,
-    computed here (within 2 %: the strip's last cells after 600 s)."""
+    computed here (within 2 %: the strip's last cell after the model's hour of wind)."""
     import os
     import shutil
     import subprocess
@@ -102,8 +102,7 @@ def test_aeolis_runs_the_export_and_saturates_at_the_bagnold_flux_of_its_fractio
         pytest.skip("AeoLiS is not installed (python -m pip install '.[aeolis]', or set SALTATION_AEOLIS)")
     run = tmp_path / "run"
     shutil.copytree(model, run)
-    text = (run / "aeolis.txt").read_text().replace("tstop = 3600.0", "tstop = 600.0")
-    (run / "aeolis.txt").write_text(text)
+    assert _number(_parse(run / "aeolis.txt")["tstop"]) == 3600.0
     r = subprocess.run([exe, "run", "aeolis.txt"], cwd=run, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     p = _parse(run / "aeolis.txt")

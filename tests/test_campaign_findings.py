@@ -753,7 +753,11 @@ def test_the_flux_level_per_source_is_the_geometric_mean_of_the_ratios(tmp_path,
         assert len(r["pooled"]["points"]) == len(logs) == (4 if th[0] <= 0.01 else 3)
         assert r["pooled"]["level"] == pytest.approx(np.exp(np.mean(logs)), rel=1e-9)
         assert r["wide"]["level"] == pytest.approx(np.exp(np.mean(logs_wide)), rel=1e-9)
-        assert r["pooled"]["level_se"] > 0
+        # the delta method by hand: SE(log level) = sqrt(sum (SE_i / Q*_i)^2) / k, over the points of the level
+        pts = r["pooled"]["points"]
+        rel = np.array([p_[2] / p_[1] for p_ in pts])
+        assert r["pooled"]["level_se"] == pytest.approx(r["pooled"]["level"] * np.sqrt(np.sum(rel**2)) / len(pts),
+                                                        rel=1e-12)
     cmp = paper_points_comparison(folder)
     paper = paper_fig4_points()
     s, t = 0.5, 0.04
@@ -762,7 +766,22 @@ def test_the_flux_level_per_source_is_the_geometric_mean_of_the_ratios(tmp_path,
     pt = next(p for p in cmp["samples"][s]["points"] if p[0] == t)
     assert pt[1] == pytest.approx(wide.mean(), rel=1e-9) and pt[3] == pytest.approx(wide.std(ddof=1), rel=1e-9)
     assert pt[6] == pytest.approx(wide.mean() / qp, rel=1e-9) and pt[4] == 3
-    assert 0.01 not in [p[0] for p in cmp["samples"][s]["points"]] or cmp["samples"][s]["points"][0][4] >= 2
+    # the level over all points: the geometric mean of every (sample, Theta) ratio, each recomputed here
+    ratios = []
+    for s_, (ths, qps) in paper.items():
+        i = SIGMAS.index(s_) if s_ in SIGMAS else None
+        for t_, qp_ in zip(ths, qps):
+            if i is None or t_ not in THETAS:
+                continue
+            if t_ == 0.01:  # only sigma_phi = 0.5 moves there, Q = 2e-6 m^2/s in each seed
+                vals = [2e-6 / SCALE] * len(per_seed) if s_ == 0.5 else []
+            else:
+                j = THETAS[1:].index(t_)
+                vals = [k["factor"][i] * Q_OF_THETA[j] / SCALE for k in per_seed
+                        if (s_, t_) not in k.get("off", ())]
+            if len(vals) >= 2:
+                ratios.append(np.mean(vals) / qp_)
+    assert cmp["n"] == len(ratios) and cmp["level"] == pytest.approx(np.exp(np.mean(np.log(ratios))), rel=1e-9)
     assert 0.1 in cmp["samples"] and all(p[0] == 0.04 for p in cmp["samples"][0.1]["points"])  # 0.02 not digitised
     assert main(["campaign", "flux-sources", str(folder)]) == 0
     out = capsys.readouterr().out

@@ -61,10 +61,12 @@ def test_cessation_per_sample_is_the_mean_of_the_midpoints_over_the_runs_that_st
     res = cessation(ds)
     mids = [0.0225, 0.0325, 0.0275]  # stopped at 0.02, 0.03, 0.025: midpoints with the step above
     assert res[0.0]["mean"] == pytest.approx(np.mean(mids)) and res[0.0]["n"] == 3
-    assert res[0.0]["se"] == pytest.approx(np.std(mids, ddof=1) / np.sqrt(3))
+    # the SE: the midpoints' scatter and, per run, a uniform place inside its 0.005 interval (variance w^2 / 12)
+    assert res[0.0]["se"] == pytest.approx(np.sqrt(np.var(mids, ddof=1) / 3 + 3 * 0.005**2 / 12 / 9))
     assert res[0.5]["n"] == 2 and res[0.5]["below"] == 1 and res[0.5]["mean"] == pytest.approx(0.015)
+    se = np.sqrt(np.var([0.0125, 0.0175], ddof=1) / 2 + 2 * 0.005**2 / 12 / 4)
     table = threshold_table(cessation_source=ds)
-    assert "| 0.5 | — | — | 0.0150 ± 0.0025 (2) | 1 / 0 |" in table
+    assert f"| 0.5 | — | — | 0.0150 ± {se:.4f} (2) | 1 / 0 |" in table
 
 
 def test_ignition_per_sample_from_an_ensemble_over_theta():
@@ -85,8 +87,18 @@ def test_ignition_per_sample_from_an_ensemble_over_theta():
                             "window": ["transient", "steady"]})
     res = ignition(ds)
     assert res[0.0]["mean"] == pytest.approx(np.mean([0.035, 0.025])) and res[0.0]["above"] == 1
-    assert res[0.5]["mean"] == pytest.approx(0.015) and res[0.5]["se"] == 0.0 and res[0.5]["below"] == 1
-    assert "| 0 | 0.0300 ± 0.0050 (2) | 0 / 1 |" in threshold_table(ignition_source=ds)
+    # the two bracketed sigma_phi = 0.5 beds agree (both between 0.01 and 0.02): the SE is that of the intervals
+    assert res[0.5]["mean"] == pytest.approx(0.015) and res[0.5]["below"] == 1
+    assert res[0.5]["se"] == pytest.approx(np.sqrt(2 * 0.01**2 / 12) / 2)
+    se0 = np.sqrt(np.var([0.035, 0.025], ddof=1) / 2 + 2 * 0.01**2 / 12 / 4)
+    assert f"| 0 | 0.0300 ± {se0:.4f} (2) | 0 / 1 |" in threshold_table(ignition_source=ds)
+    # a campaign with variants: a row per (sigma_phi, variant), each from its own outcomes
+    both = xr.concat([ds, ds.assign(scaled_flux=ds["scaled_flux"] * 0.0)], dim="variant")
+    both = both.assign_coords(variant=["long", "still"])
+    res2 = ignition(both)
+    assert res2[(0.5, "variant long")]["mean"] == pytest.approx(0.015)
+    assert res2[(0.5, "variant still")]["above"] == 3 and res2[(0.5, "variant still")]["n"] == 0
+    assert "| 0.5, variant long |" in threshold_table(ignition_source=both)
 
 
 def test_the_command_prints_the_table_and_refuses_no_folder(tmp_path, capsys):
@@ -96,6 +108,7 @@ def test_the_command_prints_the_table_and_refuses_no_folder(tmp_path, capsys):
     (tmp_path / "ces").mkdir()
     ds.to_netcdf(tmp_path / "ces" / "summary.nc")
     assert main(["campaign", "thresholds", "--cessation", str(tmp_path / "ces")]) == 0
-    assert "| 0 | — | — | 0.0275 ± 0.0029 (3) | 0 / 0 |" in capsys.readouterr().out
+    se = np.sqrt(np.var([0.0225, 0.0325, 0.0275], ddof=1) / 3 + 3 * 0.005**2 / 12 / 9)
+    assert f"| 0 | — | — | 0.0275 ± {se:.4f} (3) | 0 / 0 |" in capsys.readouterr().out
     assert main(["campaign", "thresholds"]) == 2
     assert "expected folders over Theta" in capsys.readouterr().err

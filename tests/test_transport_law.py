@@ -19,9 +19,10 @@ def test_the_bagnold_flux_by_hand():
     assert uth[2] > u  # the 2 mm fraction is below its threshold: it carries nothing
     expect = sum(wi * 1.5 * rho_a / g * (u - ui) ** 3 for wi, ui in zip(w[:2], uth[:2]))
     assert bagnold_flux(u, d, w, 1.5, 0.085) == pytest.approx(expect, rel=1e-12)
-    r = bagnold_rates(u, d, w, np.array([0.4, 0.4, 0.2]), 0.085)
+    r = bagnold_rates(u, d, w, 0.085)  # against its own bed weights w
     q = w * np.clip(u - uth, 0, None) ** 3
-    assert np.allclose(r, q / q.sum() / np.array([0.4, 0.4, 0.2]), rtol=1e-12) and r[2] == 0.0
+    assert np.allclose(r, q / q.sum() / w, rtol=1e-12) and r[2] == 0.0
+    assert np.allclose(bagnold_rates(u, d, w, 0.0), 1.0)  # no threshold: no size dependence at all
 
 
 def _summary(cb, aa):
@@ -61,4 +62,14 @@ def test_the_fit_gives_back_the_constants_that_made_the_flux():
     assert all(row[5] == pytest.approx(row[2], rel=1e-6) for row in res["rows"])
     # the transport fractions equal the flux weights: r_i = 1 for every class, no crossing
     assert math.isnan(res["crossover_dem"])
+    # the fitted form's own rate q_i / (w_i Q) at Theta = 0.04, recomputed here: finest and at d50,b
+    d = 250e-6 * 2.0 ** np.linspace(-0.6, 0.6, 7)
+    vf = np.exp(-0.5 * (np.log2(d / 250e-6) / 0.3) ** 2)
+    vf /= vf.sum()
+    u = math.sqrt(0.04 * (2700 - 1.225) * 9.81 * 250e-6 / 1.225)
+    g3 = np.clip(u - 0.07 * np.sqrt((2700 - 1.225) / 1.225 * 9.81 * d), 0, None) ** 3
+    r = g3 / np.sum(vf * g3)
+    assert res["fine_rate_fit"] == pytest.approx(r[0], rel=1e-4) and res["coarse_rate_fit"] == pytest.approx(r[3],
+                                                                                                          rel=1e-4)
+    assert res["fine_rate_fit"] > 1.0 > res["coarse_rate_fit"]
     assert "| 0.3 | 2.20 ± " in transport_law_table(_summary(2.2, 0.07))

@@ -50,7 +50,9 @@ def psi6(x, z, d, length: float, gap: float = NEIGHBOUR_GAP) -> tuple[np.ndarray
     n = x.size
     reach = float(d.max()) * (1.0 + gap)
     height = float(z.max() - z.min()) + 2.0 * reach + 1.0
-    pts = np.column_stack([np.mod(x, length), z - z.min()])
+    xw = np.mod(x, length)
+    xw = np.where(xw >= length, 0.0, xw)  # a tiny negative x wraps to length itself in floating point
+    pts = np.column_stack([xw, z - z.min()])
     tree = cKDTree(pts, boxsize=[length, height])
     pairs = tree.query_pairs(reach, output_type="ndarray")
     a, b = pairs[:, 0], pairs[:, 1]

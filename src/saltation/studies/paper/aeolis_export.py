@@ -9,7 +9,8 @@ What the model holds (``io/aeolis.py`` writes it; AeoLiS is not imported):
   (:mod:`.transport_law`; ``--defaults`` writes AeoLiS's own 1.5 and 0.085 instead) and ``bi = 1`` (not fitted:
   it matters only away from saturation, in supply-limited runs); the fit's values and reduced chi-square are in
   the file's header;
-- the densities of the scene (``rhog``, ``rhoa``), gravity and the von Karman constant;
+- the paper scene's densities (``rhog`` 2700, ``rhoa`` 1.225 kg/m^3, as the fit uses), gravity and the von
+  Karman constant;
 - a 1D grid: ``nx`` cells of ``dx`` (default 100 x 1 m), flat, with bed layers 2 d50,b thick
   (``layer_thickness``, the scale of an armour, not AeoLiS's centimetres);
 - a steady wind for ``tstop`` (default 1 h) at the campaign's shear velocity for ``--shields`` (default 0.04,

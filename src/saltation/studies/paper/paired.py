@@ -76,6 +76,8 @@ def paired_cells(source, dim: str, threshold: float = TRANSPORT_THRESHOLD) -> di
 def _test(t: dict, scale: float = 100.0, unit: str = " %", digits: int = 1) -> str:
     if not math.isfinite(t.get("mean", math.nan)):
         return "—"
+    if t.get("n", 0) >= 2 and t["mean"] == 0.0 and t.get("se") == 0.0:
+        return f"identical in all {t['n']} pairs"
     iv = (f" [{t['low'] * scale:+.{digits}f}, {t['high'] * scale:+.{digits}f}]"
           if math.isfinite(t.get("low", math.nan)) else "")
     return f"{t['mean'] * scale:+.{digits}f}{unit}{iv} {t['verdict']}"

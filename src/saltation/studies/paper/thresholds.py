@@ -6,9 +6,11 @@ Ignition
     it moves at every higher one. Its ignition threshold is then *interval-censored*: it lies between the highest
     Theta at which the bed stays still and the lowest at which it moves. The estimate of a bed is the midpoint of
     those two; a bed that moves at the lowest Theta run is *left-censored* (below it), one that never moves
-    *right-censored* (above the highest). Per sample: mean ± SE over the beds bracketed on both sides, with the
-    censored ones counted apart (leaving them out biases the mean toward the middle of the range run: said beside
-    it). A bed that is not monotone is reported as such and not used.
+    *right-censored* (above the highest). Per sample: mean ± SE over the beds bracketed on both sides
+    (:func:`interval_mean`: the SE holds both the scatter over the beds and each midpoint's place inside its
+    interval), with the censored ones counted apart (leaving them out biases the mean toward the middle of the
+    range run: said beside it). A bed that is not monotone is reported as such and not used. Any other
+    dimension of the summary (a campaign's variants) gives rows of its own.
 Cessation
     from steady transport the wind is lowered in steps (``campaigns/cessation.toml``: Theta 0.05, 0.045, ...,
     0.005, 3 s each, each step an output window ``wNNN`` with its last second ``eNNN``, Theta = NNN / 1000).
@@ -26,6 +28,7 @@ Bagnold's thresholds
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 
@@ -45,13 +48,41 @@ STEP_WINDOW = re.compile(r"^w(\d{3})$")
 END_WINDOW = re.compile(r"^e(\d{3})$")
 
 
-def _samples(ds):
-    """(sigma_phi, selection) per sample: along the dimension sigma_phi, or the one sample of a summary that sets
-    it (a scalar coordinate; NaN where the summary does not say)."""
+def _samples(ds, used=("shields",)):
+    """(key, selection) per sample: along the dimension sigma_phi (key: its value), or the one sample of a summary
+    that sets it (a scalar coordinate; NaN where the summary does not say). Any other dimension of the summary
+    (a campaign's ``variant``, a swept switch) makes a group of its own: the key is then (sigma_phi, "dim
+    value, ...")."""
     if "sigma_phi" in ds.dims:
-        return [(float(v), {"sigma_phi": float(v)}) for v in ds["sigma_phi"].values]
-    s = float(ds["sigma_phi"].values) if "sigma_phi" in ds.coords else math.nan
-    return [(s, {})]
+        samples = [(float(v), {"sigma_phi": float(v)}) for v in ds["sigma_phi"].values]
+    else:
+        samples = [(float(ds["sigma_phi"].values) if "sigma_phi" in ds.coords else math.nan, {})]
+    extra = [d for d in ds["scaled_flux"].dims if d not in ("sigma_phi", SEED, "window", *used)]
+    if not extra:
+        return samples
+    out = []
+    for s, sel in samples:
+        for values in itertools.product(*(ds[d].values for d in extra)):
+            pick = {d: v.item() for d, v in zip(extra, values)}
+            label = ", ".join(f"{d} {v:g}" if isinstance(v, float) else f"{d} {v}" for d, v in pick.items())
+            out.append(((s, label), sel | pick))
+    return out
+
+
+def interval_mean(midpoints, widths) -> tuple[float, float, int]:
+    """Mean of interval-censored values (each known only to lie in an interval), with an SE that adds, to the
+    scatter of the midpoints over the beds, the uncertainty of each midpoint inside its interval (a value uniform
+    over a width w has variance w^2 / 12): SE^2 = s^2 / n + sum(w_i^2 / 12) / n^2; NaN for n < 2.
+
+    >>> m, se, n = interval_mean([0.015, 0.015], [0.01, 0.01])   # two beds, each between 0.01 and 0.02
+    >>> round(m, 4), round(se, 5), n
+    (0.015, 0.00204, 2)
+    """
+    m, se, n = mean_se(midpoints)
+    if n < 2:
+        return m, se, n
+    w = np.asarray(widths, float)
+    return m, math.sqrt(se * se + float(np.sum(w * w)) / 12.0 / (n * n)), n
 
 
 def bed_ignition(shields, moves) -> dict:
@@ -89,9 +120,9 @@ def ignition(source, threshold: float = TRANSPORT_THRESHOLD) -> dict:
             th = ds["shields"].values[ok]
             beds.append({"seed": seed, **bed_ignition(th, moving.sel(**sel).values[ok])})
         used = [b for b in beds if b["monotone"] and b["censored"] is None]
-        m, se, n = mean_se([b["midpoint"] for b in used])
+        m, se, n = interval_mean([b["midpoint"] for b in used], [b["high"] - b["low"] for b in used])
         out[s] = {"beds": beds, "mean": m, "se": se, "n": n,
-                  "below": sum(b["censored"] == "below" for b in beds),
+                  "below": sum(b["censored"] == "below" and b["monotone"] for b in beds),
                   "above": sum(b["censored"] == "above" for b in beds),
                   "not_monotone": sum(not b["monotone"] for b in beds)}
     return out
@@ -133,7 +164,7 @@ def cessation(source, threshold: float = CESSATION_FLUX) -> dict:
     levels = step_levels(ds)
     done = complete(ds)
     out = {}
-    for s, by_sample in _samples(ds):
+    for s, by_sample in _samples(ds, used=()):
         runs = []
         for seed in (int(v) for v in ds[SEED].values):
             sel = {SEED: seed} | by_sample
@@ -142,10 +173,11 @@ def cessation(source, threshold: float = CESSATION_FLUX) -> dict:
             q = [float(ds["scaled_flux"].sel(window=e, **sel).values) for _, _, e in levels]
             runs.append({"seed": seed, **run_cessation([t for t, _, _ in levels], q, threshold)})
         used = [r for r in runs if r["censored"] is None]
-        m, se, n = mean_se([r["midpoint"] for r in used])
+        m, se, n = interval_mean([r["midpoint"] for r in used], [r["high"] - r["low"] for r in used])
         out[s] = {"runs": runs, "mean": m, "se": se, "n": n,
                   "below": sum(r["censored"] == "below" for r in runs),
-                  "never_moved": sum(r["censored"] == "never moved" for r in runs)}
+                  "never_moved": sum(r["censored"] == "never moved" for r in runs),
+                  "restarted": sum(bool(r.get("restarted")) for r in runs)}
     return out
 
 
@@ -159,7 +191,7 @@ def threshold_table(ignition_source=None, cessation_source=None, threshold: floa
     """Ignition and cessation thresholds per sigma_phi as Markdown, with Bagnold's beside them."""
     ign = ignition(ignition_source, threshold) if ignition_source else {}
     ces = cessation(cessation_source) if cessation_source else {}
-    sigmas = sorted(set(ign) | set(ces))
+    sigmas = sorted(set(ign) | set(ces), key=lambda k: (k, "") if not isinstance(k, tuple) else k)
     lines = ["Threshold Shields numbers per sample, mean ± SE over the beds bracketed on both sides (their number "
              "in brackets; censored beds counted apart). Bagnold (1941): fluid "
              f"{BAGNOLD_FLUID:g}, impact {BAGNOLD_IMPACT:g}.", "",
@@ -171,6 +203,8 @@ def threshold_table(ignition_source=None, cessation_source=None, threshold: floa
         icens = f"{i['below']} / {i['above']}" + (f" ({i['not_monotone']} not monotone)" if i and i["not_monotone"]
                                                   else "") if i else "—"
         ccell = _pm(c["mean"], c["se"], c["n"]) if c else "—"
-        ccens = f"{c['below']} / {c['never_moved']}" if c else "—"
-        lines.append(f"| {s:g} | {icell} | {icens} | {ccell} | {ccens} |")
+        ccens = (f"{c['below']} / {c['never_moved']}" + (f" ({c['restarted']} moved again after stopping)"
+                                                          if c["restarted"] else "")) if c else "—"
+        label = f"{s[0]:g}, {s[1]}" if isinstance(s, tuple) else f"{s:g}"
+        lines.append(f"| {label} | {icell} | {icens} | {ccell} | {ccens} |")
     return "\n".join(lines)

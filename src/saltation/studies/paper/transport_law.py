@@ -14,9 +14,10 @@ The fit (:func:`fit_bagnold`): the two constants ``Cb`` and ``Aa`` by weighted l
 (``scipy.optimize.curve_fit``, absolute sigma) of the model's total against the ensemble's steady mass flux rho_p Q
 per Shields number (the mean over the seeds that transport, weighted by its SE), u* from Theta by Eq. 16 and the
 bed's d50, the fractions w_i the bed's composition by volume (``bed_volume_fraction``: one density), per sample
-sigma_phi. Reported: Cb and Aa with their SEs, the reduced chi-square, the model's Q(Theta) against the DEM's, and
-where the fitted form's fractional rate q_i / (f_i Q) falls through 1 against the DEM's
-(:mod:`.fractional`). ``bi`` is not fitted here: it matters only away from saturation, in the supply-limited runs.
+sigma_phi. Reported: Cb and Aa with their SEs (none for a constant at its bound 0: an SE there is no interval),
+the reduced chi-square, the model's Q(Theta) against the DEM's, and the fractional rates: the fitted form's
+q_i / (w_i Q) against its own bed weights (:func:`bagnold_rates`), the DEM's q_i / (f_i Q) against its
+uniform-speed shares (:mod:`.fractional`), each model against its own reference. ``bi`` is not fitted here: it matters only away from saturation, in the supply-limited runs.
 
     >>> round(bagnold_flux(0.4, [250e-6], [1.0], cb=1.5, aa=0.085), 6)   # one fraction, AeoLiS's defaults
     0.001554
@@ -49,14 +50,14 @@ def bagnold_flux(u_star, d, w, cb: float, aa: float, rho_a: float = 1.225, rho_g
     return float(np.sum(w * cb * rho_a / g * np.clip(u_star - uth, 0.0, None) ** 3))
 
 
-def bagnold_rates(u_star, d, w, f, aa: float, rho_a: float = 1.225, rho_g: float = 2700.0, g: float = G):
-    """The fractional rate q_i / (f_i Q) of the Bagnold form, with the flux shares f_i of :mod:`.fractional` as the
-    reference (the DEM's V_i/d_i weights) and the bed weights ``w`` as AeoLiS's; Cb cancels."""
-    d, w, f = (np.asarray(v, float) for v in (d, w, f))
+def bagnold_rates(u_star, d, w, aa: float, rho_a: float = 1.225, rho_g: float = 2700.0, g: float = G):
+    """The fractional rate q_i / (w_i Q) of the Bagnold form against its own bed weights ``w``: 1 for every class
+    at Aa = 0 (no size dependence at all), falling with d_i above 0. The DEM's rate (:mod:`.fractional`) is taken
+    against its own uniform-speed shares; each model against its own reference. Cb cancels."""
+    d, w = np.asarray(d, float), np.asarray(w, float)
     uth = aa * np.sqrt((rho_g - rho_a) / rho_a * g * d)
     q = w * np.clip(u_star - uth, 0.0, None) ** 3
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return (q / q.sum()) / f
+    return (q / q.sum()) / w
 
 
 def _densities(ds) -> tuple[float, float]:
@@ -120,14 +121,15 @@ def fit_bagnold(source, threshold: float = TRANSPORT_THRESHOLD, rho_p: float = 2
         with np.errstate(invalid="ignore", divide="ignore"):
             r_dem = np.nanmean(tf[:, ok] / af[:, ok], axis=0)
         u_ref = math.sqrt(t_ref * (rho_p - rho_a) * G * d50 / rho_a)
-        f_mean = np.nanmean(af, axis=0)
-        r_fit = bagnold_rates(u_ref, diam[keep], w, np.where(f_mean[keep] > 0, f_mean[keep], np.nan), aa, rho_a,
-                              rho_p)
+        r_fit = bagnold_rates(u_ref, diam[keep], w, aa, rho_a, rho_p)
         r_fit_ok = np.interp(x, diam[keep] / d50, np.nan_to_num(r_fit))
         res["crossover_dem"] = crossover(x, r_dem)
         res["crossover_fit"] = crossover(x, r_fit_ok)
         res["largest_dem"] = float(x[r_dem >= 0.05].max()) if (r_dem >= 0.05).any() else math.nan
         res["coarse_rate_fit"] = float(np.interp(1.0, x, r_fit_ok))
+        res["fine_rate_fit"] = float(r_fit_ok[0])
+        res["fine_rate_dem"] = float(r_dem[0])
+        res["aa_at_bound"] = bool(aa < 1e-6)
         out[s] = res
     return out
 
@@ -138,15 +140,15 @@ def transport_law_table(source, threshold: float = TRANSPORT_THRESHOLD) -> str:
     lines = ["AeoLiS's Bagnold form per fraction, q_i = w_i Cb (rho_a/g) (u* - Aa sqrt((rho_p - rho_a)/rho_a g d_i))^3 "
              "(w_i the bed's volume fractions), fitted to the steady rho_p Q of the runs that transport (mean ± SE "
              f"per Theta, weighted by it; AeoLiS's defaults Cb = {AEOLIS_CB:g}, Aa = {AEOLIS_AA:g}):", "",
-             "| sigma_phi | Cb | Aa | reduced chi-square | Q fitted / DEM per Theta | q_i/(f_i Q) = 1 at d/d50,b: "
-             "DEM, fit | the fit's rate at d50,b (DEM: 0 above) |",
+             "| sigma_phi | Cb | Aa | reduced chi-square | Q fitted / DEM per Theta | q_i/(f_i Q) = 1 at d/d50,b, "
+             "the DEM | the fit's q_i/(w_i Q) at the finest class and at d50,b (the DEM's q_i/(f_i Q)) |",
              "|---|---|---|---|---|---|---|"]
     for s, r in sorted(res.items()):
         per = ", ".join(f"{row[0]:g}: {row[5] / row[2]:.2f}" for row in r["rows"])
-        cf = f"{r['crossover_fit']:.2f}" if math.isfinite(r["crossover_fit"]) else "none"
         cd = f"{r['crossover_dem']:.2f}" if math.isfinite(r["crossover_dem"]) else "none"
-        lines.append(f"| {s:g} | {r['cb']:.2f} ± {r['cb_se']:.2f} | {r['aa']:.3f} ± {r['aa_se']:.3f} | "
-                     f"{r['chi2_dof']:.1f} | {per} | {cd}, {cf} "
-                     f"(Theta {r['theta_rates']:g}) | {r['coarse_rate_fit']:.2f} (DEM moves up to "
-                     f"{r['largest_dem']:.2f} d50,b) |")
+        aa = "0 (at the bound: no SE)" if r["aa_at_bound"] else f"{r['aa']:.3f} ± {r['aa_se']:.3f}"
+        lines.append(f"| {s:g} | {r['cb']:.2f} ± {r['cb_se']:.2f} | {aa} | "
+                     f"{r['chi2_dof']:.1f} | {per} | {cd} "
+                     f"(Theta {r['theta_rates']:g}) | {r['fine_rate_fit']:.2f}, {r['coarse_rate_fit']:.2f} (DEM "
+                     f"{r['fine_rate_dem']:.1f}, 0 above {r['largest_dem']:.2f} d50,b) |")
     return "\n".join(lines)
