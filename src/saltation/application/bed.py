@@ -1,7 +1,8 @@
 """Bed preparation (Sec. 2.5): fixed row, random placement, settling, caching.
 
 1. ``bed.fixed_count`` fixed grains of ``bed.fixed_diameter`` with centres at
-   z = 0, evenly spaced over the periodic length.
+   z = 0 (or each raised by a random height up to ``bed.fixed_jitter``), evenly spaced over the periodic
+   length.
 2. ``grains.count`` mobile grains with sizes from ``grains.size``, placed at
    random without overlap above the fixed row and below
    ``bed.placement_height`` (largest first; a sample that cannot be placed is

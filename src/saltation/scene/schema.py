@@ -37,7 +37,7 @@ SCHEMA: dict[str, dict[str, Spec]] = {
                               minimum=0.0),
     },
     "bed": {
-        "fixed_count": Spec("int", 100, "number of fixed grains in the row at z = 0", minimum=0),
+        "fixed_count": Spec("int", 100, "number of fixed grains in the bottom row (at z = 0, or raised by bed.fixed_jitter)", minimum=0),
         "fixed_diameter": Q("250 um", "[length]", "diameter of the fixed grains", 0.0, True),
         "fixed_jitter": Q("0 m", "[length]", "each fixed grain's centre raised by a height drawn uniformly from "
                           "[0, fixed_jitter] (from grains.seed): a rough bottom row that the bed above cannot settle "
