@@ -67,6 +67,14 @@ def _pool(runs: dict, sigma_phi: float | None) -> dict:
     return {t: np.asarray(v, float) for t, v in sorted(pooled.items())}
 
 
+def geometric_level(ratios, rel_se) -> tuple[float, float]:
+    """The geometric mean of ``ratios`` and its SE by the delta method from the ratios' relative SEs ``rel_se``:
+    SE(log level) = sqrt(sum rel_se^2) / k over the k ratios (the module docstring)."""
+    r, e = np.asarray(ratios, float), np.asarray(rel_se, float)
+    lv = float(math.exp(np.mean(np.log(r))))
+    return lv, lv * float(math.sqrt(np.sum(e * e))) / r.size
+
+
 def level(model: dict, theta_ref, q_ref, min_runs: int = MIN_FIT_RUNS) -> dict:
     """The level of the model ``{Theta: Q* values}`` against a reference (Theta, Q*) (see the module docstring).
 
@@ -83,10 +91,8 @@ def level(model: dict, theta_ref, q_ref, min_runs: int = MIN_FIT_RUNS) -> dict:
         points.append((t, m, se, ref, m / ref))
     if not points:
         return {"level": math.nan, "level_se": math.nan, "points": []}
-    logs = np.log([p[4] for p in points])
-    rel = np.array([p[2] / p[1] for p in points])
-    lv = float(math.exp(logs.mean()))
-    return {"level": lv, "level_se": lv * float(math.sqrt(np.sum(rel ** 2))) / len(points), "points": points}
+    lv, se = geometric_level([p[4] for p in points], [p[2] / p[1] for p in points])
+    return {"level": lv, "level_se": se, "points": points}
 
 
 def levels_by_source(source, threshold: float = TRANSPORT_THRESHOLD, rho_p: float | None = None,
@@ -109,7 +115,7 @@ def paper_points_comparison(source, threshold: float = TRANSPORT_THRESHOLD, runs
     needs at least 2 moving seeds."""
     runs = moving_scaled_flux(source, threshold) if runs is None else runs
     paper = paper_fig4_points()
-    samples, all_logs, all_rel = {}, [], []
+    samples, all_pts = {}, []
     for s, (th, q) in paper.items():
         pts = []
         for t, qp in zip(th, q):
@@ -121,17 +127,13 @@ def paper_points_comparison(source, threshold: float = TRANSPORT_THRESHOLD, runs
             pts.append((float(t), m, sd / math.sqrt(v.size), sd, int(v.size), float(qp), m / float(qp)))
         if not pts:
             continue
-        logs = np.log([p[6] for p in pts])
-        rel = np.array([p[2] / p[1] for p in pts])
-        lv = float(math.exp(logs.mean()))
-        samples[s] = {"points": pts, "level": lv, "level_se": lv * float(math.sqrt(np.sum(rel ** 2))) / len(pts)}
-        all_logs.extend(logs.tolist())
-        all_rel.extend(rel.tolist())
-    if not all_logs:
+        lv, se = geometric_level([p[6] for p in pts], [p[2] / p[1] for p in pts])
+        samples[s] = {"points": pts, "level": lv, "level_se": se}
+        all_pts.extend(pts)
+    if not all_pts:
         return {"samples": samples, "level": math.nan, "level_se": math.nan, "n": 0}
-    lv = float(math.exp(np.mean(all_logs)))
-    return {"samples": samples, "level": lv,
-            "level_se": lv * float(math.sqrt(np.sum(np.square(all_rel)))) / len(all_logs), "n": len(all_logs)}
+    lv, se = geometric_level([p[6] for p in all_pts], [p[2] / p[1] for p in all_pts])
+    return {"samples": samples, "level": lv, "level_se": se, "n": len(all_pts)}
 
 
 def _lv(r: dict) -> str:

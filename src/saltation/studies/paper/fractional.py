@@ -68,24 +68,13 @@ def fractional_rates(source, threshold: float = TRANSPORT_THRESHOLD) -> dict:
             raise SceneError("summary", ds.attrs.get("campaign", "?"), f"expected {name} (the size classes of Fig. 5)")
     w = steady_window(ds)
     moving = transports(ds, threshold)
-    diam = ds["diameter"].values
     out = {}
     for s in (float(v) for v in ds["sigma_phi"].values):
         for t in (float(v) for v in ds["shields"].values):
-            mov = moving.sel(sigma_phi=s, shields=t).transpose(SEED).values.astype(bool)
-            if not mov.any():
+            cell = cell_rates(ds, s, t, w, moving)
+            if cell is None:
                 continue
-            tf = ds["transport_fraction"].sel(sigma_phi=s, shields=t, window=w).transpose(SEED, "diameter").values
-            af = ds["bed_area_fraction"].sel(sigma_phi=s, shields=t).transpose(SEED, "diameter").values
-            cnt = ds["bed_grain_count"].sel(sigma_phi=s, shields=t).transpose(SEED, "diameter").values
-            d50 = ds["d50_bed"].sel(sigma_phi=s, shields=t).transpose(SEED).values
-            tf, af, cnt, d50 = tf[mov], af[mov], cnt[mov], d50[mov]
-            keep = np.all(np.nan_to_num(cnt) >= MIN_GRAINS, axis=0) & np.all(af > 0, axis=0)
-            if not keep.any():
-                continue
-            x = diam[keep] / float(np.nanmean(d50))
-            with np.errstate(invalid="ignore", divide="ignore"):
-                r = tf[:, keep] / af[:, keep]
+            x, r = cell
             rate = np.nanmean(r, axis=0)
             se = (np.nanstd(r, axis=0, ddof=1) / math.sqrt(r.shape[0])) if r.shape[0] > 1 else np.full(x.size,
                                                                                                      math.nan)
@@ -94,6 +83,26 @@ def fractional_rates(source, threshold: float = TRANSPORT_THRESHOLD) -> dict:
             out[(s, t)] = {"x": x, "rate": rate, "rate_se": se, "seeds": int(r.shape[0]),
                            "crossover": mean_se(xs), "largest": mean_se(ls)}
     return out
+
+
+def cell_rates(ds, sigma_phi: float, shields: float, window: str, moving):
+    """The rates r_i of one cell: ``(x = d_i / d50,b, r[seed, class])`` over its seeds that transport (``moving``,
+    :func:`.statistics.transports`) and the classes with :data:`MIN_GRAINS` grains in each of their beds; None
+    when no seed transports or no class qualifies."""
+    sel = {"sigma_phi": sigma_phi, "shields": shields}
+    mov = moving.sel(**sel).transpose(SEED).values.astype(bool)
+    if not mov.any():
+        return None
+    tf = ds["transport_fraction"].sel(**sel, window=window).transpose(SEED, "diameter").values[mov]
+    af = ds["bed_area_fraction"].sel(**sel).transpose(SEED, "diameter").values[mov]
+    cnt = ds["bed_grain_count"].sel(**sel).transpose(SEED, "diameter").values[mov]
+    d50 = ds["d50_bed"].sel(**sel).transpose(SEED).values[mov]
+    keep = np.all(np.nan_to_num(cnt) >= MIN_GRAINS, axis=0) & np.all(af > 0, axis=0)
+    if not keep.any():
+        return None
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = tf[:, keep] / af[:, keep]
+    return ds["diameter"].values[keep] / float(np.nanmean(d50)), r
 
 
 def _pm(m, se, n, digits=2):

@@ -31,7 +31,7 @@ import numpy as np
 from scipy import optimize
 
 from ...core.errors import SceneError
-from .fractional import MIN_GRAINS, crossover
+from .fractional import cell_rates, crossover, largest_moving
 from .statistics import SEED, TRANSPORT_THRESHOLD, mean_se, steady_window, transports, with_seed
 from .summaries import open_summaries
 
@@ -60,15 +60,9 @@ def bagnold_rates(u_star, d, w, aa: float, rho_a: float = 1.225, rho_g: float = 
     return (q / q.sum()) / w
 
 
-def _densities(ds) -> tuple[float, float]:
-    rho_p = float(ds.attrs.get("grain_density", 2700.0))
-    rho_a = float(ds.attrs.get("fluid_density", 1.225))
-    return rho_p, rho_a
-
-
 def fit_bagnold(source, threshold: float = TRANSPORT_THRESHOLD, rho_p: float = 2700.0, rho_a: float = 1.225) -> dict:
     """Per sample sigma_phi: ``{"cb", "cb_se", "aa", "aa_se", "chi2_dof", "rows": [(Theta, u*, DEM mean, SE, n,
-    fitted)], "crossover_dem", "crossover_fit"}`` (see the module docstring)."""
+    fitted)], "crossover_dem", "largest_dem", and the fit's rates "fine_rate_fit", "coarse_rate_fit"}`` (see the module docstring)."""
     ds = with_seed(open_summaries(source))
     for name in ("bed_volume_fraction", "mass_flux"):
         if name not in ds:
@@ -110,22 +104,14 @@ def fit_bagnold(source, threshold: float = TRANSPORT_THRESHOLD, rho_p: float = 2
         # the fractional rate at Theta = 0.04 (or the middle Theta fitted): the DEM's against the fitted form's
         t_ref = 0.04 if any(math.isclose(r[0], 0.04) for r in rows) else rows[len(rows) // 2][0]
         res["theta_rates"] = t_ref
-        mov = moving.sel(sigma_phi=s, shields=t_ref).transpose(SEED).values.astype(bool)
-        af = ds["bed_area_fraction"].sel(sigma_phi=s, shields=t_ref).transpose(SEED, "diameter").values[mov]
-        tf = ds["transport_fraction"].sel(sigma_phi=s, shields=t_ref, window=w_name).transpose(
-            SEED, "diameter").values[mov]
-        cnt = ds["bed_grain_count"].sel(sigma_phi=s, shields=t_ref).transpose(SEED, "diameter").values[mov]
-        ok = np.all(np.nan_to_num(cnt) >= MIN_GRAINS, axis=0) & np.all(af > 0, axis=0)
+        x, r = cell_rates(ds, s, t_ref, w_name, moving)  # a fitted Theta has moving seeds; classes: fractional.py
+        r_dem = np.nanmean(r, axis=0)
         d50 = float(np.nanmean(ds["d50_bed"].sel(sigma_phi=s, shields=t_ref).values))
-        x = diam[ok] / d50
-        with np.errstate(invalid="ignore", divide="ignore"):
-            r_dem = np.nanmean(tf[:, ok] / af[:, ok], axis=0)
         u_ref = math.sqrt(t_ref * (rho_p - rho_a) * G * d50 / rho_a)
         r_fit = bagnold_rates(u_ref, diam[keep], w, aa, rho_a, rho_p)
         r_fit_ok = np.interp(x, diam[keep] / d50, np.nan_to_num(r_fit))
         res["crossover_dem"] = crossover(x, r_dem)
-        res["crossover_fit"] = crossover(x, r_fit_ok)
-        res["largest_dem"] = float(x[r_dem >= 0.05].max()) if (r_dem >= 0.05).any() else math.nan
+        res["largest_dem"] = largest_moving(x, r_dem)
         res["coarse_rate_fit"] = float(np.interp(1.0, x, r_fit_ok))
         res["fine_rate_fit"] = float(r_fit_ok[0])
         res["fine_rate_dem"] = float(r_dem[0])
