@@ -40,9 +40,10 @@ def _slab(r, a, b):
 class Equations:
     """The discrete steady Eq. 6-13 over resting grains, written from docs/physics.md (no package code)."""
 
-    def __init__(self, z, d, lx, dz, n, u_star, phi_max=0.95, absolute=True):
+    def __init__(self, z, d, lx, dz, n, u_star, phi_max=0.95, absolute=True, still=0.0):
         self.z, self.d, self.lx, self.dz, self.n, self.u_star = z, d, lx, dz, n, u_star
         self.absolute = absolute  # Eq. 8 with |u_j| (the authors' code), else l held where u_j <= 0
+        self.still = still  # l also held where |u_j| < still [m/s] (the fallback start)
         # slab weights W[j, i] = V_ij / (Lx d_i dz); everything below the grid in slab 0, above it in slab n
         self.W = np.zeros((n + 1, z.size))
         for i, (zi, di) in enumerate(zip(z, d)):
@@ -76,7 +77,7 @@ class Equations:
         l[0] = KAPPA * z0 * (1 - math.exp(-z0 * self.u_star / (RVD * NU)))
         for j in range(1, self.n):
             lp, uj = l[j - 1], (abs(u[j]) if self.absolute else u[j])
-            if uj <= 0:
+            if uj <= 0 or abs(u[j]) < self.still:
                 l[j] = lp
                 continue
             fun = lambda x: x - lp - KAPPA_T * dz * (1 - math.exp(-math.sqrt(uj * (lp + x) / (2 * NU * RC))))  # noqa
@@ -193,3 +194,32 @@ def test_the_start_without_the_absolute_wind_holds_l_where_the_wind_reverses(bed
         assert np.max(np.abs(eq_abs.residual(held.u_initial[1:]))) / scale > 1e-6
     else:  # no reversed node over this bed: both choices give the same start
         np.testing.assert_array_equal(default.u_initial, held.u_initial)
+
+
+def test_a_march_that_does_not_converge_falls_back_to_still_air_inside_the_bed(bed, steady):
+    """A steady march that has not converged by flow.initial.max_time goes on with l held across the nodes
+    of still air (|u_j| < 1e-5 u*, docs/physics.md Sec. 23): its start then satisfies the steady equations
+    written here with that hold to 1e-6, every node held lies inside the bed, the run says so, and the
+    start is the converged start's within 1e-3 above the bed. Here the march is stopped early (12 s, where
+    the default converges in 21 s over this bed) so that the fallback must finish it; with a tolerance no
+    march reaches, the error names flow.initial.max_time."""
+    from saltation.core.errors import SimulationError
+    from saltation.engine.initial_flow import STILL_AIR
+
+    short = build_simulation(load_scene(overrides=[*SMALL, "flow.initial.max_time=12 s"]), grains=bed, observers=[])
+    assert steady.initial_note is None and steady.spinup_time > 13.0  # the default converged, after 12 s
+    note = short.initial_note
+    assert note is not None and "flow.initial.tolerance" in note and "held" in note
+    still = STILL_AIR * short.u_star
+    eq = Equations(short.G[Z], short.G[D], short.params.lx, short.dz, short.nz, short.u_star, still=still)
+    scale = RHO * short.u_star**2 / short.dz
+    assert np.max(np.abs(eq.residual(short.u_initial[1:]))) / scale < 1e-6
+    held = np.flatnonzero(np.abs(short.u_initial[1:]) < still) + 1
+    assert f"the {held.size} nodes" in note
+    assert held.size > 0 and np.all(eq.phi[held] > 0.3)  # inside the bed: above z_b's volume fraction
+    z = np.arange(short.nz + 1) * short.dz
+    above = z > short.z_bed
+    np.testing.assert_allclose(short.u_initial[above], steady.u_initial[above], rtol=1e-3)
+    with pytest.raises(SimulationError, match="flow.initial.max_time"):
+        build_simulation(load_scene(overrides=[*SMALL, "flow.initial.max_time=12 s", "flow.initial.tolerance=1e-15"]),
+                         grains=bed, observers=[])

@@ -106,7 +106,8 @@ def run_to_file(scene, out, *, grains=None, resume=None, progress: bool | None =
     scene's bed. With ``output.checkpoint_interval > 0`` a checkpoint and the
     results so far (``complete = 0``) are written at that interval.
     ``notify(line)`` is given what the user should know before the run starts
-    (the duration simulated, when ``run.duration`` is not a whole number of steps).
+    (the duration simulated, when ``run.duration`` is not a whole number of steps; how the initial flow
+    ended, when its steady march settled on a cycle instead of converging).
     """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -121,9 +122,9 @@ def run_to_file(scene, out, *, grains=None, resume=None, progress: bool | None =
     sim = build_simulation(scene, grains=grains, resume=resume, progress=progress,
                            on_failure=failure_saver(out.with_name(out.name + ".failure.npz")))
     resumed = float(sim.time) if resume is not None else None
-    note = duration_note(sim, scene.tree["run"]["duration"])
-    if notify is not None and note is not None:
-        notify(note)
+    for note in (duration_note(sim, scene.tree["run"]["duration"]), getattr(sim, "initial_note", None)):
+        if notify is not None and note is not None:
+            notify(note)
     writer = NetCDFWriter(out)
     if use_ckpt:
         if resume is None:

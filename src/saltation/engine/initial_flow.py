@@ -6,6 +6,9 @@ Two starts (``RunSettings.initial.mode``):
 - ``steady`` (the paper): z_b is the highest node where Phi exceeds ``initial.bed_fraction``; the wind is
   integrated in pseudo-time with the drag split implicitly (``kernels.loops.spinup``) until every node's
   momentum residual of the discrete steady equations is below ``initial.tolerance`` rho_f u*^2/dz;
+  If the march has not converged by ``initial.max_time``, it goes on with the mixing length held across the
+  nodes of still air inside the bed (:func:`_still_air_start`); ``initial_note`` says so, and only if that
+  does not converge either is it an error;
 - ``published`` (the authors' code): z_b where Phi first drops to 0.4 walking up from the floor, then
   ``initial.spinup_steps`` steps of the DEM time step with the explicit drag of the coupled scheme.
 
@@ -21,7 +24,11 @@ import numpy as np
 
 from ..core.errors import SimulationError
 from ..kernels.layout import OM, VX, VZ
+from ..kernels.params import SP_TOPFREE
 from ..laws.flow import steady_profile
+
+#: below this wind [u*] the fallback of an unconverged steady march holds the mixing length (:func:`_still_air_start`)
+STILL_AIR = 1e-5
 
 #: the authors' bed-surface threshold of the published start (their code; the paper says 0.3)
 PUBLISHED_BED_FRACTION = 0.4
@@ -76,10 +83,76 @@ def _steady_spinup(sim) -> float:
         if residual < init.tolerance:
             return elapsed
         if elapsed > init.max_time:
+            more = _still_air_start(sim, dt_s, residual) if exact else None
+            if more is not None:
+                return elapsed + more
             raise SimulationError(
                 f"initial flow not steady after {elapsed:.2f} s of spin-up (momentum residual {residual:.2e} "
-                f"rho_f u*^2/dz > {sim.settings.name_of('initial.tolerance')} = {init.tolerance:g}); raise "
+                f"rho_f u*^2/dz > {sim.settings.name_of('initial.tolerance')} = {init.tolerance:g}), nor after "
+                f"{init.max_time:g} s more with the mixing length held in the still air of the bed; raise "
                 f"{sim.settings.name_of('initial.max_time')} or the tolerance")
+
+
+def _held_residual(sim, law, params, held) -> float:
+    """The largest momentum residual of the discrete steady Eq. 6-7 [rho_f u*^2/dz] for the wind now and the
+    grains at rest (held by the caller), with A3's mixing length held across the nodes ``held``
+    (:func:`_still_air_start`): the residual of ``loops.flow_residual`` with that mixing length."""
+    st = sim.state
+    sim.module.steady_residual(*sim.args())  # for the drag Fd of the grains at rest on the nodes
+    l = np.empty_like(st.l)
+    type(law).kernel(params, np.where(held, 0.0, st.u), l, sim.dz, sim.settings.viscosity, sim.u_star, False)
+    st.l[:] = l
+    rho, nu, dz = sim.settings.fluid_density, sim.settings.viscosity, sim.dz
+    g = np.diff(st.u) / dz
+    tau = np.append(rho * (nu + l * l * np.abs(g)) * g, rho * sim.u_star**2)  # at z_{j+1/2}, j = 0 .. nz
+    r = np.abs(np.diff(tau) / dz - st.Fd[1:])  # at the nodes 1 .. nz
+    if sim.sp[SP_TOPFREE] != 0.0:
+        r = r[:-1]
+    return float(np.max(r)) * dz / (rho * sim.u_star**2)
+
+
+def _still_air_start(sim, dt_s: float, residual: float) -> float | None:
+    """The fallback of an unconverged steady march: march on with the mixing length held constant across the
+    nodes where ``|u_j| < STILL_AIR u*`` (A3 with u_j = 0 there), until the steady residual with that hold
+    (:func:`_held_residual`) is below the tolerance or another ``initial.max_time`` has passed; returns that
+    pseudo-time [s] and sets ``sim.initial_note``, or None if it did not converge either. For the flow models
+    whose stress is the mixing length's (``sim.params.newton``), whose residual this is.
+
+    Why: inside a dense bed the winds of the nodes alternate in sign (the odd-even mode of docs/physics.md
+    Sec. 16) and decay to round-off downwards. Where that mode crosses zero, A3's bracket
+    ``1 - exp(-sqrt(|u_j| ...))`` has an infinite slope in ``u_j``: the march's fixed point is not attracting
+    and the march, whatever its pseudo step, wanders about it. Measured on the sigma_phi = 0 bed of seed 4
+    (``mixing-abs``): at Theta 0.04 a two-step cycle of 3e-5 m/s (6e-5 u*) above the bed surface with residual
+    3.8e-5 rho_f u*^2/dz, at Theta 0.06 an orbit of 1.8e-4 m/s that never closes, both unchanged by pseudo
+    steps of 0.5, 0.25 or 0.1 s and by under-relaxation. The nodes held are inside the bed, where the wind is
+    below 1e-5 u*: over the Theta 0.04 bed the start moves by 1.6e-5 of the wind from the cycle's.
+    """
+    init = sim.settings.initial
+    st = sim.state
+    law = sim.coupler.laws["mixing_length"]
+    params = law.parameters()
+    eps = STILL_AIR * sim.u_star
+    check = max(1, int(round(0.05 / dt_s)))
+    elapsed = 0.0
+    held = np.zeros(st.u.shape, bool)
+    while elapsed <= init.max_time:
+        for _ in range(check):
+            sim.module.spinup_flow(*sim.args(), dt_s, 1, True)
+            held = np.abs(st.u) < eps
+            held[0] = False
+            type(law).kernel(params, np.where(held, 0.0, st.u), st.l, sim.dz, sim.settings.viscosity,
+                             sim.u_star, False)
+        elapsed += check * dt_s
+        if _held_residual(sim, law, params, held) < init.tolerance:
+            top = float(sim.z[np.flatnonzero(held)[-1]]) if held.any() else math.nan
+            sim.initial_note = (
+                f"initial flow: the steady march did not converge in {init.max_time:g} s of pseudo-time "
+                f"(momentum residual {residual:.2g} rho_f u*^2/dz > {sim.settings.name_of('initial.tolerance')} "
+                f"= {init.tolerance:g}); the start is the steady state with the mixing length held across the "
+                f"{int(held.sum())} nodes where |u| < {STILL_AIR:g} u* (up to z = {top * 1e3:.3g} mm, inside "
+                "the bed; docs/physics.md Sec. 23)")
+            return elapsed
+    return None
 
 
 def start_wind(sim):
@@ -89,6 +162,7 @@ def start_wind(sim):
     init = sim.settings.initial
     flow = sim.coupler.laws["flow"]
     t0 = _time.perf_counter()
+    sim.initial_note = None
     sim.z_bed = bed_surface_published(sim) if init.mode == "published" else bed_surface(sim)
     u, l = steady_profile(sim.nz, sim.dz, sim.z_bed, sim.u_star, sim.settings.viscosity,
                           sim.coupler.laws["mixing_length"])

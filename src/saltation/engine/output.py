@@ -82,6 +82,7 @@ def attributes(sim, complete: bool) -> dict:
         "initial_flow_spinup_time_s": float(sim.spinup_time),
         "initial_flow_residual": float(sim.initial_residual),
         "initial_bed_drag": float(sim.initial_bed_drag),
+        **({"initial_flow_note": sim.initial_note} if getattr(sim, "initial_note", None) else {}),
         "steps": int(sim.step),
         "neighbour_rebuilds": int(stats[layout.ST_REBUILDS]),
         "deep_overlaps": int(stats[layout.ST_DEEP]),
