@@ -9,6 +9,12 @@ cancels. Per cell (the other dimensions but the seed), for the second value minu
 - ``onset``: the onset fraction under each value, and the difference of the fractions over the seeds complete
   under both (its SE from the paired indicator differences).
 
+Pooled over Theta (``shields``, :data:`POOL`), per value of the other dimensions: each seed's differences (as
+above, relative to each cell's first-value mean) averaged over the Theta cells where it has one, then the same
+test over the seeds. A seed's bed is the same at every Theta, so its cells are not independent: the seed, not
+the cell, is the unit of the pooled test (n = the seeds, not the cells). Each undecided verdict says how many
+seeds would decide it (:func:`.verdicts.seeds_to_decide_equivalence`, at the effect and scatter measured).
+
 Each difference gets its 90 % interval from two one-sided tests (:func:`.verdicts.paired_equivalence`) and a
 verdict against its margin (:data:`MARGINS`, the same as the sleeping grains' study of docs/accuracy.md: Q ±5 %,
 d50,t ±3 %, onset ±0.1), stated before any run.
@@ -27,10 +33,12 @@ import numpy as np
 from ...core.errors import SceneError
 from .statistics import SEED, TRANSPORT_THRESHOLD, complete, steady_window, transports, with_seed
 from .summaries import open_summaries
-from .verdicts import paired_equivalence
+from .verdicts import paired_equivalence, seeds_to_decide_equivalence
 
 #: metric -> margin (relative to the first value's mean for Q and d50,t; absolute for the onset fraction)
 MARGINS = {"Q": 0.05, "d50t": 0.03, "onset": 0.1}
+#: the dimension pooled over, seed by seed, in the rows "all ..." (:func:`paired_cells`)
+POOL = "shields"
 
 
 def paired_cells(source, dim: str, threshold: float = TRANSPORT_THRESHOLD) -> dict:
@@ -57,20 +65,38 @@ def paired_cells(source, dim: str, threshold: float = TRANSPORT_THRESHOLD) -> di
         ma, mb = pick(moving, a_val).astype(bool), pick(moving, b_val).astype(bool)
         ca, cb = pick(done, a_val).astype(bool), pick(done, b_val).astype(bool)
         both = ma & mb
-        row = {"cell": cell, "n": int(both.sum())}
+        row = {"cell": cell, "n": int(both.sum()), "seed_differences": {}}
         for name, arr in (("Q", q), ("d50t", d50)):
-            xa, xb = pick(arr, a_val)[both], pick(arr, b_val)[both]
-            ref = float(np.mean(xa)) if xa.size else math.nan
+            xa, xb = pick(arr, a_val), pick(arr, b_val)
+            ref = float(np.mean(xa[both])) if both.any() else math.nan
+            row["seed_differences"][name] = np.where(both, (xb - xa) / ref, np.nan) if ref > 0 else \
+                np.full(both.shape, np.nan)
             if not (ref > 0):
                 row[name] = {"mean": math.nan, "low": math.nan, "high": math.nan, "verdict": "undecided", "n": 0}
                 continue
-            row[name] = paired_equivalence(xb / ref, xa / ref, MARGINS[name])
+            row[name] = paired_equivalence(xb[both] / ref, xa[both] / ref, MARGINS[name])
         pair = ca & cb
         row["onset_a"] = (int(ma[ca].sum()), int(ca.sum()))
         row["onset_b"] = (int(mb[cb].sum()), int(cb.sum()))
         row["onset"] = paired_equivalence(mb[pair].astype(float), ma[pair].astype(float), MARGINS["onset"])
+        row["seed_differences"]["onset"] = np.where(pair, mb.astype(float) - ma.astype(float), np.nan)
         cells.append(row)
-    return {"values": (a_val, b_val), "dim": dim, "cells": cells}
+    pooled = []
+    if POOL in others:
+        rest = [d for d in others if d != POOL]
+        for values in itertools.product(*(ds[d].values for d in rest)):
+            group = {d: v.item() for d, v in zip(rest, values)}
+            members = [r for r in cells if all(r["cell"][d] == v for d, v in group.items())]
+            row = {"cell": group, "over": POOL, "cells": len(members)}
+            for name in ("Q", "d50t", "onset"):
+                per_cell = np.array([r["seed_differences"][name] for r in members])
+                count = np.isfinite(per_cell).sum(axis=0)
+                per_seed = np.nansum(per_cell, axis=0) / np.where(count > 0, count, 1)
+                per_seed[count == 0] = np.nan  # a seed with no cell of its own under both
+                row[name] = paired_equivalence(per_seed, np.zeros_like(per_seed), MARGINS[name])
+            row["n"] = row["Q"]["n"]
+            pooled.append(row)
+    return {"values": (a_val, b_val), "dim": dim, "cells": cells, "pooled": pooled}
 
 
 def _test(t: dict, scale: float = 100.0, unit: str = " %", digits: int = 1) -> str:
@@ -80,7 +106,11 @@ def _test(t: dict, scale: float = 100.0, unit: str = " %", digits: int = 1) -> s
         return f"identical in all {t['n']} pairs"
     iv = (f" [{t['low'] * scale:+.{digits}f}, {t['high'] * scale:+.{digits}f}]"
           if math.isfinite(t.get("low", math.nan)) else "")
-    return f"{t['mean'] * scale:+.{digits}f}{unit}{iv} {t['verdict']}"
+    more = ""
+    if t["verdict"] == "undecided" and t.get("n", 0) >= 2 and t.get("se", 0) > 0:
+        need = seeds_to_decide_equivalence(t["mean"], t["se"] * math.sqrt(t["n"]), t["margin"])
+        more = f" (~{need} seeds)" if need else " (no seed count)"
+    return f"{t['mean'] * scale:+.{digits}f}{unit}{iv} {t['verdict']}{more}"
 
 
 def paired_table(source, dim: str, threshold: float = TRANSPORT_THRESHOLD) -> str:
@@ -97,4 +127,11 @@ def paired_table(source, dim: str, threshold: float = TRANSPORT_THRESHOLD) -> st
         oa, ob = r["onset_a"], r["onset_b"]
         lines.append(f"| {cell} | {r['n']} | {_test(r['Q'])} | {_test(r['d50t'])} | {oa[0]}/{oa[1]} / {ob[0]}/{ob[1]} "
                      f"| {_test(r['onset'], 1.0, '', 2)} |")
+    for r in res["pooled"]:
+        cell = ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}" for k, v in r["cell"].items())
+        lines.append(f"| {cell}, all {r['over']} (seed means over {r['cells']} cells) | {r['n']} seeds | "
+                     f"{_test(r['Q'])} | {_test(r['d50t'])} | | {_test(r['onset'], 1.0, '', 2)} |")
+    lines += ["", "(~N seeds): the seeds at which an undecided verdict would be decided, at the effect and scatter "
+              "measured. The rows \"all\" average each seed's differences over the cells where it has one, so "
+              "that the seed, whose bed is the same in every cell, is the unit of the test."]
     return "\n".join(lines)
