@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import stats
+from scipy import special, stats
 
 #: the verdicts a statistic can give
 VERDICTS = ("holds", "fails", "undecided")
@@ -67,10 +67,12 @@ def equivalence(mean: float, se: float, dof: float, margin: float, alpha: float 
     and the verdict (holds: the interval inside the margin; fails: wholly outside; undecided otherwise)."""
     if not se > 0 or not dof > 0:
         raise ValueError(f"expected se > 0 and dof > 0, not se = {se}, dof = {dof}")
-    t = stats.t.ppf(1.0 - alpha, dof)
+    # Student's t through scipy.special (stdtr: the CDF, stdtrit: its inverse), the functions scipy.stats.t
+    # evaluates, with the same bits and without its per-call overhead (10 us here instead of 540 us)
+    t = special.stdtrit(dof, 1.0 - alpha)
     lo, hi = mean - t * se, mean + t * se
-    p_lower = stats.t.sf((mean + margin) / se, dof)  # H0: effect <= -margin
-    p_upper = stats.t.cdf((mean - margin) / se, dof)  # H0: effect >= +margin
+    p_lower = special.stdtr(dof, -(mean + margin) / se)  # H0: effect <= -margin (the upper tail at +x)
+    p_upper = special.stdtr(dof, (mean - margin) / se)  # H0: effect >= +margin
     p = float(max(p_lower, p_upper))
     if -margin < lo and hi < margin:
         verdict = "holds"
