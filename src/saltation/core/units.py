@@ -13,23 +13,7 @@ import math
 
 import pint
 
-from .paths import cache_dir
-
-
-
-def _registry() -> pint.UnitRegistry:
-    """pint's default registry, its parsed definitions kept in ``$SALTATION_CACHE/pint`` (pint's own cache:
-    0.04 s instead of 0.4 s to build in every process, the CLI's and each test worker's); built without the
-    cache where that folder cannot be written or read."""
-    try:
-        folder = cache_dir() / "pint"
-        folder.mkdir(parents=True, exist_ok=True)
-        return pint.UnitRegistry(cache_folder=folder)
-    except Exception:  # an unwritable home, a cache file half written by another process: parse afresh
-        return pint.UnitRegistry()
-
-
-ureg = _registry()
+ureg = pint.UnitRegistry()
 Q_ = ureg.Quantity
 
 #: Human names for the dimensions a scene uses, for error messages.
