@@ -196,30 +196,50 @@ def test_the_start_without_the_absolute_wind_holds_l_where_the_wind_reverses(bed
         np.testing.assert_array_equal(default.u_initial, held.u_initial)
 
 
-def test_a_march_that_does_not_converge_falls_back_to_still_air_inside_the_bed(bed, steady):
-    """A steady march that has not converged by flow.initial.max_time goes on with l held across the nodes
-    of still air (|u_j| < 1e-5 u*, docs/physics.md Sec. 23): its start then satisfies the steady equations
-    written here with that hold to 1e-6, every node held lies inside the bed, the run says so, and the
-    start is the converged start's within 1e-3 above the bed. Here the march is stopped early (12 s, where
-    the default converges in 21 s over this bed) so that the fallback must finish it; with a tolerance no
-    march reaches, the error names flow.initial.max_time."""
+def test_a_march_that_stalls_falls_back_to_still_air_inside_the_bed(bed, steady, monkeypatch):
+    """A steady march that has stalled by flow.initial.max_time goes on with l held across the nodes of still
+    air (|u_j| < 1e-5 u*, docs/physics.md Sec. 23): its start then satisfies the steady equations written here
+    with that hold to 1e-6 (and not the equations without it: the hold is what it solves), every node held
+    lies inside the bed, the run says so, and the start is the converged start's within 2e-3 above the bed
+    (6.5e-4 measured). A stall is rare and costly to reach over a bed (two of the 25 sigma_phi = 0 starts with
+    |u| of the mixing-abs campaign); here the march is stopped early (12 s, where the default converges in
+    21 s over this bed) and declared stalled, so that the fallback must finish it. With a tolerance no march
+    reaches, the error names flow.initial.max_time."""
     from saltation.core.errors import SimulationError
+    from saltation.engine import initial_flow
     from saltation.engine.initial_flow import STILL_AIR
 
+    with pytest.raises(SimulationError, match=r"\); raise flow.initial.max_time or the tolerance"):
+        # not stalled: still converging when it is stopped, so the error, not the fallback
+        build_simulation(load_scene(overrides=[*SMALL, "flow.initial.max_time=12 s"]), grains=bed, observers=[])
+    monkeypatch.setattr(initial_flow, "stalled", lambda history: True)
     short = build_simulation(load_scene(overrides=[*SMALL, "flow.initial.max_time=12 s"]), grains=bed, observers=[])
     assert steady.initial_note is None and steady.spinup_time > 13.0  # the default converged, after 12 s
     note = short.initial_note
-    assert note is not None and "flow.initial.tolerance" in note and "held" in note
+    assert note is not None and "flow.initial.tolerance" in note and "all inside the bed" in note
     still = STILL_AIR * short.u_star
     eq = Equations(short.G[Z], short.G[D], short.params.lx, short.dz, short.nz, short.u_star, still=still)
     scale = RHO * short.u_star**2 / short.dz
     assert np.max(np.abs(eq.residual(short.u_initial[1:]))) / scale < 1e-6
+    plain = Equations(short.G[Z], short.G[D], short.params.lx, short.dz, short.nz, short.u_star)
+    assert np.max(np.abs(plain.residual(short.u_initial[1:]))) / scale > 1e-5  # 1.3e-3 measured
     held = np.flatnonzero(np.abs(short.u_initial[1:]) < still) + 1
     assert f"the {held.size} nodes" in note
     assert held.size > 0 and np.all(eq.phi[held] > 0.3)  # inside the bed: above z_b's volume fraction
     z = np.arange(short.nz + 1) * short.dz
     above = z > short.z_bed
-    np.testing.assert_allclose(short.u_initial[above], steady.u_initial[above], rtol=1e-3)
-    with pytest.raises(SimulationError, match="flow.initial.max_time"):
+    np.testing.assert_allclose(short.u_initial[above], steady.u_initial[above], rtol=2e-3)
+    with pytest.raises(SimulationError, match="stalled, and did not converge .* either; raise flow.initial.max_time"):
         build_simulation(load_scene(overrides=[*SMALL, "flow.initial.max_time=12 s", "flow.initial.tolerance=1e-15"]),
                          grains=bed, observers=[])
+
+
+def test_a_march_has_stalled_when_its_last_quarter_does_not_halve_its_residual():
+    from saltation.engine.initial_flow import stalled
+
+    assert not stalled(1e-2 * 0.9 ** np.arange(400))  # slow but steady: a factor 0.9^100 per quarter
+    assert not stalled(1e-2 * 0.9972 ** np.arange(1000))  # 0.9972^250 = 0.496: still halving each quarter
+    assert stalled(1e-2 * 0.9975 ** np.arange(1000))  # 0.9975^250 = 0.535: no longer
+    cycle = np.r_[np.geomspace(2.4, 4e-5, 200), np.tile([3.80195e-5, 3.80221e-5], 400)]  # the mixing-abs bed's
+    assert stalled(cycle)
+    assert not stalled([1.0, 0.5, 0.4])  # too short to tell

@@ -61,27 +61,32 @@ def test_a_dimension_without_two_values_is_refused():
 
 
 def test_the_pooled_row_averages_each_seeds_differences_over_theta_and_tests_over_seeds():
-    """Two Theta cells on the same five beds: the pooled difference of a seed is the mean of its relative
-    differences over the cells where it moves under both settings, and the test is over the seeds (n = 5,
-    not the 9 cell pairs), computed here by hand; an undecided cell says how many seeds would decide it."""
-    a1 = np.array([3.0e-5, 3.2e-5, 2.9e-5, 3.4e-5, 3.1e-5])
-    b1 = a1 * np.array([1.02, 0.99, 1.03, 1.00, 1.01])
-    a2 = np.array([5.0e-5, 5.5e-5, 5.2e-5, 5.1e-5, 0.0])  # seed 5 does not move at the second Theta
-    b2 = a2 * np.array([1.04, 0.97, 1.10, 1.01, 1.0])
-    one, two = (_summary(qa, qb, np.full(5, 130e-6), np.full(5, 129e-6)) for qa, qb in ((a1, b1), (a2, b2)))
+    """Two Theta cells on the same six beds: the pooled difference of a seed is the mean of its relative
+    differences over the two cells, and the test is over the seeds (not the cell pairs), computed here by hand.
+    Seed 5 moves under both settings at the first Theta only, so it is left out (its mean would be over
+    another set of cells); seed 6 moves in neither cell and is not counted at all. An undecided cell says how
+    many seeds would decide it."""
+    a1 = np.array([3.0e-5, 3.2e-5, 2.9e-5, 3.4e-5, 3.1e-5, 0.0])
+    b1 = a1 * np.array([1.02, 0.99, 1.03, 1.00, 1.01, 1.0])
+    a2 = np.array([5.0e-5, 5.5e-5, 5.2e-5, 5.1e-5, 0.0, 0.0])
+    b2 = a2 * np.array([1.04, 0.97, 1.10, 1.01, 1.0, 1.0])
+    d = np.full(6, 130e-6)
+    one, two = (_summary(qa, qb, d, d - 1e-6) for qa, qb in ((a1, b1), (a2, b2)))
     ds = xr.concat([one, two.assign_coords(shields=[0.05])], dim="shields")
     res = paired_cells(ds, "absolute_wind")
     assert len(res["cells"]) == 2 and len(res["pooled"]) == 1
     pooled = res["pooled"][0]
-    r1 = (b1 - a1) / a1.mean()
+    r1 = (b1[:5] - a1[:5]) / a1[:5].mean()
     r2 = (b2[:4] - a2[:4]) / a2[:4].mean()
-    per_seed = np.append((r1[:4] + r2) / 2, r1[4])
-    se = per_seed.std(ddof=1) / np.sqrt(5)
-    t = stats.t.ppf(0.95, 4)
-    assert pooled["Q"]["n"] == 5 and pooled["Q"]["mean"] == pytest.approx(per_seed.mean(), rel=1e-12)
-    assert pooled["Q"]["low"] == pytest.approx(per_seed.mean() - t * se, rel=1e-9)
+    per_seed = (r1[:4] + r2) / 2
+    se = per_seed.std(ddof=1) / np.sqrt(4)
+    t = stats.t.ppf(0.95, 3)
+    q = pooled["Q"]
+    assert q["n"] == 4 and q["cells"] == 2 and q["left_out"] == 1
+    assert q["mean"] == pytest.approx(per_seed.mean(), rel=1e-12)
+    assert q["low"] == pytest.approx(per_seed.mean() - t * se, rel=1e-9)
     assert pooled["d50t"]["mean"] == pytest.approx(-1e-6 / 130e-6, rel=1e-9)
     text = paired_table(ds, "absolute_wind")
-    assert "all shields (seed means over 2 cells) | 5 seeds |" in text
+    assert "all shields (seed means) | 4 seeds |" in text and "over 2 cells, 4 seeds (1 left out)" in text
     cell2 = next(line for line in text.splitlines() if "shields 0.05 |" in line)
     assert "undecided (~" in cell2  # Q at the second Theta: +2.9 % +- 2.8 % (SE) over 4 pairs

@@ -107,7 +107,7 @@ def run_to_file(scene, out, *, grains=None, resume=None, progress: bool | None =
     results so far (``complete = 0``) are written at that interval.
     ``notify(line)`` is given what the user should know before the run starts
     (the duration simulated, when ``run.duration`` is not a whole number of steps; how the initial flow
-    ended, when its steady march settled on a cycle instead of converging).
+    ended, when its steady march stalled and the still-air fallback started it).
     """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -6,9 +6,10 @@ Two starts (``RunSettings.initial.mode``):
 - ``steady`` (the paper): z_b is the highest node where Phi exceeds ``initial.bed_fraction``; the wind is
   integrated in pseudo-time with the drag split implicitly (``kernels.loops.spinup``) until every node's
   momentum residual of the discrete steady equations is below ``initial.tolerance`` rho_f u*^2/dz;
-  If the march has not converged by ``initial.max_time``, it goes on with the mixing length held across the
-  nodes of still air inside the bed (:func:`_still_air_start`); ``initial_note`` says so, and only if that
-  does not converge either is it an error;
+  If the march has not converged by ``initial.max_time`` because it has stalled (:func:`stalled`), it goes
+  on with the mixing length held across the nodes of still air inside the bed (:func:`_still_air_start`);
+  ``initial_note`` says so. A march that is still converging, or one that converges neither way, is an
+  error;
 - ``published`` (the authors' code): z_b where Phi first drops to 0.4 walking up from the floor, then
   ``initial.spinup_steps`` steps of the DEM time step with the explicit drag of the coupled scheme.
 
@@ -64,6 +65,18 @@ def steady_residual(sim) -> tuple[float, float]:
     return float(worst * sim.dz / stress), float(bed / stress)
 
 
+def stalled(history) -> bool:
+    """Whether a march's residuals (one per check, in order) have stopped falling: the smallest of the last
+    quarter is above half the smallest before it. A march that still gains a factor 2 per quarter of its
+    length is converging, only slowly (raise ``initial.max_time``); one that does not is on a cycle or an
+    orbit about its fixed point (:func:`_still_air_start`)."""
+    history = np.asarray(history, dtype=float)
+    k = history.size // 4
+    if k < 2:
+        return False
+    return bool(np.min(history[-k:]) > 0.5 * np.min(history[:-k]))
+
+
 def _steady_spinup(sim) -> float:
     """The steady start's pseudo-time march; returns its length [s]."""
     init = sim.settings.initial
@@ -71,6 +84,7 @@ def _steady_spinup(sim) -> float:
     check = max(1, int(round(0.05 / dt_s)))  # the residual is tested every 0.05 s or every step
     elapsed = 0.0
     exact = sim.params.newton  # the residual of steady_residual is the flow model's own
+    history = []
     while True:
         before = sim.state.u.copy()
         sim.module.spinup_flow(*sim.args(), dt_s, check, True)
@@ -82,15 +96,19 @@ def _steady_spinup(sim) -> float:
             residual = change * sim.dz / sim.u_star**2
         if residual < init.tolerance:
             return elapsed
+        history.append(residual)
         if elapsed > init.max_time:
-            more = _still_air_start(sim, dt_s, residual) if exact else None
+            head = (f"initial flow not steady after {elapsed:.2f} s of spin-up (momentum residual {residual:.2e} "
+                    f"rho_f u*^2/dz > {sim.settings.name_of('initial.tolerance')} = {init.tolerance:g})")
+            if not (exact and stalled(history)):
+                raise SimulationError(f"{head}; raise {sim.settings.name_of('initial.max_time')} or the tolerance")
+            more = _still_air_start(sim, dt_s, residual)
             if more is not None:
                 return elapsed + more
             raise SimulationError(
-                f"initial flow not steady after {elapsed:.2f} s of spin-up (momentum residual {residual:.2e} "
-                f"rho_f u*^2/dz > {sim.settings.name_of('initial.tolerance')} = {init.tolerance:g}), nor after "
-                f"{init.max_time:g} s more with the mixing length held in the still air of the bed; raise "
-                f"{sim.settings.name_of('initial.max_time')} or the tolerance")
+                f"{head}: the march had stalled, and did not converge in {init.max_time:g} s more with the mixing "
+                f"length held in the still air of the bed either; raise {sim.settings.name_of('initial.max_time')} "
+                "or the tolerance")
 
 
 def _held_residual(sim, law, params, held) -> float:
@@ -112,7 +130,7 @@ def _held_residual(sim, law, params, held) -> float:
 
 
 def _still_air_start(sim, dt_s: float, residual: float) -> float | None:
-    """The fallback of an unconverged steady march: march on with the mixing length held constant across the
+    """The fallback of a steady march that has stalled (:func:`stalled`): march on with the mixing length held constant across the
     nodes where ``|u_j| < STILL_AIR u*`` (A3 with u_j = 0 there), until the steady residual with that hold
     (:func:`_held_residual`) is below the tolerance or another ``initial.max_time`` has passed; returns that
     pseudo-time [s] and sets ``sim.initial_note``, or None if it did not converge either. For the flow models
@@ -124,8 +142,9 @@ def _still_air_start(sim, dt_s: float, residual: float) -> float | None:
     and the march, whatever its pseudo step, wanders about it. Measured on the sigma_phi = 0 bed of seed 4
     (``mixing-abs``): at Theta 0.04 a two-step cycle of 3e-5 m/s (6e-5 u*) above the bed surface with residual
     3.8e-5 rho_f u*^2/dz, at Theta 0.06 an orbit of 1.8e-4 m/s that never closes, both unchanged by pseudo
-    steps of 0.5, 0.25 or 0.1 s and by under-relaxation. The nodes held are inside the bed, where the wind is
-    below 1e-5 u*: over the Theta 0.04 bed the start moves by 1.6e-5 of the wind from the cycle's.
+    steps of 0.5, 0.25 or 0.1 s and by under-relaxation. The nodes held there are inside the bed (the note
+    says whether they all are: Phi above ``initial.bed_fraction``), where the wind is below 1e-5 u*: over the
+    Theta 0.04 bed the start moves by 1.6e-5 of the wind from the cycle's.
     """
     init = sim.settings.initial
     st = sim.state
@@ -134,7 +153,10 @@ def _still_air_start(sim, dt_s: float, residual: float) -> float | None:
     eps = STILL_AIR * sim.u_star
     check = max(1, int(round(0.05 / dt_s)))
     elapsed = 0.0
-    held = np.zeros(st.u.shape, bool)
+    held = np.abs(st.u) < eps
+    held[0] = False  # the wall node, u = 0 by the boundary condition (not a node of Eq. 8's march)
+    if not held.any():
+        return None  # no still air to hold: the fallback would be the stalled march itself
     while elapsed <= init.max_time:
         for _ in range(check):
             sim.module.spinup_flow(*sim.args(), dt_s, 1, True)
@@ -145,12 +167,13 @@ def _still_air_start(sim, dt_s: float, residual: float) -> float | None:
         elapsed += check * dt_s
         if _held_residual(sim, law, params, held) < init.tolerance:
             top = float(sim.z[np.flatnonzero(held)[-1]]) if held.any() else math.nan
+            inside = bool(np.all(sim.volume_fraction()[held] > init.bed_fraction))
             sim.initial_note = (
-                f"initial flow: the steady march did not converge in {init.max_time:g} s of pseudo-time "
-                f"(momentum residual {residual:.2g} rho_f u*^2/dz > {sim.settings.name_of('initial.tolerance')} "
-                f"= {init.tolerance:g}); the start is the steady state with the mixing length held across the "
-                f"{int(held.sum())} nodes where |u| < {STILL_AIR:g} u* (up to z = {top * 1e3:.3g} mm, inside "
-                "the bed; docs/physics.md Sec. 23)")
+                f"initial flow: the steady march stalled (momentum residual {residual:.2g} rho_f u*^2/dz > "
+                f"{sim.settings.name_of('initial.tolerance')} = {init.tolerance:g} after {init.max_time:g} s of "
+                f"pseudo-time); the start is the steady state with the mixing length held across the "
+                f"{int(held.sum())} nodes where |u| < {STILL_AIR:g} u* (up to z = {top * 1e3:.3g} mm, "
+                f"{'all' if inside else 'not all'} inside the bed; docs/physics.md Sec. 23)")
             return elapsed
     return None
 

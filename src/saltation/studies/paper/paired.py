@@ -10,7 +10,8 @@ cancels. Per cell (the other dimensions but the seed), for the second value minu
   under both (its SE from the paired indicator differences).
 
 Pooled over Theta (``shields``, :data:`POOL`), per value of the other dimensions: each seed's differences (as
-above, relative to each cell's first-value mean) averaged over the Theta cells where it has one, then the same
+above, relative to each cell's first-value mean) averaged over the Theta cells where any seed has one, with only
+the seeds that have one in every such cell (so that every seed's mean is over the same cells), then the same
 test over the seeds. A seed's bed is the same at every Theta, so its cells are not independent: the seed, not
 the cell, is the unit of the pooled test (n = the seeds, not the cells). Each undecided verdict says how many
 seeds would decide it (:func:`.verdicts.seeds_to_decide_equivalence`, at the effect and scatter measured).
@@ -87,13 +88,18 @@ def paired_cells(source, dim: str, threshold: float = TRANSPORT_THRESHOLD) -> di
         for values in itertools.product(*(ds[d].values for d in rest)):
             group = {d: v.item() for d, v in zip(rest, values)}
             members = [r for r in cells if all(r["cell"][d] == v for d, v in group.items())]
-            row = {"cell": group, "over": POOL, "cells": len(members)}
+            row = {"cell": group, "over": POOL}
             for name in ("Q", "d50t", "onset"):
                 per_cell = np.array([r["seed_differences"][name] for r in members])
-                count = np.isfinite(per_cell).sum(axis=0)
-                per_seed = np.nansum(per_cell, axis=0) / np.where(count > 0, count, 1)
-                per_seed[count == 0] = np.nan  # a seed with no cell of its own under both
+                used = np.isfinite(per_cell).any(axis=1)  # the cells where some seed has a difference
+                per_cell = per_cell[used]
+                # only the seeds with a difference in every one of those cells, so that each seed's mean is
+                # over the same Theta values (a seed that moves at fewer of them would weigh the others less)
+                full = np.isfinite(per_cell).all(axis=0) if per_cell.size else np.zeros(per_cell.shape[1], bool)
+                per_seed = np.where(full, per_cell.mean(axis=0) if per_cell.size else np.nan, np.nan)
                 row[name] = paired_equivalence(per_seed, np.zeros_like(per_seed), MARGINS[name])
+                row[name]["cells"] = int(used.sum())
+                row[name]["left_out"] = int((np.isfinite(per_cell).any(axis=0) & ~full).sum()) if per_cell.size else 0
             row["n"] = row["Q"]["n"]
             pooled.append(row)
     return {"values": (a_val, b_val), "dim": dim, "cells": cells, "pooled": pooled}
@@ -127,11 +133,18 @@ def paired_table(source, dim: str, threshold: float = TRANSPORT_THRESHOLD) -> st
         oa, ob = r["onset_a"], r["onset_b"]
         lines.append(f"| {cell} | {r['n']} | {_test(r['Q'])} | {_test(r['d50t'])} | {oa[0]}/{oa[1]} / {ob[0]}/{ob[1]} "
                      f"| {_test(r['onset'], 1.0, '', 2)} |")
+    def pooled(t, *fmt):
+        if not t["cells"]:
+            return "—"
+        out = f"{_test(t, *fmt)} over {t['cells']} cells, {t['n']} seeds"
+        return out + (f" ({t['left_out']} left out)" if t["left_out"] else "")
+
     for r in res["pooled"]:
         cell = ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}" for k, v in r["cell"].items())
-        lines.append(f"| {cell}, all {r['over']} (seed means over {r['cells']} cells) | {r['n']} seeds | "
-                     f"{_test(r['Q'])} | {_test(r['d50t'])} | | {_test(r['onset'], 1.0, '', 2)} |")
+        lines.append(f"| {cell}, all {r['over']} (seed means) | {r['n']} seeds | {pooled(r['Q'])} | "
+                     f"{pooled(r['d50t'])} | | {pooled(r['onset'], 1.0, '', 2)} |")
     lines += ["", "(~N seeds): the seeds at which an undecided verdict would be decided, at the effect and scatter "
-              "measured. The rows \"all\" average each seed's differences over the cells where it has one, so "
-              "that the seed, whose bed is the same in every cell, is the unit of the test."]
+              "measured. The rows \"all\" average each seed's differences over the cells where any seed has one, "
+              "with only the seeds that have one in every such cell (the others left out), so that the seed, "
+              "whose bed is the same in every cell, is the unit of the test."]
     return "\n".join(lines)
