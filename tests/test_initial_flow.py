@@ -243,3 +243,27 @@ def test_a_march_has_stalled_when_its_last_quarter_does_not_halve_its_residual()
     cycle = np.r_[np.geomspace(2.4, 4e-5, 200), np.tile([3.80195e-5, 3.80221e-5], 400)]  # the mixing-abs bed's
     assert stalled(cycle)
     assert not stalled([1.0, 0.5, 0.4])  # too short to tell
+
+
+def test_a_resumed_run_keeps_the_note_of_its_fallback_start(bed, monkeypatch, tmp_path):
+    """The start's note is not in the checkpoint's state (the simulation's state is what the step needs) but in
+    the run folder's run.json: a run resumed from its checkpoint writes the same initial_flow_note as the run
+    that made it, and a run whose start converged writes none."""
+    import xarray as xr
+
+    from saltation.application.runs import run_to_file
+    from saltation.engine import initial_flow
+
+    monkeypatch.setattr(initial_flow, "stalled", lambda history: True)
+    keep = ["output.checkpoint_interval=0.5 ms", "output.keep_checkpoints=true"]
+    scene = load_scene(overrides=[*SMALL, "flow.initial.max_time=12 s", *keep])
+    out = tmp_path / "run.nc"
+    first = run_to_file(scene, out, grains=bed, progress=False)
+    note = first.simulation.initial_note
+    assert note and first.dataset.attrs["initial_flow_note"] == note
+    again = run_to_file(scene, out, grains=bed, resume=True, progress=False)
+    assert again.resumed_from is not None and again.resumed_from > 0
+    with xr.open_dataset(out) as ds:
+        assert ds.attrs["initial_flow_note"] == note
+    plain = run_to_file(load_scene(overrides=[*SMALL, *keep]), tmp_path / "plain.nc", grains=bed, progress=False)
+    assert plain.simulation.initial_note is None and "initial_flow_note" not in plain.dataset.attrs

@@ -122,13 +122,16 @@ def run_to_file(scene, out, *, grains=None, resume=None, progress: bool | None =
     sim = build_simulation(scene, grains=grains, resume=resume, progress=progress,
                            on_failure=failure_saver(out.with_name(out.name + ".failure.npz")))
     resumed = float(sim.time) if resume is not None else None
+    if resume is not None and use_ckpt:  # what the start found, kept by the run that made the checkpoint
+        sim.initial_note = checkpoint.read_run_notes(folder).get("initial_flow_note")
     for note in (duration_note(sim, scene.tree["run"]["duration"]), getattr(sim, "initial_note", None)):
         if notify is not None and note is not None:
             notify(note)
     writer = NetCDFWriter(out)
     if use_ckpt:
         if resume is None:
-            checkpoint.write_run_info(folder, scene, out)
+            note = getattr(sim, "initial_note", None)
+            checkpoint.write_run_info(folder, scene, out, {"initial_flow_note": note} if note else None)
         sim.observers.append(checkpoint.CheckpointWriter(scene.si["output.checkpoint_interval"], folder, writer))
     sim.observers.append(writer)
     ds = sim.run()

@@ -57,11 +57,25 @@ def newest(folder):
     raise SceneError("--resume", str(folder), "expected a run folder with at least one valid checkpoint")
 
 
-def write_run_info(folder: Path, scene, output: Path):
+def write_run_info(folder: Path, scene, output: Path, notes: dict | None = None):
+    """The run folder's ``scene.toml`` and ``run.json`` (the output file, and ``notes``: what the start of the run
+    found that a resume cannot find again, such as ``initial_flow_note``, docs/physics.md Sec. 23)."""
     folder.mkdir(parents=True, exist_ok=True)
     write_atomic(folder / "scene.toml", lambda fh: fh.write(scene.to_toml().encode()))
     info = {"output": str(Path(output).resolve())}
+    if notes:
+        info["notes"] = dict(notes)
     write_atomic(folder / "run.json", lambda fh: fh.write(json.dumps(info).encode()))
+
+
+def read_run_notes(folder: Path) -> dict:
+    """The ``notes`` that :func:`write_run_info` kept in the run folder's ``run.json``; ``{}`` if none (or no
+    readable run.json: :func:`read_run_info` is what reports that)."""
+    try:
+        notes = json.loads((Path(folder) / "run.json").read_text()).get("notes", {})
+    except (OSError, ValueError, AttributeError):
+        return {}
+    return notes if isinstance(notes, dict) else {}
 
 
 def read_run_info(folder: Path) -> tuple[Path, Path]:
