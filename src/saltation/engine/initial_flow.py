@@ -111,15 +111,28 @@ def _steady_spinup(sim) -> float:
                 "or the tolerance")
 
 
+def _still_nodes(u, eps: float):
+    """The nodes where ``|u_j| < eps`` [m/s], the wall node (u = 0, not a node of Eq. 8's march) left out."""
+    held = np.abs(u) < eps
+    held[0] = False
+    return held
+
+
+def _held_length(sim, law, params, held, out):
+    """A3 / Eq. 8 marched over the wind now with ``u_j = 0`` on the nodes ``held`` (l constant across them),
+    written into ``out`` [m] and returned."""
+    type(law).kernel(params, np.where(held, 0.0, sim.state.u), out, sim.dz, sim.settings.viscosity, sim.u_star,
+                     False)
+    return out
+
+
 def _held_residual(sim, law, params, held) -> float:
     """The largest momentum residual of the discrete steady Eq. 6-7 [rho_f u*^2/dz] for the wind now and the
     grains at rest (held by the caller), with A3's mixing length held across the nodes ``held``
     (:func:`_still_air_start`): the residual of ``loops.flow_residual`` with that mixing length."""
     st = sim.state
     sim.module.steady_residual(*sim.args())  # for the drag Fd of the grains at rest on the nodes
-    l = np.empty_like(st.l)
-    type(law).kernel(params, np.where(held, 0.0, st.u), l, sim.dz, sim.settings.viscosity, sim.u_star, False)
-    st.l[:] = l
+    l = _held_length(sim, law, params, held, st.l)
     rho, nu, dz = sim.settings.fluid_density, sim.settings.viscosity, sim.dz
     g = np.diff(st.u) / dz
     tau = np.append(rho * (nu + l * l * np.abs(g)) * g, rho * sim.u_star**2)  # at z_{j+1/2}, j = 0 .. nz
@@ -130,8 +143,8 @@ def _held_residual(sim, law, params, held) -> float:
 
 
 def _still_air_start(sim, dt_s: float, residual: float) -> float | None:
-    """The fallback of a steady march that has stalled (:func:`stalled`): march on with the mixing length held constant across the
-    nodes where ``|u_j| < STILL_AIR u*`` (A3 with u_j = 0 there), until the steady residual with that hold
+    """The fallback of a steady march that has stalled (:func:`stalled`): march on with the mixing length held
+    constant across the nodes where ``|u_j| < STILL_AIR u*`` (A3 with u_j = 0 there), until the steady residual with that hold
     (:func:`_held_residual`) is below the tolerance or another ``initial.max_time`` has passed; returns that
     pseudo-time [s] and sets ``sim.initial_note``, or None if it did not converge either. For the flow models
     whose stress is the mixing length's (``sim.params.newton``), whose residual this is.
@@ -153,17 +166,14 @@ def _still_air_start(sim, dt_s: float, residual: float) -> float | None:
     eps = STILL_AIR * sim.u_star
     check = max(1, int(round(0.05 / dt_s)))
     elapsed = 0.0
-    held = np.abs(st.u) < eps
-    held[0] = False  # the wall node, u = 0 by the boundary condition (not a node of Eq. 8's march)
+    held = _still_nodes(st.u, eps)
     if not held.any():
         return None  # no still air to hold: the fallback would be the stalled march itself
     while elapsed <= init.max_time:
         for _ in range(check):
             sim.module.spinup_flow(*sim.args(), dt_s, 1, True)
-            held = np.abs(st.u) < eps
-            held[0] = False
-            type(law).kernel(params, np.where(held, 0.0, st.u), st.l, sim.dz, sim.settings.viscosity,
-                             sim.u_star, False)
+            held = _still_nodes(st.u, eps)
+            _held_length(sim, law, params, held, st.l)
         elapsed += check * dt_s
         if _held_residual(sim, law, params, held) < init.tolerance:
             top = float(sim.z[np.flatnonzero(held)[-1]]) if held.any() else math.nan
