@@ -34,9 +34,8 @@ light records.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import math
+from pathlib import Path
 
 import netCDF4
 import numpy as np
@@ -113,7 +112,7 @@ def write_record(part: xr.Dataset, path, attrs: dict, light: bool) -> Path:
 def read_record(path) -> xr.Dataset:
     """A record as the summary's reduction of its member: 64-bit floats, ``window`` as objects, its attributes.
 
-    A record as :func:`write_record` writes it is read with netCDF4 directly (a tenth of the time xarray's decoding
+    A record as :func:`write_record` writes it is read with netCDF4 directly (a third of the time xarray's decoding
     takes per file, which a summary of hundreds of records pays for each); any file that needs CF decoding (an
     attribute on a variable, a fill value that is not NaN, an integer with a fill value, characters) is read
     through xarray, with the same result."""
@@ -132,7 +131,6 @@ def _plain_record(path) -> xr.Dataset | None:
     with netCDF4.Dataset(path, "r") as nc:
         if nc.groups or "coordinates" in nc.ncattrs():
             return None
-        dims = set(nc.dimensions)
         coords, data = {}, {}
         for name, var in nc.variables.items():
             attrs = var.ncattrs()
@@ -147,7 +145,7 @@ def _plain_record(path) -> xr.Dataset | None:
                     return None
             var.set_auto_maskandscale(False)
             values = np.asarray(var[...], dtype=object if kind == "O" else None)
-            if var.dimensions == (name,) and name in dims:
+            if var.dimensions == (name,):  # a dimension's own variable: its index coordinate
                 coords[name] = (var.dimensions, values)
             else:  # the data in 64 bits, as the summary computes (the coordinates as stored, as xarray reads them)
                 data[name] = (var.dimensions, values.astype(np.float64) if kind == "f" else values)

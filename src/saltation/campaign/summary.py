@@ -306,11 +306,11 @@ def _scattered_on_bins(part: xr.Dataset, centres: np.ndarray, near: np.ndarray) 
     """:func:`_on_bins` by numpy for a record whose variables over the diameter are all 64-bit floats and whose bins
     fall on distinct lattice bins (every record :func:`.records.read_record` gives): each variable's bins scattered
     into an array over all ``centres`` of NaN, or of 0 for :data:`SIZE_COUNTS` (NaN in a row that is NaN in every bin).
-    The same Dataset as xarray's reindex, at a twentieth of its cost per record; None for anything else."""
+    The same Dataset as xarray's reindex, at a sixth of its cost per record; None for anything else."""
     if np.unique(near).size != near.size or any("diameter" in c.dims for k, c in part.coords.items() if k != "diameter"):
         return None
     variables = {}
-    for name, var in part.variables.items():  # in the record's order, as reindex keeps it
+    for name, var in part.variables.items():  # in the record's order
         if name == "diameter":
             variables[name] = ("diameter", centres)
             continue
