@@ -99,3 +99,13 @@ def test_a_record_goes_on_the_summary_bins_as_reindex_puts_it(path):
                                                      < 1e-6 * centres])
     counts = [n for n in SIZE_COUNTS if n in got and not got[n].isnull().all()]
     assert counts and all(float(got[n].isel(diameter=~inside).sum()) == 0.0 for n in counts)
+
+
+@pytest.mark.parametrize("folder", ["armouring-probe", "turbulence-langevin-seeds"])
+def test_a_summary_of_records_is_the_one_xarray_alone_builds(folder, monkeypatch):
+    from saltation.campaign import summary
+
+    fast = summary.build_summary(ROOT / "results" / folder)
+    monkeypatch.setattr(summary, "read_record", by_xarray)
+    monkeypatch.setattr(summary, "_scattered_on_bins", lambda *args: None)
+    same(summary.build_summary(ROOT / "results" / folder), fast)

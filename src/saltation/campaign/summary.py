@@ -310,9 +310,8 @@ def _scattered_on_bins(part: xr.Dataset, centres: np.ndarray, near: np.ndarray) 
     if np.unique(near).size != near.size or any("diameter" in c.dims for k, c in part.coords.items() if k != "diameter"):
         return None
     variables = {}
-    for name, var in part.variables.items():  # in the record's order
+    for name, var in part.variables.items():  # in the record's order, the new diameter last (as reindex gives it)
         if name == "diameter":
-            variables[name] = ("diameter", centres)
             continue
         if "diameter" not in var.dims:
             variables[name] = var
@@ -326,6 +325,7 @@ def _scattered_on_bins(part: xr.Dataset, centres: np.ndarray, near: np.ndarray) 
         if counts:
             new[np.isnan(own).all(axis=-1)] = np.nan  # a fraction of nothing stays NaN in the bins added
         variables[name] = (var.dims, np.moveaxis(new, -1, var.dims.index("diameter")), var.attrs)
+    variables["diameter"] = ("diameter", centres)
     return xr.Dataset(variables, attrs=part.attrs).set_coords(list(part.coords))
 
 
