@@ -4,7 +4,9 @@
 
 Each repeat is a fresh process with an empty ``$SALTATION_CACHE`` (so nothing comes from numba's disk cache) that
 builds the paper scene's simulation (or the scene the ``--set`` options make) and runs it for 0.2 ms, which
-compiles every entry point of ``kernels/codegen.py: ENTRY_POINTS`` the run calls, and the neighbour list.
+compiles every entry point of ``kernels/codegen.py: ENTRY_POINTS`` the run calls, and the neighbour list. To
+compare two trees whose bed keys differ, give both the same bed (``-- --set grains.file=BED.nc``), so that
+neither settles one (with its own composition) first.
 Reported per entry point: the median over the repeats of numba's own timers of its compile (``compiler_lock``,
 the whole compile of that entry, with the callees it is the first to need; ``llvm_lock``, the part of it in LLVM),
 and the wall time of the build and of the first run.
@@ -38,15 +40,15 @@ t2 = time.perf_counter()
 sim.run()
 t3 = time.perf_counter()
 out = {"import": t1 - t0, "build": t2 - t1, "first run": t3 - t2, "entries": {}}
-for key, module in codegen._modules.items():
-    for name in codegen.ENTRY_POINTS:
-        total = {"compiler_lock": 0.0, "llvm_lock": 0.0, "overloads": 0}
-        for cres in getattr(module, name).overloads.values():  # one per signature the calls gave
-            for k in ("compiler_lock", "llvm_lock"):
-                total[k] += float(cres.metadata.get("timers", {}).get(k, 0.0))
-            total["overloads"] += 1
-        out["entries"][name] = total
-    out["key"] = key
+module = sim.module  # the scene's own composition (a bed settled here has a composition of its own)
+for name in codegen.ENTRY_POINTS:
+    total = {"compiler_lock": 0.0, "llvm_lock": 0.0, "overloads": 0}
+    for cres in getattr(module, name).overloads.values():  # one per signature the calls gave
+        for k in ("compiler_lock", "llvm_lock"):
+            total[k] += float(cres.metadata.get("timers", {}).get(k, 0.0))
+        total["overloads"] += 1
+    out["entries"][name] = total
+out["key"] = module.COMPOSITION_KEY
 print(json.dumps(out))
 """
 
