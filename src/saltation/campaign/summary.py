@@ -318,13 +318,14 @@ def _scattered_on_bins(part: xr.Dataset, centres: np.ndarray, near: np.ndarray) 
             continue
         if var.dtype != np.float64:
             return None
-        own = np.moveaxis(var.values, var.dims.index("diameter"), -1)
+        axis = var.dims.index("diameter")
+        own = np.moveaxis(var.values, axis, -1)
         counts = name in SIZE_COUNTS
         new = np.full(own.shape[:-1] + (centres.size,), 0.0 if counts else np.nan)
         new[..., near] = own
         if counts:
             new[np.isnan(own).all(axis=-1)] = np.nan  # a fraction of nothing stays NaN in the bins added
-        variables[name] = (var.dims, np.moveaxis(new, -1, var.dims.index("diameter")), var.attrs)
+        variables[name] = (var.dims, np.moveaxis(new, -1, axis), var.attrs)
     variables["diameter"] = ("diameter", centres)
     return xr.Dataset(variables, attrs=part.attrs).set_coords(list(part.coords))
 
