@@ -393,10 +393,11 @@ def test_verify_reruns_a_member_and_finds_it_identical_or_names_what_differs(pro
 
 
 def test_verify_compares_statistically_a_record_of_another_machine_kind(proc_dir, tmp_path, capsys, monkeypatch):
-    """A record made on another kind of machine (its machine_cpu is not this one's) is checked statistically: the
-    member's cell is run again and each statistic's mean compared by Welch's t-test; the report says so. Here the
-    engine and the machine are in fact the same, so the values are identical and agree (p = 1); a kept value
-    changed by 1e-3 with one seed on each side can be tested by nothing, and does not pass."""
+    """A record made on another kind of machine (numpy's SIMD targets there are not this one's) is checked
+    statistically: the member's cell is run again and each statistic's mean compared by Welch's t-test; the report
+    says so, and names the targets to switch off here when that would make the check bitwise. Here the engine and
+    the machine are in fact the same, so the values are identical and agree (p = 1); a kept value changed by 1e-3
+    with one seed on each side can be tested by nothing, and does not pass."""
     from saltation.campaign import verify as verify_mod
     from saltation.campaign.records import read_record, record_path
     from saltation.campaign.verify import select_members
@@ -410,12 +411,19 @@ def test_verify_compares_statistically_a_record_of_another_machine_kind(proc_dir
     work = tmp_path / "work"
     (m,) = select_members(_campaign_of(folder), folder, None)
     assert read_record(record_path(folder, m.digest)).attrs["machine_cpu"] == machine_kind()["machine_cpu"]
-    other = {**machine_kind(), "machine_cpu": "another-cpu"}
+    other_cpu = {**machine_kind(), "machine_cpu": "another-cpu"}  # the CPU's name alone: still one kind
+    monkeypatch.setattr(verify_mod, "machine_kind", lambda: other_cpu)
+    assert main(["campaign", "verify", str(folder), "--work", str(work)]) == 0
+    out = capsys.readouterr().out
+    assert "checked bit for bit, on the machine kind that made it" in out and "here another-cpu" in out
+    assert "identical" in out and "NPY_DISABLE_CPU_FEATURES" not in out
+    other = {**machine_kind(), "machine_simd": machine_kind()["machine_simd"] + " EXTRA_TARGET"}
     monkeypatch.setattr(verify_mod, "machine_kind", lambda: other)
     assert main(["campaign", "verify", str(folder), "--work", str(work), "--seeds", "1"]) == 0
     out = capsys.readouterr().out
     assert "checked statistically" in out and "another machine kind" in out and "AGREE" in out
     assert "total_flux" in out and "p = 1" in out
+    assert 'NPY_DISABLE_CPU_FEATURES="EXTRA_TARGET"' in out
     monkeypatch.undo()
     assert main(["campaign", "verify", str(folder), "--work", str(work), "--mode", "bitwise"]) == 0
     assert "checked bit for bit, on the machine kind that made it" in capsys.readouterr().out

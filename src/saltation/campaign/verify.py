@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import SceneError
-from ..core.machine import machine_kind, same_kind
+from ..core.machine import machine_kind, same_kind, simd_to_disable
 from .records import has_record, read_record, record_path
 from .spec import load_campaign, matches, parse_params, read_index
 
@@ -180,7 +180,7 @@ def verify(folder, members: list[str] | None = None, work=None, stream=None, mod
             old = read_record(record_path(folder, m.digest))
             kind = same_kind(old.attrs, here)
             check = mode if mode != "auto" else ("statistical" if kind is False else "bitwise")
-            checks[m.digest] = (check, kind, old.attrs.get("machine_cpu"))
+            checks[m.digest] = (check, kind, dict(old.attrs))
             runs = [m] if check == "bitwise" else _seeds_of(campaign, folder, m, seeds)
             to_run.update({r.digest: r for r in runs})
         sub = dataclasses.replace(campaign, members=list(to_run.values()))
@@ -190,11 +190,13 @@ def verify(folder, members: list[str] | None = None, work=None, stream=None, mod
         results = []
         for m in chosen:
             old = read_record(record_path(folder, m.digest))
-            check, kind, stored_cpu = checks[m.digest]
+            check, kind, stored = checks[m.digest]
             entry = {"label": m.label, "digest": m.digest, "stored_step": old.attrs.get("compiled_step"),
                      "new_step": None, "diffs": None, "statistics": None, "error": failed.get(m.digest),
                      "compared": len(compared_variables(old)), "check": check, "same_kind": kind,
-                     "stored_machine": stored_cpu, "this_machine": here["machine_cpu"]}
+                     "stored_machine": stored.get("machine_cpu"), "this_machine": here["machine_cpu"],
+                     "stored_simd": stored.get("machine_simd"), "this_simd": here.get("machine_simd"),
+                     "disable": simd_to_disable(here, stored) if kind is False else None}
             if check == "statistical":
                 cell = _seeds_of(campaign, folder, m, seeds)
                 errors = [failed[c.digest] for c in cell if c.digest in failed]
@@ -217,13 +219,25 @@ def verify(folder, members: list[str] | None = None, work=None, stream=None, mod
 
 
 def _which(r) -> str:
-    where = {True: f"the machine kind that made it ({r['this_machine']})",
+    cpus = (f"{r['stored_machine']}; here {r['this_machine']}" if r['stored_machine'] != r['this_machine']
+            else r['this_machine'])
+    simd = (f"numpy {r['stored_simd']}; here {r['this_simd']}" if r.get('stored_simd') != r.get('this_simd')
+            else f"numpy {r.get('this_simd')}")
+    where = {True: f"the machine kind that made it ({simd}; CPU {cpus})",
              None: "a record that names no machine kind",
-             False: f"another machine kind ({r['stored_machine']}; here {r['this_machine']})"}[r.get("same_kind")]
+             False: f"another machine kind ({simd}; CPU {cpus})"}[r.get("same_kind")]
     if r.get("check") == "statistical":
         return (f"checked statistically, seeds {', '.join(str(s) for s in r.get('seeds', []))} of its cell run "
                 f"again, on {where}")
     return f"checked bit for bit, on {where}"
+
+
+def _hint(r) -> str:
+    """How to make this machine compute as the record's did, where switching numpy's SIMD targets off does it."""
+    if not r.get("disable"):
+        return ""
+    return (f"  (numpy dispatches here to {r['disable']}, which the record's machine did not: run with "
+            f"NPY_DISABLE_CPU_FEATURES=\"{r['disable']}\" for a bit-for-bit check; docs/reproduction.md)\n")
 
 
 def agrees(r) -> bool:
@@ -258,4 +272,5 @@ def verify_report(results: list[dict]) -> str:
             shown = ", ".join(f"{name} (largest difference {d:.3g})" for name, d in r["diffs"][:8])
             more = f" and {len(r['diffs']) - 8} more" if len(r["diffs"]) > 8 else ""
             out.write(head + f"DIFFERENT: {shown}{more}\n")
+        out.write(_hint(r))
     return out.getvalue().rstrip("\n")
