@@ -666,6 +666,24 @@ def test_flux_level_pools_the_moving_runs_and_measures_the_near_bed_share(tmp_pa
     assert "| 0.04 | 12/12 |" in out and "| model - data |" in out
 
 
+def test_a_shields_number_without_moving_runs_has_no_near_bed_share(monkeypatch):
+    """A Theta at which no run transports has no share of Q near the bed: the table prints a bare dash there, and the
+    share with its unit where runs move."""
+    from saltation.studies.paper import flux_level as fl
+
+    nan = float("nan")
+    fit = {"slope": 0.6, "slope_se": 0.01, "threshold": 0.003, "threshold_se": 0.001, "chi2_dof": 1.0, "n": 2}
+    rows = [dict(shields=0.01, n=0, runs=3, model=nan, model_se=nan, data=nan, data_se=nan, ratio=nan,
+                 ratio_se=nan, z=nan, near_bed_share=nan, near_bed_share_se=nan),
+            dict(shields=0.04, n=3, runs=3, model=0.02, model_se=0.001, data=0.018, data_se=0.002, ratio=1.1,
+                 ratio_se=0.1, z=1.0, near_bed_share=0.13, near_bed_share_se=0.002)]
+    monkeypatch.setattr(fl, "flux_level", lambda *a, **k: dict(window="steady", near_bed=1e-3, rows=rows,
+                                                               model_fit=fit, data_fit=fit))
+    out = fl.flux_level_table("unused")
+    assert "| 0.01 | 0/3 | — | — | — | — | — |" in out and "— %" not in out
+    assert "| 13.0 ± 0.2 % |" in out
+
+
 def test_the_tables_give_d50t_over_d50b_beside_the_one_speed_value_of_each_bed():
     """The ratio table: d50,t / d50,b over the moving seeds; the last column Eq. 15 with Q_i = d_i^2 (one speed)
     over the bed's mobile grains, recomputed here by sorting, divided by d50,b; without grains in the summary, —."""

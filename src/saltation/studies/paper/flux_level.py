@@ -150,7 +150,8 @@ def flux_level_table(source, threshold: float = TRANSPORT_THRESHOLD,
         lines.append(f"| {r['shields']:g} | {r['n']}/{r['runs']} | {_pm(r['model'], r['model_se'], 4)} | "
                      f"{_pm(r['data'], r['data_se'], 4)} | {_pm(r['ratio'], r['ratio_se'], 2)} | "
                      + (f"{r['z']:+.1f}" if math.isfinite(r["z"]) else "—") + " | "
-                     f"{_pm(r['near_bed_share'] * 100, r['near_bed_share_se'] * 100, 1)} % |")
+                     + (f"{_pm(r['near_bed_share'] * 100, r['near_bed_share_se'] * 100, 1)} %"
+                        if math.isfinite(r["near_bed_share"]) else "—") + " |")
     mf, df = res["model_fit"], res["data_fit"]
 
     def zdiff(key):
