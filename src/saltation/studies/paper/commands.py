@@ -205,6 +205,22 @@ def cmd_d50_profile(args):
     return 0
 
 
+def _sorting_args(p):
+    _dirs(p)
+    p.add_argument("--reference", default=None, metavar="VARIANT", help="the variant compared with (default: the "
+                                                                       "first)")
+    p.add_argument("--margin", type=float, default=None, metavar="M",
+                   help="the margin of the difference of d50,t / d50,b (default 0.05, stated before the runs)")
+
+
+def cmd_sorting(args):
+    from .sorting import MARGIN, sorting_table
+    from .summaries import open_summaries
+
+    print(sorting_table(open_summaries(args.dir), args.reference, MARGIN if args.margin is None else args.margin))
+    return 0
+
+
 def _sensitivity_args(p):
     _dirs(p)
     p.add_argument("--reference", default=None, metavar="VARIANT", help="the variant compared with (default: the "
@@ -253,6 +269,9 @@ COMMANDS = [
     Command("d50-profile", "steady d50,t(z) and q(z) per cell, binned above the bed, mean +- 1 SE over the seeds, "
                            "and the test for a minimum of d50,t(z) up to 5 cm", _d50_profile_args, cmd_d50_profile,
             read_only=True, writing_options=("--figure",)),
+    Command("sorting", "a campaign with [variants]: d50,t / d50,b per sigma_phi under each variant against the "
+                       "reference, the difference with its 90 % interval and its verdict against a margin",
+            _sorting_args, cmd_sorting, read_only=True),
     Command("sensitivity", "a campaign with [variants]: each variant against the reference (the first), per cell, "
                            "in units of the seed noise, as a Markdown table", _sensitivity_args, cmd_sensitivity,
             read_only=True),
