@@ -19,8 +19,8 @@ Metrics of one run (steady window):
 - ``surface_d50``: at the last snapshot, the volume median of the mobile grains whose tops lie within
   2 d50,b of ``bed_surface_z``;
 - ``transports``: steady scaled flux ``Q / (d50,b sqrt(g' d50,b))`` above 1e-4 (the campaigns' criterion);
-- ``wall``: ``wall_time_run_s``, the run's wall time (the speed: wall off / on per pair, its median per cell,
-  beside the mean share of grains awake over the second half of the run with sleeping on). ``--paused START
+- ``wall``: ``wall_time_run_s``, the run's wall time (the speed: wall off / on per pair whose two members
+  ran on one machine kind, ``machine_cpu``, its median per cell, beside the mean share of grains awake over the second half of the run with sleeping on). ``--paused START
   END`` (ISO times, as ``campaign.log`` writes them) leaves out of the speed the pairs with a member that was
   running in that interval (its end in the log minus its wall time).
 """
@@ -90,6 +90,7 @@ def metrics_of_record(path: Path) -> dict:
         out["surface_d50"] = _surface_d50(ds, ds["snapshot_z"].values, zb) if kept else math.nan
         out["transports"] = float(ds["scaled_flux"].sel(window="steady")) > TRANSPORT_THRESHOLD
         out["wall"] = float(ds["wall_time_run"])
+        out["machine"] = str(ds.attrs.get("machine_cpu", ""))
         out["awake"] = math.nan
     return out
 
@@ -104,6 +105,7 @@ def metrics(path: Path) -> dict:
         g_red = 9.81 * (1 - float(ds.attrs.get("fluid_density", 1.225)) / float(ds.attrs.get("grain_density", 2650.0)))
         out["transports"] = out["Q"] / (d50b * math.sqrt(g_red * d50b)) > TRANSPORT_THRESHOLD
         out["wall"] = float(ds.attrs["wall_time_run_s"])
+        out["machine"] = str(ds.attrs.get("machine_cpu", ""))
         out["awake"] = float(ds["awake_fraction"].values[-max(1, ds["awake_fraction"].size // 2):].mean())
     return out
 
@@ -164,11 +166,13 @@ def report(folder: Path, paused: tuple | None = None) -> str:
         frac_on = np.mean([b["transports"] for b in ons])
         verdict = "inside" if abs(frac_on - frac_off) <= ONSET_MARGIN else "outside"
         skip = _running_in(folder, *paused) if paused else set()
-        timed = [(a, b) for a, b in seeds.values() if a["digest"] not in skip and b["digest"] not in skip]
+        # a pair times the two settings only where one machine (kind) ran both members
+        timed = [(a, b) for a, b in seeds.values() if a["digest"] not in skip and b["digest"] not in skip
+                 and a["machine"] == b["machine"]]
         ratio = np.median([a["wall"] / b["wall"] for a, b in timed]) if timed else math.nan
         awake = np.mean([b["awake"] for b in ons])
-        lines.append(f"| {sig:g} | {th:g} | speed (wall off / on, median; share awake, second half) | {len(offs)} | | "
-                     f"{ratio:.2f}x; {awake:.2f} | | | |")
+        lines.append(f"| {sig:g} | {th:g} | speed (wall off / on, median over the {len(timed)} pairs run on one "
+                     f"machine; share awake, second half) | {len(offs)} | | {ratio:.2f}x; {awake:.2f} | | | |")
         lines.append(f"| {sig:g} | {th:g} | onset fraction | {len(offs)} | {frac_off:.2f} | {frac_on - frac_off:+.2f} "
                      f"| | ±{ONSET_MARGIN} | {verdict} |")
         both = [(a, b) for a, b in seeds.values() if a["transports"] and b["transports"]]
