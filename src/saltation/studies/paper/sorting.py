@@ -120,8 +120,9 @@ def sorting_table(ds, reference: str | None = None, margin: float = MARGIN, alph
              f"over the seeds (their number in brackets), under {ref} and each other variant; the difference with "
              f"its two-sample SE (unpaired: each law settles its own bed) and its {level} % interval (Welch); the "
              f"sorting holds under the variant where that interval lies inside ±{margin:g} (two one-sided tests at "
-             f"{100 * alpha:g} % each), fails where it lies wholly outside. One speed: d50,t / d50,b if every grain "
-             "moved at one speed (Q_i ∝ V_i / d_i).", "",
+             f"{100 * alpha:g} % each), fails where it lies wholly outside (the variant changes it beyond the "
+             "margin; the sign says which way: negative, finer transport, a stronger sorting). One speed: d50,t / "
+             "d50,b if every grain moved at one speed (Q_i ∝ V_i / d_i).", "",
              f"| variant | sigma_phi | {ref} | one speed | variant | one speed | difference | {level} % interval "
              "| verdict |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
