@@ -11,7 +11,8 @@ still computes the numbers of the ensemble: ``identical`` for each
 member, or the variables that differ with their largest difference.
 
 Which check it makes depends on the machine (docs/reproduction.md, "Bit for bit, and where not"). A record
-names the kind of machine that made it (``machine_cpu``, ``machine_libc``: core/machine.py). On the same kind,
+names the kind of machine that made it (``machine_simd``, numpy's SIMD targets, and ``machine_libc``, beside
+``machine_cpu``: core/machine.py). On the same kind,
 or for a record that names none (made before records named their machine), the check is *bitwise*, as above.
 On another kind it is *statistical*: the member's cell (its parameters but the seed) is run again here for up
 to ``seeds`` of its seeds with records, and the mean over seeds of each of :data:`STATISTICS` is compared with
