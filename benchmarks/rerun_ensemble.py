@@ -62,17 +62,13 @@ def seed_records(name: str, target: Path, sources: list[Path], dry_run: bool) ->
 
 def records_machine(folders: list[Path]) -> tuple[Path, dict] | None:
     """The machine attributes of the newest record in ``folders`` that names its machine, and its path."""
-    newest = None
-    for folder in folders:
-        for path in (folder / "records").glob("*.nc"):
-            if newest is None or path.stat().st_mtime > newest.stat().st_mtime:
-                with netCDF4.Dataset(path, "r") as nc:
-                    if "machine_cpu" in nc.ncattrs():
-                        newest = path
-    if newest is None:
-        return None
-    with netCDF4.Dataset(newest, "r") as nc:
-        return newest, {k: str(nc.getncattr(k)) for k in nc.ncattrs() if k.startswith("machine_")}
+    paths = sorted((path for folder in folders for path in (folder / "records").glob("*.nc")),
+                   key=lambda path: path.stat().st_mtime, reverse=True)
+    for path in paths:
+        with netCDF4.Dataset(path, "r") as nc:
+            if "machine_cpu" in nc.ncattrs():
+                return path, {k: str(nc.getncattr(k)) for k in nc.ncattrs() if k.startswith("machine_")}
+    return None
 
 
 def refuse_other_machine(folders: list[Path]) -> str | None:

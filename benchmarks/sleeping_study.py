@@ -20,9 +20,10 @@ Metrics of one run (steady window):
   2 d50,b of ``bed_surface_z``;
 - ``transports``: steady scaled flux ``Q / (d50,b sqrt(g' d50,b))`` above 1e-4 (the campaigns' criterion);
 - ``wall``: ``wall_time_run_s``, the run's wall time (the speed: wall off / on per pair whose two members
-  ran on one machine kind, ``machine_cpu``, its median per cell, beside the mean share of grains awake over the second half of the run with sleeping on). ``--paused START
-  END`` (ISO times, as ``campaign.log`` writes them) leaves out of the speed the pairs with a member that was
-  running in that interval (its end in the log minus its wall time).
+  ran on one CPU, ``machine_cpu``, its median per cell, beside the mean share of grains awake over the second
+  half of the run with sleeping on). ``--paused START END`` (ISO times, as ``campaign.log`` writes them) leaves
+  out of the speed the pairs with a member that was running in that interval (its end in the log minus its
+  wall time).
 """
 
 from __future__ import annotations
@@ -166,7 +167,7 @@ def report(folder: Path, paused: tuple | None = None) -> str:
         frac_on = np.mean([b["transports"] for b in ons])
         verdict = "inside" if abs(frac_on - frac_off) <= ONSET_MARGIN else "outside"
         skip = _running_in(folder, *paused) if paused else set()
-        # a pair times the two settings only where one machine (kind) ran both members
+        # a pair times the two settings only where one CPU ran both members
         timed = [(a, b) for a, b in seeds.values() if a["digest"] not in skip and b["digest"] not in skip
                  and a["machine"] == b["machine"]]
         ratio = np.median([a["wall"] / b["wall"] for a, b in timed]) if timed else math.nan

@@ -53,9 +53,9 @@ def _z(diff, se):
     return diff / se if se > 0 and math.isfinite(se) else math.nan
 
 
-def compare(ds, reference: str | None = None) -> list[dict]:
-    """One row per (variant other than ``reference``, cell): onset fractions, flux and d50,t differences and
-    their z (see the module docstring). ``reference`` defaults to the first variant."""
+def variants(ds, reference: str | None = None) -> tuple[list[str], str]:
+    """The variants of a summary with a dimension ``variant`` and the reference among them (``reference``, or the
+    first); a SceneError naming the summary or the reference otherwise."""
     if VARIANT not in ds.dims:
         raise SceneError("summary", ds.attrs.get("campaign", "?"), "expected a campaign with a [variants] section "
                                                                    "(a dimension variant)")
@@ -63,6 +63,13 @@ def compare(ds, reference: str | None = None) -> list[dict]:
     ref = names[0] if reference is None else reference
     if ref not in names:
         raise SceneError("reference", ref, f"expected one of the variants {', '.join(names)}")
+    return names, ref
+
+
+def compare(ds, reference: str | None = None) -> list[dict]:
+    """One row per (variant other than ``reference``, cell): onset fractions, flux and d50,t differences and
+    their z (see the module docstring). ``reference`` defaults to the first variant."""
+    names, ref = variants(ds, reference)
     from scipy.stats import fisher_exact
 
     w = steady_window(ds)

@@ -40,8 +40,7 @@ import warnings
 
 import numpy as np
 
-from ...core.errors import SceneError
-from .sensitivity import VARIANT
+from .sensitivity import VARIANT, variants
 from .statistics import SEED, mean_se, steady_window, transports, with_seed
 from .tables import uniform_speed_ratio
 from .verdicts import equivalence
@@ -75,13 +74,7 @@ def compare_sorting(ds, reference: str | None = None, margin: float = MARGIN, al
     """One row per (variant other than ``reference``, sigma_phi): each side's mean d50,t / d50,b over its seeds
     with SE and count, the one-speed value of each side, the difference, its SE and Welch degrees of freedom, the
     ``1 - 2 alpha`` interval and the verdict against ``+-margin`` (see the module docstring)."""
-    if VARIANT not in ds.dims:
-        raise SceneError("summary", ds.attrs.get("campaign", "?"), "expected a campaign with a [variants] section "
-                                                                   "(a dimension variant)")
-    names = [str(v) for v in ds[VARIANT].values]
-    ref = names[0] if reference is None else reference
-    if ref not in names:
-        raise SceneError("reference", ref, f"expected one of the variants {', '.join(names)}")
+    names, ref = variants(ds, reference)
     speed = {v: uniform_speed_ratio(ds.sel({VARIANT: v})) for v in names}
     rows = []
     for var in names:
@@ -107,8 +100,7 @@ def compare_sorting(ds, reference: str | None = None, margin: float = MARGIN, al
 def sorting_table(ds, reference: str | None = None, margin: float = MARGIN, alpha: float = ALPHA) -> str:
     """:func:`compare_sorting` as a Markdown table, with the rule above it."""
     rows = compare_sorting(ds, reference, margin, alpha)
-    names = [str(v) for v in ds[VARIANT].values]
-    ref = names[0] if reference is None else reference
+    ref = variants(ds, reference)[1]
 
     def side(m, se, n):
         if not math.isfinite(m):
