@@ -3,17 +3,23 @@ each campaign seeded with the records the others already hold of its members.
 
     python benchmarks/rerun_ensemble.py [--only NAME ...] [--dry-run] [--results DIR]
 
-Campaigns and folders, in order: mixing-abs, paper (``results/paper-rerun``: ``results/paper`` keeps the records of
-before the mixing length took |u|), paper-onset (``results/paper-onset-rerun``), sleeping (its study completed;
-its "off" members are the paper scene's), restitution, cessation, ignition, ignition-disordered, domain-long,
-armouring-bimodal, armouring. Before each campaign runs, every member of it that has a record in one of the
-folders made on this engine (those above, never ``results/paper`` or ``results/paper-onset``) gets that record
+Campaigns and folders, in order: mixing-abs, paper (``results/paper``; it ran as ``results/paper-rerun`` while
+``results/paper``, now ``results/paper-first``, held the records of before the mixing length took |u|), paper-onset
+(``results/paper-onset``), sleeping (its study completed;
+its "off" members are the paper scene's), restitution, cessation, cessation-low, ignition, ignition-disordered,
+domain-long, domain-long-crystal, domain-long-wide, armouring-bimodal, armouring, ignition-wide. Before each campaign runs, every
+member of it that has a record in one of the folders made on this engine (those above, never ``results/paper-first`` or ``results/paper-onset-first``) gets that record
 copied into its folder: a record is named by the member's digest, a hash of its resolved scene, so the same
 digest is the same run (bit for bit on this engine and machine kind, ``saltation campaign verify``). Then
 ``saltation campaign run NAME -o FOLDER`` runs what is missing; it resumes, so the script may be stopped and
 started again at any time. Run it from a checkout that does not change while it runs (``git worktree add
 --detach DIR COMMIT``, then ``PYTHONPATH=DIR/src python DIR/benchmarks/rerun_ensemble.py --results
 /path/to/results``), so that every member is run by the same code.
+
+A campaign's last member would leave one of the two cores idle for as long as it runs: once a campaign has
+nothing left to start (its runner says "1 running, 0 left"), the next one starts beside it (for a while three
+processes share the two cores), unless the next one shares a member with it that has no record yet (it would run
+twice). At most two campaigns run at once, and a campaign that fails stops the chain after the others end.
 
 It runs only on a machine of the kind that made the records already there (core/machine.py: numpy's SIMD
 targets and the C library), so that every record of a campaign is what one machine kind computes and
@@ -26,9 +32,12 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shutil
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import netCDF4
@@ -37,11 +46,13 @@ from saltation.campaign.records import has_record, record_path
 from saltation.campaign.spec import load_campaign
 from saltation.core.machine import machine_kind, same_kind, simd_to_disable
 
-#: (campaign, folder under the results folder), in the budget's order
-ORDER = (("mixing-abs", "mixing-abs"), ("paper", "paper-rerun"), ("paper-onset", "paper-onset-rerun"),
+#: (campaign, folder under the results folder), in the budget's order (``ignition-wide``, added after the armouring
+#: runs were in it, last)
+ORDER = (("mixing-abs", "mixing-abs"), ("paper", "paper"), ("paper-onset", "paper-onset"),
          ("sleeping", "sleeping"), ("restitution", "restitution"), ("cessation", "cessation"),
-         ("ignition", "ignition"), ("ignition-disordered", "ignition-disordered"), ("domain-long", "domain-long"),
-         ("armouring-bimodal", "armouring-bimodal"), ("armouring", "armouring"))
+         ("cessation-low", "cessation-low"), ("ignition", "ignition"), ("ignition-disordered", "ignition-disordered"), ("domain-long", "domain-long"),
+         ("domain-long-crystal", "domain-long-crystal"), ("domain-long-wide", "domain-long-wide"),
+         ("armouring-bimodal", "armouring-bimodal"), ("armouring", "armouring"), ("ignition-wide", "ignition-wide"))
 
 
 def seed_records(name: str, target: Path, sources: list[Path], dry_run: bool) -> int:
@@ -89,6 +100,84 @@ def refuse_other_machine(folders: list[Path]) -> str | None:
     return f"{what}, and no setting here makes them agree: run it on such a machine, or with --any-machine"
 
 
+#: the runner's progress line once nothing is left to start and one member runs (campaign/runner.py: Progress.line)
+TAIL = re.compile(r"^campaign \S+: \d+/\d+ done, 1 running, 0 left")
+
+
+class Job:
+    """A campaign's runner as a subprocess, its stderr passed on line by line; ``tail`` is set once it says that one
+    member runs and nothing is left to start."""
+
+    def __init__(self, name: str, cmd: list[str], digests_pending: set[str]):
+        self.name, self.digests_pending = name, digests_pending
+        self.tail = threading.Event()
+        self.proc = subprocess.Popen(cmd, env=os.environ.copy(), stderr=subprocess.PIPE, text=True, bufsize=1)
+        self.reader = threading.Thread(target=self._pass_on, daemon=True)
+        self.reader.start()
+
+    def _pass_on(self):
+        for line in self.proc.stderr:
+            sys.stderr.write(line)
+            sys.stderr.flush()
+            if TAIL.match(line):
+                self.tail.set()
+
+    def poll(self):
+        rc = self.proc.poll()
+        if rc is not None:
+            self.reader.join(timeout=10)
+        return rc
+
+
+def run_chain(starts, poll_s: float = 2.0) -> int:
+    """Run the jobs that ``starts`` yields (each call of ``next`` starts one and returns its :class:`Job`, or None
+    when that campaign needed no run), one after the other, the next one started beside the current one once it is
+    at its tail and shares no pending member with it; returns the first non-zero exit status (no job is started
+    after it), else 0."""
+    running: list[Job] = []
+    upcoming = None  # the factory that had to wait for the running campaign, asked again first
+    starts = iter(starts)
+    exhausted = False
+    failed = 0
+
+    def start_next():
+        nonlocal exhausted, upcoming
+        while not exhausted:
+            try:
+                factory = upcoming if upcoming is not None else next(starts)
+            except StopIteration:
+                exhausted = True
+                return None
+            upcoming = None
+            job = factory(running)
+            if job is False:  # it must wait for the running one: keep it for later
+                upcoming = factory
+                return None
+            if job is not None:
+                return job
+        return None
+
+    job = start_next()
+    if job is not None:
+        running.append(job)
+    while running:
+        for job in list(running):
+            rc = job.poll()
+            if rc is None:
+                continue
+            running.remove(job)
+            if rc != 0:
+                print(f"{job.name}: saltation campaign run exited {rc}; stopping here", flush=True)
+                failed = failed or rc
+        if not failed and (not running or (len(running) == 1 and running[0].tail.is_set())):
+            job = start_next()
+            if job is not None:
+                running.append(job)
+        if running:
+            time.sleep(poll_s)
+    return failed
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--only", nargs="+", default=None, metavar="NAME", help="these campaigns only (in the order)")
@@ -106,23 +195,27 @@ def main(argv=None) -> int:
     if why:
         print(f"rerun_ensemble: not run: {why}", file=sys.stderr)
         return 2
-    for name, folder in ORDER:
-        if a.only and name not in a.only:
-            continue
-        target = a.results / folder
-        members = load_campaign(name).members
-        copied = seed_records(name, target, sources, a.dry_run)
-        have = sum(has_record(target, m.digest) for m in members) + (copied if a.dry_run else 0)
-        print(f"{name} -> {target}: {len(members)} members, {copied} records copied, {len(members) - have} to run",
-              flush=True)
-        if a.dry_run or have == len(members):
-            continue
-        cmd = [sys.executable, "-m", "saltation", "campaign", "run", name, "-o", str(target)]
-        rc = subprocess.call(cmd, env=os.environ.copy())
-        if rc != 0:
-            print(f"{name}: saltation campaign run exited {rc}; stopping here", flush=True)
-            return rc
-    return 0
+
+    def factory(name, folder):
+        members = []  # loaded once, when first asked
+
+        def start(running):
+            target = a.results / folder
+            if not members:
+                members.extend(load_campaign(name).members)
+            digests = {m.digest for m in members}
+            if any(digests & job.digests_pending for job in running):
+                return False  # a member it shares with the running campaign has no record yet
+            copied = seed_records(name, target, sources, a.dry_run)
+            pending = {m.digest for m in members if not has_record(target, m.digest)}
+            left = len(pending) - (copied if a.dry_run else 0)
+            print(f"{name} -> {target}: {len(members)} members, {copied} records copied, {left} to run", flush=True)
+            if a.dry_run or not pending:
+                return None
+            return Job(name, [sys.executable, "-m", "saltation", "campaign", "run", name, "-o", str(target)], pending)
+        return start
+
+    return run_chain(factory(name, folder) for name, folder in ORDER if not a.only or name in a.only)
 
 
 if __name__ == "__main__":

@@ -65,6 +65,12 @@ def test_the_fractions_the_transport_law_and_the_wind(model):
 
     fit = fit_bagnold(ROOT / "results" / "paper")[0.5]
     assert _number(p["Cb"]) == pytest.approx(fit["cb"], rel=1e-12) and _number(p["bi"]) == 1.0
+    # Aa: the fitted value, or exactly 0 where the fit sits at its bound (and the header says so)
+    header = (model / "aeolis.txt").read_text().splitlines()[:4]
+    if fit["aa_at_bound"]:
+        assert _number(p["Aa"]) == 0.0 and any("Aa = 0 (at the fit's bound" in line for line in header)
+    else:
+        assert _number(p["Aa"]) == pytest.approx(fit["aa"], rel=1e-12)
     # the wind at z over roughness k gives back the u* of Theta = 0.04 (Eq. 16) as AeoLiS computes it
     t, u, direction = np.loadtxt(model / p["wind_file"]).T
     u_star = _number(p["kappa"]) * u[0] / math.log(_number(p["z"]) / _number(p["k"]))

@@ -710,6 +710,10 @@ def test_the_tables_give_d50t_over_d50b_beside_the_one_speed_value_of_each_bed()
     text = ensemble_tables(ds)
     assert "| one speed |" in text and f"| {one[0.5]} |" in text
     assert set(uniform_speed_ratio(ds.drop_vars(["grain_diameter", "grain_fixed"])).values()) == {"—"}
+    # the grains of seed 2 too (a summary built beside the outputs, runs/): not used, a clone has seed 1's alone
+    d[:, :, 1, :10] = D50B * 0.5
+    ds["grain_diameter"] = (("sigma_phi", "shields", "seed", "grain"), d)
+    assert uniform_speed_ratio(ds) == one
 
 
 def test_each_rendering_of_the_wind_tunnel_data_scaled_by_hand():

@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from saltation.observe.fluxes import d50_transport, flux_outputs
+from saltation.observe.fluxes import d50_transport, d50_transport_columns, flux_outputs
 
 
 def flux_median(d, q):
@@ -164,6 +164,54 @@ def test_flux_outputs_of_a_window_shorter_than_a_second():
     np.testing.assert_array_equal(out["grain_flux"][0], [2.0, 6.0])
     assert out["total_flux"][0] == 8.0
     assert out["d50_transport"][0] == 300 * UM
+
+
+def _profile_column_by_column(d, q):
+    """The d50,t profile as Eq. 15 reads it, one height at a time with the scalar d50_transport (the reference)."""
+    out = np.full(q.shape[1], np.nan)
+    for j in range(q.shape[1]):
+        if np.any(q[:, j] != 0):
+            out[j] = d50_transport(d, q[:, j])
+    return out
+
+
+@pytest.mark.parametrize("grains", [1, 2, 3, 7, 8, 9, 16, 17, 127, 128, 129, 600])
+def test_the_profile_at_all_heights_at_once_is_eq15_height_by_height_bit_for_bit(grains):
+    """d50_transport_columns against d50_transport column by column, bit for bit: fluxes of both signs (grains
+    moving upwind), all-zero columns, columns whose total is negative, tied diameters, the sizes where numpy's
+    pairwise sums change their blocks (8, 128), and columns whose running sum crosses half only at the end."""
+    rng = np.random.default_rng(grains)
+    heights = 40
+    d = rng.choice(np.array([80, 120, 250, 250, 400, 600]) * UM, grains)
+    q = rng.standard_normal((grains, heights)) * (rng.random((grains, heights)) < 0.4)
+    q[:, 0] = 0.0  # no flux at this height
+    q[:, 1] = -np.abs(q[:, 1])  # only upwind: total not positive
+    q[:, 2] = np.abs(q[:, 2])  # only downwind
+    q[:, 3] = 0.0
+    q[-1, 3] = 1.0  # one grain carries it all
+    got = d50_transport_columns(d, q)
+    ref = _profile_column_by_column(d, q)
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(ref))
+    assert np.array_equal(got[~np.isnan(ref)].view(np.uint64), ref[~np.isnan(ref)].view(np.uint64))
+    assert np.isnan(got[0]) and np.isnan(got[1])
+
+
+def test_flux_outputs_profile_is_eq15_height_by_height_on_a_transport_like_accumulator():
+    """The whole of flux_outputs' d50 profile against the reference on an accumulator shaped as a run's (windows x
+    grains x heights, most of it zero above the bed), bit for bit."""
+    rng = np.random.default_rng(7)
+    windows, grains, heights = 3, 300, 120
+    d = np.exp(rng.normal(np.log(250 * UM), 0.35, grains))
+    top = rng.integers(0, heights, grains)  # each grain reaches up to its own height
+    Qz = rng.random((windows, grains, heights)) * (np.arange(heights)[None, None, :] <= top[None, :, None])
+    Qz[:, :, ::7] *= -0.2  # some upwind samples
+    out = flux_outputs(Qz.sum(axis=2), Qz, d, np.array([2.0, 1.0, 0.5]))
+    inv = 1.0 / np.array([2.0, 1.0, 0.5])
+    for w in range(windows):
+        ref = _profile_column_by_column(d, Qz[w] * inv[w])
+        got = out["d50_transport_profile"][w]
+        np.testing.assert_array_equal(np.isnan(got), np.isnan(ref))
+        assert np.array_equal(got[~np.isnan(ref)], ref[~np.isnan(ref)])
 
 
 def test_flux_averages_observer_writes_every_grain_and_the_windows_as_run():

@@ -60,3 +60,45 @@ def test_the_rerun_chain_refuses_to_add_records_of_another_kind(tmp_path, monkey
     assert chain.refuse_other_machine([folder]) is None
     monkeypatch.setattr(chain, "machine_kind", lambda: {**ZEN1, "machine_libc": "musl 1.2"})
     assert "no setting here" in chain.refuse_other_machine([folder])
+
+
+_VOLUMES = """
+import sys
+import numpy as np
+from saltation.kernels.state import Grains
+from saltation.kernels import layout
+d = np.random.default_rng(7).uniform(6e-5, 1e-3, 20000)
+z = np.zeros_like(d)
+G = Grains(z, z, d, z, z, z, np.zeros(d.size, dtype=bool)).pack(2650.0)
+sys.stdout.write(G[layout.VOL].tobytes().hex() + " " + G[layout.M].tobytes().hex())
+"""
+
+
+def test_the_grain_volumes_do_not_depend_on_numpys_simd_targets():
+    """The packed volumes and masses (kernels/state.py, ``sphere_volume``) are the same bits with every numpy
+    SIMD target of this CPU switched off as with all on: a settling bed is chaotic in the masses, so a last-bit
+    difference here moved whole beds (docs/reproduction.md, "Bit for bit, and where not"). It catches a return to
+    numpy's ``d**3`` only where numpy dispatches its power to a SIMD kernel of its own (AVX-512: 1,040 of these
+    20,000 volumes differ there); on AVX2 both paths call ``pow``. Each volume is also the exact pi/6 d^3 to within
+    the two roundings of pow and the product (checked in 40-digit decimals)."""
+    import decimal
+    import os
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    targets = machine_kind()["machine_simd"]
+    runs = []
+    for disable in ("", targets):
+        env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": disable}
+        done = subprocess.run([sys.executable, "-c", _VOLUMES], env=env, capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        runs.append(done.stdout)
+    assert runs[0] == runs[1], f"the volumes depend on numpy's SIMD targets ({targets})"
+    vol = np.frombuffer(bytes.fromhex(runs[0].split()[0]), dtype=float)
+    d = np.random.default_rng(7).uniform(6e-5, 1e-3, 20000)
+    ctx = decimal.Context(prec=40)
+    pi6 = ctx.divide(decimal.Decimal("3.141592653589793238462643383279502884197"), 6)
+    exact = np.array([float(ctx.multiply(pi6, ctx.power(decimal.Decimal(x), 3))) for x in d[:2000]])
+    assert np.all(np.abs(vol[:2000] - exact) <= 3 * np.spacing(exact))

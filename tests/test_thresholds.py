@@ -69,6 +69,65 @@ def test_cessation_per_sample_is_the_mean_of_the_midpoints_over_the_runs_that_st
     assert f"| 0.5 | — | — | 0.0150 ± {se:.4f} (2) | 1 / 0 |" in table
 
 
+def _continuation_summary(stops):
+    """The continuation of the protocol (campaigns/cessation-low.toml) on sigma_phi 0.5, seeds 1 and 2: Theta 0.01,
+    then 0.005 down to 0.001; each run carries Q* = 0.02 down to the step above ``stops[seed]``."""
+    levels = [0.01, 0.005, 0.004, 0.003, 0.002, 0.001]
+    names = [f"{p}{round(t * 1000):03d}" for t in levels for p in "we"] + ["transient", "steady"]
+    q = np.zeros((1, 2, len(names)))
+    for j, seed in enumerate((1, 2)):
+        for k, t in enumerate(levels):
+            q[0, j, 2 * k] = q[0, j, 2 * k + 1] = 0.02 if t > stops[seed] + 1e-12 else 0.0
+    return xr.Dataset({"scaled_flux": (("sigma_phi", "seed", "window"), q),
+                       "total_flux": (("sigma_phi", "seed", "window"), q * 5.8e-4),
+                       "mass_flux": (("sigma_phi", "seed", "window"), q * 5.8e-4 * 2700),
+                       "d50_transport": (("sigma_phi", "seed", "window"), np.where(q > 0, 2e-4, np.nan)),
+                       "run_complete": (("sigma_phi", "seed"), np.ones((1, 2)))},
+                      coords={"sigma_phi": [0.5], "seed": [1, 2], "window": names})
+
+
+def test_a_run_still_moving_at_the_lowest_step_is_followed_through_the_continuation():
+    """sigma_phi 0.5, seed 2 never stops down to 0.005; its continuation stops it at 0.003 (interval 0.003-0.004).
+    The continuation's steps at and above 0.005 are not used (the first protocol's own say there), and the runs
+    that stopped in the first protocol (sigma_phi 0) keep their intervals."""
+    ds = _cessation_summary({0.0: [0.02, 0.03, 0.025], 0.5: [0.01, None, 0.015]})
+    ext = _continuation_summary({1: 0.01, 2: 0.003})  # seed 1 "stops" at 0.01 there: ignored, it stopped here
+    res = cessation(ds, below=ext)
+    runs = {r["seed"]: r for r in res[0.5]["runs"]}
+    assert (runs[2]["low"], runs[2]["high"], runs[2]["censored"]) == (0.003, 0.004, None) and runs[2]["continued"]
+    assert runs[1]["midpoint"] == pytest.approx(0.0125) and not runs[1].get("continued")
+    assert res[0.5]["below"] == 0 and res[0.5]["continued"] == 1 and res[0.5]["n"] == 3
+    assert res[0.5]["mean"] == pytest.approx(np.mean([0.0125, 0.0035, 0.0175]))
+    assert res[0.0] == cessation(ds)[0.0] | {"continued": 0}
+    table = threshold_table(cessation_source=ds, below=ext)
+    assert "| 0 / 0 (1 followed below the lowest step) |" in table
+    still = cessation(ds, below=_continuation_summary({1: 0.0, 2: 0.0}))  # moving at 0.001 too: still censored
+    assert still[0.5]["below"] == 1 and still[0.5]["continued"] == 1
+
+
+def test_a_continuation_is_used_only_where_it_still_moves_at_the_lowest_step_and_holds_the_run():
+    """The continuation comes down from 0.1 in two steps, another history: where its run of the bed had stopped at
+    0.005 already (seed 2 stops at 0.01 there), the run stays censored below 0.005 and is counted apart; where it
+    does not hold the seed, the run stays censored too. A continuation with another dimension, or without steps
+    below the first protocol's lowest, is refused naming --below."""
+    ds = _cessation_summary({0.0: [0.02, 0.03, 0.025], 0.5: [0.01, None, 0.015]})
+    res = cessation(ds, below=_continuation_summary({1: 0.01, 2: 0.01}))
+    runs = {r["seed"]: r for r in res[0.5]["runs"]}
+    assert runs[2]["censored"] == "below" and runs[2]["continuation_stopped"] and not runs[2].get("continued")
+    assert res[0.5]["below"] == 1 and res[0.5]["continuation_stopped"] == 1 and res[0.5]["continued"] == 0
+    assert "(1 stopped at the lowest step in the continuation)" in threshold_table(
+        cessation_source=ds, below=_continuation_summary({1: 0.01, 2: 0.01}))
+    lacks = cessation(ds, below=_continuation_summary({1: 0.0, 2: 0.003}).sel(seed=[1]))
+    assert lacks[0.5]["below"] == 1 and lacks[0.5]["continued"] == 0
+    from saltation.core.errors import SceneError
+
+    ext = _continuation_summary({1: 0.0, 2: 0.003})
+    with pytest.raises(SceneError, match="--below"):
+        cessation(ds, below=ext.expand_dims(variant=["a", "b"]))
+    with pytest.raises(SceneError, match="--below"):
+        cessation(ds, below=ext.sel(window=["w010", "e010", "w005", "e005", "transient", "steady"]))
+
+
 def test_ignition_per_sample_from_an_ensemble_over_theta():
     th = [0.01, 0.02, 0.03, 0.04]
     first = {0.0: [3, 2, None], 0.5: [1, 0, 1]}  # index of the first Theta that moves; None: none
@@ -112,6 +171,8 @@ def test_the_command_prints_the_table_and_refuses_no_folder(tmp_path, capsys):
     assert f"| 0 | — | — | 0.0275 ± {se:.4f} (3) | 0 / 0 |" in capsys.readouterr().out
     assert main(["campaign", "thresholds"]) == 2
     assert "expected folders over Theta" in capsys.readouterr().err
+    assert main(["campaign", "thresholds", "--below", str(tmp_path / "ces")]) == 2
+    assert "--below" in capsys.readouterr().err
 
 
 def test_each_size_class_stops_at_its_own_step():
@@ -149,3 +210,68 @@ def test_each_size_class_stops_at_its_own_step():
     few = ds.assign(bed_grain_count=ds["bed_grain_count"].where(ds["diameter"] < 400e-6, 5.0))
     assert len(class_cessation(few)[0.5]) == 2
     assert "| 0.5 | 2.00 | 0.0375" in class_cessation_table(ds)
+
+
+def _class_summary(levels, stops, share=(0.2, 0.5, 0.3)):
+    """sigma_phi 0.5 x seeds 1-3, three classes (100, 250, 500 um; bed shares by V/d ``share``), each carrying its
+    share of Q* = 0.02 at every step above ``stops[class]``; windows wNNN / eNNN of ``levels``."""
+    names = [f"{p}{round(t * 1000):03d}" for t in levels for p in "we"] + ["transient", "steady"]
+    share = np.asarray(share)
+    tf = np.full((1, 3, len(names), 3), np.nan)
+    qs = np.zeros((1, 3, len(names)))
+    for k, t in enumerate(levels):
+        q = share * np.array([t > stops[c] + 1e-12 for c in range(3)], float) * 0.02
+        for col in (2 * k, 2 * k + 1):
+            qs[..., col] = q.sum()
+            if q.sum() > 0:
+                tf[:, :, col] = q / q.sum()
+    dims = ("sigma_phi", "seed")
+    return xr.Dataset({"scaled_flux": ((*dims, "window"), qs), "total_flux": ((*dims, "window"), qs * 5.8e-4),
+                       "mass_flux": ((*dims, "window"), qs * 1.6),
+                       "d50_transport": ((*dims, "window"), np.where(qs > 0, 2e-4, np.nan)),
+                       "run_complete": (dims, np.ones((1, 3))),
+                       "transport_fraction": ((*dims, "window", "diameter"), tf),
+                       "bed_area_fraction": ((*dims, "diameter"), np.broadcast_to(share, (1, 3, 3)).copy()),
+                       "bed_grain_count": ((*dims, "diameter"), np.full((1, 3, 3), 50.0)),
+                       "d50_bed": (dims, np.full((1, 3), 250e-6))},
+                      coords={"sigma_phi": [0.5], "seed": [1, 2, 3], "window": names,
+                              "diameter": [100e-6, 250e-6, 500e-6]})
+
+
+def test_a_size_class_still_moving_at_the_lowest_step_is_followed_through_the_continuation():
+    """The fine class (100 um) still moves at the protocol's lowest step, 0.005; the continuation (0.01, then 0.005
+    down to 0.001) stops it from 0.002 on: its threshold is 0.0025, while the two coarser classes keep theirs."""
+    from saltation.studies.paper.thresholds import class_cessation
+
+    first = _class_summary([0.05 - 0.005 * k for k in range(10)], {0: 0.002, 1: 0.025, 2: 0.035})
+    ext = _class_summary([0.01, 0.005, 0.004, 0.003, 0.002, 0.001], {0: 0.002, 1: 0.025, 2: 0.035})
+    alone = class_cessation(first)[0.5]
+    assert alone[0]["below"] == 3 and alone[0]["n"] == 0
+    rows = class_cessation(first, below=ext)[0.5]
+    assert [r["mean"] for r in rows] == pytest.approx([0.0025, 0.0275, 0.0375])
+    assert rows[0]["below"] == 0 and rows[0]["n"] == 3
+
+
+def test_a_size_class_still_over_one_step_and_moving_again_stops_where_it_stays_still():
+    """A class of a few grains is intermittent: in seed 1 the fine class (100 um) carries nothing over the last
+    second of Theta 0.03 and moves again at 0.025 and 0.02 before it stops from 0.015 down. Its stop is where it stays
+    still (0.0175 in every run, not 0.0325 for that one), and the run is counted as intermittent; the whole bed's
+    cessation keeps its first-still rule (it is not intermittent here)."""
+    from saltation.studies.paper.thresholds import class_cessation, class_cessation_table, run_cessation
+
+    ds = _class_summary([0.05 - 0.005 * k for k in range(10)], {0: 0.015, 1: 0.025, 2: 0.035})
+    tf = ds["transport_fraction"].values.copy()
+    names = [str(w) for w in ds["window"].values]
+    for w in ("w030", "e030"):
+        col = names.index(w)
+        tf[0, 0, col, 0] = 0.0  # seed 1's fine class still over that step
+    ds = ds.assign(transport_fraction=(ds["transport_fraction"].dims, tf))
+    rows = class_cessation(ds)[0.5]
+    assert rows[0]["mean"] == pytest.approx(0.0175) and rows[0]["n"] == 3
+    assert rows[0]["intermittent"] == 1 and rows[1]["intermittent"] == 0
+    # the first-still rule alone would have put that run's stop at 0.0325
+    levels = [0.05 - 0.005 * k for k in range(10)]
+    rate = [0.0 if t == pytest.approx(0.03) else (0.02 if t > 0.015 + 1e-12 else 0.0) for t in levels]
+    assert run_cessation(levels, rate)["midpoint"] == pytest.approx(0.0325)
+    assert run_cessation(levels, rate, sustained=True)["midpoint"] == pytest.approx(0.0175)
+    assert "| 0.5 | 0.40 | 0.0175 ± 0.0008 (3) | 0 / 0 | 1 |" in class_cessation_table(ds)  # the SE holds the step

@@ -30,6 +30,7 @@ from ..core.errors import SceneError
 from ..core.units import parse, to_si
 from ..core.version import __version__
 from ..io.runfile import output_complete
+from ..kernels.state import sphere_volume
 from .records import has_record, is_light, read_record, record_path, write_record
 from .spec import SEED, SEED_KEY, read_index
 from .study import DEFAULT_STUDY, Coordinate, load_study
@@ -182,7 +183,7 @@ def reduce_run(run: xr.Dataset, edges: np.ndarray, wind_records: int = WIND_RECO
     nrec = run.sizes["time"]
     stride = max(1, math.ceil((nrec - 1) / max(1, wind_records - 1)))
     keep = np.arange(0, nrec, stride)
-    vol = np.pi / 6.0 * dm**3
+    vol = sphere_volume(dm)  # the same bits on every machine (kernels/state.py)
     gq = run["grain_flux"].values[:, mobile]
     initial = run["initial_wind_speed"].values if "initial_wind_speed" in run else run["wind_speed"].values[0]
     f = np.float64

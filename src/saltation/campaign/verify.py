@@ -237,8 +237,10 @@ def _hint(r) -> str:
     """How to make this machine compute as the record's did, where switching numpy's SIMD targets off does it."""
     if not r.get("disable"):
         return ""
-    return (f"  (numpy dispatches here to {r['disable']}, which the record's machine did not: run with "
-            f"NPY_DISABLE_CPU_FEATURES=\"{r['disable']}\" for a bit-for-bit check; docs/reproduction.md)\n")
+    return (f"  (numpy dispatches here to {r['disable']}, which the record's machine did not. This engine's grain "
+            f"volumes do not depend on it (kernels/state.py: sphere_volume), so --mode bitwise checks across the "
+            f"two; a record of an engine before that reproduces bit for bit only with "
+            f"NPY_DISABLE_CPU_FEATURES=\"{r['disable']}\"; docs/reproduction.md)\n")
 
 
 def agrees(r) -> bool:

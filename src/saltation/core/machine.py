@@ -4,7 +4,8 @@ docs/reproduction.md ("Bit for bit, and where not"): the compiled step computes 
 (tests/test_reproducible.py; a znver1 record reproduced on a znver5), and the size draw does not depend on the
 CPU (laws/sizes.py). What can differ between machines is numpy's SIMD kernels, which numpy picks at import by
 the CPU's features (its AVX-512 ``power`` differs in the last bit from the C library's ``pow`` that the AVX2
-path calls, and the grains' volumes are ``d**3``), and the C library's transcendental functions (the normal
+path calls: the grains' volumes were ``d**3``, and records of engines before ``kernels/state.py:
+sphere_volume`` depend on it), and the C library's transcendental functions (the normal
 draws' tails, the Langevin model's exp). So a kind is numpy's SIMD targets and the C library, not the CPU's
 name: two CPUs with the same targets compute the same bits. A run's output names all three, so that
 ``saltation campaign verify`` knows whether to compare bit for bit or statistically, and what to set

@@ -11,6 +11,12 @@ uninterrupted one would (same machine, same thread count).
 Files are ``checkpoint_<step>.npz`` in the run's checkpoint folder, written
 to a temporary name, fsync'ed and renamed; the newest one that loads is used,
 and the two newest are kept.
+
+A large array that is mostly zero (the per-height flux accumulators ``Qz``: windows x grains x heights, zero
+above each grain's highest hop) is stored as the positions and values of its non-zero elements, compared bit
+by bit, so that -0.0 and NaN are kept as they are; it loads back as the same array, bit for bit. A
+checkpoint written before this (every array dense) loads as before; one written by this version needs this
+version (or a later one) to resume.
 """
 
 from __future__ import annotations
@@ -27,12 +33,47 @@ from ..observe.observers import Observer
 from ..observe.triggers import Periodic
 
 KEEP = 2
+#: arrays of at least this many elements, of which at most this share is non-zero, are stored sparse
+SPARSE_SIZE, SPARSE_SHARE = 1 << 16, 0.25
+_SPARSE = "sparse__"  # a sparse array ``k`` is stored as sparse__k__shape, sparse__k__dtype, __index and __values
+
+
+def pack(state: dict) -> dict:
+    """``state`` with every large, mostly zero array of 8-byte numbers replaced by its shape, dtype, and the flat
+    indices and values of its non-zero elements (non-zero bit patterns: -0.0 and NaN are kept)."""
+    out = {}
+    for k, a in state.items():
+        if k.startswith(_SPARSE):
+            raise ValueError(f"state array {k!r}: names beginning with {_SPARSE!r} are the checkpoint's own")
+        a = np.asarray(a)
+        if a.size >= SPARSE_SIZE and a.dtype.itemsize == 8 and a.dtype.kind in "fiu":
+            index = np.flatnonzero(np.ascontiguousarray(a).view(np.uint64))
+            if index.size <= SPARSE_SHARE * a.size:
+                out[f"{_SPARSE}{k}__shape"] = np.array(a.shape, dtype=np.int64)
+                out[f"{_SPARSE}{k}__dtype"] = np.array(a.dtype.str)
+                out[f"{_SPARSE}{k}__index"] = index
+                out[f"{_SPARSE}{k}__values"] = a.reshape(-1)[index]
+                continue
+        out[k] = a
+    return out
+
+
+def unpack(stored: dict) -> dict:
+    """The state :func:`pack` was given, from what it returned (dense arrays pass through)."""
+    out = {k: v for k, v in stored.items() if not k.startswith(_SPARSE)}
+    for key in stored:
+        if key.startswith(_SPARSE) and key.endswith("__shape"):
+            k = key[len(_SPARSE):-len("__shape")]
+            a = np.zeros(int(np.prod(stored[key])), dtype=np.dtype(str(stored[f"{_SPARSE}{k}__dtype"])))
+            a[stored[f"{_SPARSE}{k}__index"]] = stored[f"{_SPARSE}{k}__values"]
+            out[k] = a.reshape(tuple(int(n) for n in stored[key]))
+    return out
 
 
 def save(sim, folder) -> Path:
     """Write the state of ``sim`` as the newest checkpoint in ``folder``; prune older ones."""
     folder = Path(folder)
-    state = sim.state_arrays()
+    state = pack(sim.state_arrays())
     path = folder / f"checkpoint_{sim.step:012d}.npz"
     write_atomic(path, lambda fh: np.savez(fh, **state))
     for old in sorted(folder.glob("checkpoint_*.npz"))[:-KEEP]:
@@ -49,7 +90,7 @@ def newest(folder):
     for path in sorted(folder.glob("checkpoint_*.npz"), reverse=True):
         try:
             with np.load(path, allow_pickle=False) as z:
-                state = {k: z[k] for k in z.files}
+                state = unpack({k: z[k] for k in z.files})
             if "step" in state and "G" in state:
                 return path, state
         except Exception:  # a truncated or corrupt file: try the previous one

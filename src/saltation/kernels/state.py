@@ -43,6 +43,22 @@ from numba.typed import List
 from . import layout
 from .layout import GrainLayout
 
+
+def sphere_volume(d) -> np.ndarray:
+    """Volumes [m^3] of spheres of diameters ``d`` [m]: ``pi / 6 * d^3`` (Sec. 2.1), the same bits on every machine.
+
+    The cube is the C library's ``pow(d, 3)``, element by element (``math.pow``). numpy's ``d**3`` dispatches, on
+    a CPU with AVX-512, to a SIMD power whose last bit differs from ``pow`` for 3-5 % of diameters, while on
+    AVX2 it calls ``pow`` itself; a settling bed is chaotic in the masses, so those bits moved the beds by
+    millimetres (docs/reproduction.md, "Bit for bit, and where not"). ``math.pow`` gives the AVX2 bits everywhere.
+
+    >>> float(sphere_volume(np.array([2e-4]))[0]) == math.pi / 6.0 * math.pow(2e-4, 3.0)
+    True
+    """
+    d = np.asarray(d, dtype=float)
+    cube = np.fromiter((math.pow(x, 3.0) for x in d.ravel().tolist()), dtype=float, count=d.size)
+    return math.pi / 6.0 * cube.reshape(d.shape)
+
 COLUMNS = ("x", "z", "d", "vx", "vz", "omega", "fixed")
 
 
@@ -96,7 +112,7 @@ class Grains:
         G[layout.VZ] = np.where(g.fixed, 0.0, g.vz)
         G[layout.OM] = np.where(g.fixed, 0.0, g.omega)
         G[layout.D] = g.d
-        vol = math.pi / 6.0 * g.d**3
+        vol = sphere_volume(g.d)
         m = rho_p * vol
         G[layout.VOL] = vol
         G[layout.M] = m

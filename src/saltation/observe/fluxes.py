@@ -62,15 +62,46 @@ def flux_outputs(Qg, Qz, d, wtime):
     flux_profile = profile_g.sum(axis=1)
     total = grain_flux.sum(axis=1)
     d50 = np.array([d50_transport(d, grain_flux[w]) for w in range(len(T))])
-    nz = Qz.shape[2]
-    d50z = np.full((len(T), nz), np.nan)
+    d50z = np.full((len(T), Qz.shape[2]), np.nan)
     for w in range(len(T)):
-        for j in range(nz):
-            col = profile_g[w, :, j]
-            if np.any(col != 0):
-                d50z[w, j] = d50_transport(d, col)
+        if T[w] > 0:  # a window not sampled (yet) is NaN throughout, as Eq. 15 of NaN fluxes is
+            d50z[w] = d50_transport_columns(d, profile_g[w])
     return {"grain_flux": grain_flux, "total_flux": total, "flux_profile": flux_profile,
             "d50_transport": d50, "d50_transport_profile": d50z, "window_length": T}
+
+
+def d50_transport_columns(d, q) -> np.ndarray:
+    """Eq. 15 at every height: :func:`d50_transport` of ``d`` and each column ``q[:, j]`` (q: grain x z), NaN where
+    a column is all zero or its total is not positive.
+
+    The same numbers bit for bit as that function column by column (``tests/test_fluxes.py`` checks it): the totals
+    are the same pairwise sums (each column summed as one contiguous row), the running sums the same sequential ones
+    (a cumulative sum down the sorted grains adds each column in the same order), the crossing the same rule. Done
+    for all heights at once, it costs a few array passes instead of an argsort and a dozen small calls per height
+    (a run of 22 windows, 1,500 grains and 1,001 heights writes it at every checkpoint:
+    ``benchmarks/checkpoint_cost.py``).
+
+    >>> d50_transport_columns([1.0, 2.0, 3.0], [[1.0, 0.0], [1.0, 0.0], [1.0, 0.0]])   # the middle grain; no flux
+    array([ 2., nan])
+    """
+    d = np.asarray(d, dtype=float)
+    q = np.asarray(q, dtype=float)
+    out = np.full(q.shape[1], np.nan)
+    live = np.flatnonzero(np.any(q != 0, axis=0))
+    if live.size == 0 or d.size == 0:
+        return out
+    qt = q.T[live]  # (height, grain), C-ordered: each height's fluxes one contiguous row
+    total = qt.sum(axis=1)  # a row's pairwise sum, as a column's own
+    keep = total > 0  # the others are NaN
+    live, qt, total = live[keep], qt[keep], total[keep]
+    if live.size == 0:
+        return out
+    order = np.argsort(d, kind="stable")
+    c = np.cumsum(qt[:, order], axis=1)  # each row added in the sorted order, one grain after the other
+    half = 0.5 * total
+    k = np.where(c[:, -1] >= half, np.argmax(c >= half[:, None], axis=1), d.size - 1)
+    out[live] = d[order][k]
+    return out
 
 
 class FluxAverages(Observer):

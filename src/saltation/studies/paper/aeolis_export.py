@@ -114,7 +114,11 @@ def export_aeolis(sources, out, sigma_phi: float | None = None, shields: float =
             raise SceneError("--sigma-phi", s, "has fewer than three Shields numbers with two moving seeds to fit "
                                                "Cb and Aa on; give --defaults for AeoLiS's own")
         cb, aa = fit["cb"], fit["aa"]
-        note = (f"Cb = {cb:.4g} +- {fit['cb_se']:.2g}, Aa = {aa:.4g} +- {fit['aa_se']:.2g} fitted to the steady flux "
+        if fit["aa_at_bound"]:  # the fit's bound, Aa = 0: write it as 0, not as the optimiser's round-off above it
+            aa, aa_text = 0.0, "Aa = 0 (at the fit's bound: no SE)"
+        else:
+            aa_text = f"Aa = {aa:.4g} +- {fit['aa_se']:.2g}"
+        note = (f"Cb = {cb:.4g} +- {fit['cb_se']:.2g}, {aa_text} fitted to the steady flux "
                 f"(reduced chi-square {fit['chi2_dof']:.3g}; studies/paper/transport_law.py)")
     u_star = u_given if u_given is not None else math.sqrt(shields * (rho_p - rho_a) * g * d50 / rho_a)
     shields = u_star**2 * rho_a / ((rho_p - rho_a) * g * d50)

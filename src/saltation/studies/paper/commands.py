@@ -5,9 +5,10 @@
     saltation campaign flux-level DIR [DIR ...] [--grain-density KG_M3]
     saltation campaign d50-profile DIR [DIR ...] [--figure PATH] [--top CM]
     saltation campaign sensitivity DIR [DIR ...] [--reference VARIANT]
+    saltation campaign domain-size DIR [DIR ...] --long DIR [DIR ...]
     saltation campaign flux-sources DIR [DIR ...] [--grain-density KG_M3]
     saltation campaign bed-order DIR [DIR ...]
-    saltation campaign thresholds [DIR ...] [--cessation DIR [DIR ...]] [--classes]
+    saltation campaign thresholds [DIR ...] [--cessation DIR [DIR ...] [--below DIR ...]] [--classes]
     saltation campaign paired DIR [DIR ...] --dim NAME
     saltation campaign fractional DIR [DIR ...] [--figure PATH] [--shields THETA]
     saltation campaign transport-law DIR [DIR ...]
@@ -85,6 +86,9 @@ def _thresholds_args(p):
                                           "(e.g. the paper ensemble)")
     p.add_argument("--cessation", nargs="+", default=None, metavar="DIR",
                    help="campaign folders of the cessation protocol (campaigns/cessation.toml)")
+    p.add_argument("--below", nargs="+", default=None, metavar="DIR",
+                   help="with --cessation: folders of its continuation on the same beds (campaigns/cessation-low.toml): "
+                        "a run still moving at the lowest step is followed there")
     p.add_argument("--classes", action="store_true", help="with --cessation: also each size class's cessation "
                                                            "threshold")
 
@@ -92,15 +96,17 @@ def _thresholds_args(p):
 def cmd_thresholds(args):
     from .thresholds import class_cessation_table, threshold_table
 
+    if args.below and not args.cessation:
+        raise SceneError("--below", " ".join(args.below), "expected --cessation DIR: it continues that protocol")
     if not args.dir and not args.cessation:
         raise SceneError("saltation campaign thresholds", "", "expected folders over Theta, --cessation DIR, or both")
     if args.classes and not args.cessation:
         raise SceneError("--classes", True, "expected --cessation DIR: the classes' thresholds come from the "
                                             "cessation protocol")
-    print(threshold_table(args.dir or None, args.cessation))
+    print(threshold_table(args.dir or None, args.cessation, below=args.below))
     if args.classes:
         print()
-        print(class_cessation_table(args.cessation))
+        print(class_cessation_table(args.cessation, below=args.below))
     return 0
 
 
@@ -235,6 +241,19 @@ def cmd_sensitivity(args):
     return 0
 
 
+def _domain_args(p):
+    _dirs(p)
+    p.add_argument("--long", nargs="+", required=True, metavar="DIR",
+                   help="campaign folders of the same cells in the 4x longer domain (campaigns/domain-long*.toml)")
+
+
+def cmd_domain_size(args):
+    from .domain_size import domain_table
+
+    print(domain_table(args.dir, args.long))
+    return 0
+
+
 COMMANDS = [
     Command("findings", "the paper's findings measured on DIR/summary.nc, as a Markdown table", _dirs, cmd_findings,
             read_only=True),
@@ -272,6 +291,9 @@ COMMANDS = [
     Command("sorting", "a campaign with [variants]: d50,t / d50,b per sigma_phi under each variant against the "
                        "reference, the difference with its 90 % interval and its verdict against a margin",
             _sorting_args, cmd_sorting, read_only=True),
+    Command("domain-size", "the near-onset cells in the 4x longer domain (--long) against the same cells of the "
+                           "paper ensemble (DIR): onset fractions with Fisher's test, flux and d50,t per cell",
+            _domain_args, cmd_domain_size, read_only=True),
     Command("sensitivity", "a campaign with [variants]: each variant against the reference (the first), per cell, "
                            "in units of the seed noise, as a Markdown table", _sensitivity_args, cmd_sensitivity,
             read_only=True),

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...campaign.records import is_light
 from ...core.errors import SceneError
 from ...observe.fluxes import uniform_speed_d50
 from .statistics import TRANSPORT_THRESHOLD, mean_all, mean_moving, number, onset, steady_window
@@ -81,8 +82,10 @@ def ensemble_tables(ds, threshold: float = TRANSPORT_THRESHOLD) -> str:
 
 
 def uniform_speed_ratio(ds) -> dict:
-    """Per sample sigma_phi: uniform_speed_d50 / d50,b of its beds (each seed's grains, where the summary holds
-    them: a campaign keeps them for seed 1), as text ``mean ± SE (beds)``."""
+    """Per sample sigma_phi: uniform_speed_d50 / d50,b of its beds whose records keep their grains (seed 1, or a
+    member without seeds: campaign/records.py, ``is_light``), as text ``mean ± SE (beds)``. Only those: a summary
+    built beside a folder's local outputs (``runs/``) holds the other seeds' grains too, and the column would then
+    differ from a clone's, which has the records alone."""
     out = {}
     if "grain_diameter" not in ds or "grain_fixed" not in ds:
         return {float(s): "—" for s in ds["sigma_phi"].values}
@@ -91,6 +94,8 @@ def uniform_speed_ratio(ds) -> dict:
     for s in (float(v) for v in ds["sigma_phi"].values):
         vals = []
         for seed in ds["seed"].values if "seed" in d.dims else [None]:
+            if seed is not None and is_light({"seed": seed}):
+                continue
             sel = {"sigma_phi": s} | ({"seed": seed} if seed is not None else {})
             dd = d.sel(**sel).isel(shields=0).values
             ff = fixed.sel(**sel).isel(shields=0).values

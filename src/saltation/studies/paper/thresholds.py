@@ -17,7 +17,9 @@ Cessation
     Transport has stopped at a step when the mean Q* over its last second is below :data:`CESSATION_FLUX`
     (1e-4). The cessation threshold of a run lies between the first step at which it has stopped and the step
     before (the lowest Theta that still carried it): their midpoint. A run still moving at the lowest step is
-    censored below it; one that never carried transport at the first step has no cessation threshold.
+    censored below it; one that never carried transport at the first step has no cessation threshold. A
+    continuation (``campaigns/cessation-low.toml``: the same beds taken on from 0.01 down to 0.001) follows such a
+    censored run through its own steps below the lowest one (``below``).
 Bagnold's thresholds
     Theta_t = A^2 with A about 0.1 (fluid) and 0.08 (impact) (Bagnold 1941): 0.010 and 0.0064.
 
@@ -128,13 +130,34 @@ def ignition(source, threshold: float = TRANSPORT_THRESHOLD) -> dict:
     return out
 
 
-def run_cessation(levels, end_flux, threshold: float = CESSATION_FLUX) -> dict:
+def run_cessation(levels, end_flux, threshold: float = CESSATION_FLUX, sustained: bool = False) -> dict:
     """The cessation interval of one run from the steps' Theta (any order) and the mean Q* of each step's last
-    second (see the module docstring)."""
+    second (see the module docstring).
+
+    ``sustained``: the stop is the first step from which the run stays still at every lower step (for a size class
+    of a few grains, which may be still over one step's last second and move again below it: ``restarted`` then
+    says that it was still at a step above its stop); without it, the first step at which it is still.
+
+    >>> float(run_cessation([0.03, 0.02, 0.01], [0.01, 0.0, 0.01])["midpoint"])   # first still at 0.02
+    0.025
+    >>> run_cessation([0.03, 0.02, 0.01], [0.01, 0.0, 0.01], sustained=True)["censored"]   # moving again at 0.01
+    'below'
+    >>> float(run_cessation([0.04, 0.03, 0.02, 0.01], [0.01, 0.0, 0.01, 0.0], sustained=True)["midpoint"])
+    0.015
+    """
     order = np.argsort(-np.asarray(levels, float))
     th = np.asarray(levels, float)[order]
     q = np.asarray(end_flux, float)[order]
     still = q < threshold
+    if sustained:
+        if still.all():
+            return {"low": math.nan, "high": math.nan, "midpoint": math.nan, "censored": "never moved"}
+        if not still[-1]:
+            return {"low": 0.0, "high": float(th[-1]), "midpoint": math.nan, "censored": "below",
+                    "restarted": bool(still.any())}
+        k = int(np.flatnonzero(~still)[-1]) + 1
+        return {"low": float(th[k]), "high": float(th[k - 1]), "midpoint": 0.5 * (th[k] + th[k - 1]),
+                "censored": None, "restarted": bool(still[:k].any())}
     if still[0]:
         return {"low": math.nan, "high": math.nan, "midpoint": math.nan, "censored": "never moved"}
     if not still.any():
@@ -158,11 +181,83 @@ def step_levels(ds) -> list[tuple[float, str, str]]:
     return [(t, *steps[t]) for t in sorted(steps, reverse=True)]
 
 
-def cessation(source, threshold: float = CESSATION_FLUX) -> dict:
-    """Per sample sigma_phi: the runs' cessation intervals and their mean ± SE (``{sigma_phi: {...}}``)."""
+class _Continuation:
+    """The summaries of a continuation of the protocol (``campaigns/cessation-low.toml``): the same beds (sample and
+    seed) taken on below the lowest step of the first protocol. :meth:`steps` gives a run's steps there.
+
+    It must be laid out as the first protocol is (sample sigma_phi, seed, window: a SceneError names any other
+    dimension) and hold the first protocol's lowest step and steps below it (checked by :meth:`check`)."""
+
+    def __init__(self, source):
+        ds = with_seed(open_summaries(source))
+        if "sigma_phi" not in ds.dims and "sigma_phi" in ds.coords:
+            ds = ds.expand_dims("sigma_phi")
+        extra = [d for d in ds["scaled_flux"].dims if d not in ("sigma_phi", SEED, "window")]
+        if extra:
+            raise SceneError("--below", ds.attrs.get("campaign", "?"),
+                             f"expected a continuation over sigma_phi and seeds only (it has {', '.join(extra)})")
+        self.ds = ds
+        self.levels = step_levels(ds)
+        self.done = complete(ds)
+
+    def check(self, lowest: float) -> None:
+        """A SceneError unless the continuation holds the step ``lowest`` (the first protocol's lowest) and one
+        below it."""
+        thetas = [t for t, _, _ in self.levels]
+        if not any(abs(t - lowest) < 1e-12 for t in thetas) or not any(t < lowest - 1e-12 for t in thetas):
+            raise SceneError("--below", self.ds.attrs.get("campaign", "?"),
+                             f"expected the steps Theta = {lowest:g} and below (it has {', '.join(f'{t:g}' for t in thetas)})")
+
+    def steps(self, sel: dict, below: float, value) -> tuple[float, list[float], list[float]] | None:
+        """For the run ``sel`` (sample and seed), where the continuation holds it complete: its value at the step
+        ``below`` and its (Theta, value) at the steps under it; None where it does not hold the run.
+        ``value(member, window)`` reads a step's last second."""
+        try:
+            member = self.ds.sel(**sel)
+            ok = bool(self.done.sel(**sel).values)
+        except KeyError:  # a sample or seed it does not hold
+            return None
+        if not ok:
+            return None
+        at = next(e for t, _, e in self.levels if abs(t - below) < 1e-12)
+        kept = [(t, e) for t, _, e in self.levels if t < below - 1e-12]
+        return value(member, at), [t for t, _ in kept], [value(member, e) for _, e in kept]
+
+
+def _run_interval(levels, values, threshold, sel, continuation, value, sustained: bool = False) -> dict:
+    """:func:`run_cessation` of one run, followed through ``continuation`` where it was still moving at the lowest
+    step (``continued``: True when it was). The continuation's run is used only where it too still moves at that
+    step (its history differs: it came down from 0.1 in two steps); where it had stopped there already, the run
+    stays censored and is marked ``continuation_stopped``."""
+    thetas = [t for t, _, _ in levels]
+    r = run_cessation(thetas, values, threshold, sustained)
+    if r["censored"] == "below" and continuation is not None:
+        more = continuation.steps(sel, min(thetas), value)
+        if more is not None:
+            at, more_t, more_v = more
+            if at < threshold:
+                r = {**r, "continuation_stopped": True}
+            else:
+                r = {**run_cessation(thetas + more_t, list(values) + more_v, threshold, sustained), "continued": True}
+    return r
+
+
+def cessation(source, threshold: float = CESSATION_FLUX, below=None) -> dict:
+    """Per sample sigma_phi: the runs' cessation intervals and their mean ± SE (``{sigma_phi: {...}}``).
+
+    ``below``: the summaries of a continuation (``campaigns/cessation-low.toml``, the same beds taken on below the
+    lowest step): a run still moving at the lowest step of ``source`` is followed through the continuation's run
+    of the same sample and seed, over its steps below that one (``continued`` counts them)."""
     ds = with_seed(open_summaries(source))
     levels = step_levels(ds)
     done = complete(ds)
+    more = _Continuation(below) if below is not None else None
+    if more is not None:
+        more.check(min(t for t, _, _ in levels))
+
+    def flux(member, window):
+        return float(member["scaled_flux"].sel(window=window).values)
+
     out = {}
     for s, by_sample in _samples(ds, used=()):
         runs = []
@@ -170,14 +265,16 @@ def cessation(source, threshold: float = CESSATION_FLUX) -> dict:
             sel = {SEED: seed} | by_sample
             if not bool(done.sel(**sel).values):
                 continue
-            q = [float(ds["scaled_flux"].sel(window=e, **sel).values) for _, _, e in levels]
-            runs.append({"seed": seed, **run_cessation([t for t, _, _ in levels], q, threshold)})
+            q = [flux(ds.sel(**sel), e) for _, _, e in levels]
+            runs.append({"seed": seed, **_run_interval(levels, q, threshold, sel, more, flux)})
         used = [r for r in runs if r["censored"] is None]
         m, se, n = interval_mean([r["midpoint"] for r in used], [r["high"] - r["low"] for r in used])
         out[s] = {"runs": runs, "mean": m, "se": se, "n": n,
                   "below": sum(r["censored"] == "below" for r in runs),
                   "never_moved": sum(r["censored"] == "never moved" for r in runs),
-                  "restarted": sum(bool(r.get("restarted")) for r in runs)}
+                  "restarted": sum(bool(r.get("restarted")) for r in runs),
+                  "continued": sum(bool(r.get("continued")) for r in runs),
+                  "continuation_stopped": sum(bool(r.get("continuation_stopped")) for r in runs)}
     return out
 
 
@@ -185,18 +282,26 @@ def cessation(source, threshold: float = CESSATION_FLUX) -> dict:
 CLASS_MIN_GRAINS = 10
 
 
-def class_cessation(source, threshold: float = CESSATION_FLUX, min_grains: int = CLASS_MIN_GRAINS) -> dict:
+def class_cessation(source, threshold: float = CESSATION_FLUX, min_grains: int = CLASS_MIN_GRAINS,
+                    below=None) -> dict:
     """Per sample: the cessation threshold of each size class (the bins of Fig. 5), mean ± SE over the runs.
 
-    A class has stopped at a step when its share of the last second's flux, scaled by its share of the bed,
+    A class is still at a step when its share of the last second's flux, scaled by its share of the bed,
     ``q_i / f_i`` (in Q* units: ``transport_fraction`` x Q* over ``bed_area_fraction``, the bed's composition
-    weighted by V/d as Eq. 14 weights the flux), is below ``threshold``; the classes together stop exactly when
-    Q* does. Each run's interval and midpoint as :func:`run_cessation`, the mean as :func:`interval_mean`. Only
+    weighted by V/d as Eq. 14 weights the flux), is below ``threshold``; it has stopped from the first step from
+    which it stays still at every lower step (``sustained``: a class of a few dozen grains is intermittent, still over
+    one step's last second and moving again below it; ``intermittent`` counts the runs in which it was still at a
+    step above its stop). Each run's interval and midpoint as :func:`run_cessation`, the mean as
+    :func:`interval_mean`. Only
     the classes with at least ``min_grains`` grains in every run's bed. Returns ``{sigma_phi: [{"x": d_i /
-    d50,b, "mean", "se", "n", "below", "never_moved"}, ...]}``, finest class first."""
+    d50,b, "mean", "se", "n", "below", "never_moved"}, ...]}``, finest class first. ``below``: a continuation, as
+    for :func:`cessation` (a class still moving at the lowest step is followed there, on the same run)."""
     ds = with_seed(open_summaries(source))
     levels = step_levels(ds)
     done = complete(ds)
+    more = _Continuation(below) if below is not None else None
+    if more is not None:
+        more.check(min(t for t, _, _ in levels))
     d = ds["diameter"].values
     out = {}
     for s, by_sample in _samples(ds, used=()):
@@ -212,29 +317,40 @@ def class_cessation(source, threshold: float = CESSATION_FLUX, min_grains: int =
             for seed in seeds:
                 m = cell.sel({SEED: seed})
                 f = float(m["bed_area_fraction"].isel(diameter=k))
-                rate = [float(np.nan_to_num(m["transport_fraction"].sel(window=e).isel(diameter=k).values))
-                        * float(m["scaled_flux"].sel(window=e).values) / f for _, _, e in levels]
-                runs.append(run_cessation([t for t, _, _ in levels], rate, threshold))
+
+                def rate(member, window, k=k, f=f):
+                    return (float(np.nan_to_num(member["transport_fraction"].sel(window=window).isel(diameter=k).values))
+                            * float(member["scaled_flux"].sel(window=window).values) / f)
+
+                values = [rate(m, e) for _, _, e in levels]
+                runs.append(_run_interval(levels, values, threshold, {SEED: seed} | by_sample, more, rate,
+                                          sustained=True))
             used = [r for r in runs if r["censored"] is None]
             mean, se, n = interval_mean([r["midpoint"] for r in used], [r["high"] - r["low"] for r in used])
             rows.append({"x": float(d[k]) / d50b, "mean": mean, "se": se, "n": n,
                          "below": sum(r["censored"] == "below" for r in runs),
-                         "never_moved": sum(r["censored"] == "never moved" for r in runs)})
+                         "never_moved": sum(r["censored"] == "never moved" for r in runs),
+                         "intermittent": sum(bool(r.get("restarted")) for r in runs),
+                         "continued": sum(bool(r.get("continued")) for r in runs)})
         out[s] = rows
     return out
 
 
-def class_cessation_table(source, threshold: float = CESSATION_FLUX) -> str:
+def class_cessation_table(source, threshold: float = CESSATION_FLUX, below=None) -> str:
     """:func:`class_cessation` as Markdown, a row per sample and size class."""
     lines = ["Cessation threshold of each size class (the class's share of the last second's flux over its share of "
-             f"the bed below {threshold:g} in Q*), mean ± SE over the runs that stopped (their number in brackets):", "",
-             "| sigma_phi | d_i / d50,b | cessation Theta | still moving at the lowest step / never moved |",
-             "|---|---|---|---|"]
-    for s, rows in class_cessation(source, threshold).items():
+             f"the bed below {threshold:g} in Q* from that step down), mean ± SE over the runs that stopped (their "
+             "number in brackets); intermittent: the runs in which the class was still at a step above its stop and "
+             "moved again below it:", "",
+             "| sigma_phi | d_i / d50,b | cessation Theta | still moving at the lowest step / never moved | intermittent |",
+             "|---|---|---|---|---|"]
+    for s, rows in class_cessation(source, threshold, below=below).items():
         label = f"{s[0]:g}, {s[1]}" if isinstance(s, tuple) else f"{s:g}"
         for r in rows:
             lines.append(f"| {label} | {r['x']:.2f} | {_pm(r['mean'], r['se'], r['n'])} | "
-                         f"{r['below']} / {r['never_moved']} |")
+                         f"{r['below']} / {r['never_moved']}"
+                         + (f" ({r['continued']} followed below the lowest step)" if r.get("continued") else "")
+                         + f" | {r['intermittent']} |")
     return "\n".join(lines)
 
 
@@ -244,10 +360,12 @@ def _pm(m, se, n, digits=4):
     return f"{m:.{digits}f}" + (f" ± {se:.{digits}f}" if math.isfinite(se) else "") + f" ({n})"
 
 
-def threshold_table(ignition_source=None, cessation_source=None, threshold: float = TRANSPORT_THRESHOLD) -> str:
-    """Ignition and cessation thresholds per sigma_phi as Markdown, with Bagnold's beside them."""
+def threshold_table(ignition_source=None, cessation_source=None, threshold: float = TRANSPORT_THRESHOLD,
+                    below=None) -> str:
+    """Ignition and cessation thresholds per sigma_phi as Markdown, with Bagnold's beside them (``below``: the
+    cessation protocol's continuation, :func:`cessation`)."""
     ign = ignition(ignition_source, threshold) if ignition_source else {}
-    ces = cessation(cessation_source) if cessation_source else {}
+    ces = cessation(cessation_source, below=below) if cessation_source else {}
     sigmas = sorted(set(ign) | set(ces), key=lambda k: (k, "") if not isinstance(k, tuple) else k)
     lines = ["Threshold Shields numbers per sample, mean ± SE over the beds bracketed on both sides (their number "
              "in brackets; censored beds counted apart). Bagnold (1941): fluid "
@@ -261,7 +379,10 @@ def threshold_table(ignition_source=None, cessation_source=None, threshold: floa
                                                   else "") if i else "—"
         ccell = _pm(c["mean"], c["se"], c["n"]) if c else "—"
         ccens = (f"{c['below']} / {c['never_moved']}" + (f" ({c['restarted']} moved again after stopping)"
-                                                          if c["restarted"] else "")) if c else "—"
+                                                          if c["restarted"] else "")
+                 + (f" ({c['continued']} followed below the lowest step)" if c["continued"] else "")
+                 + (f" ({c['continuation_stopped']} stopped at the lowest step in the continuation)"
+                    if c["continuation_stopped"] else "")) if c else "—"
         label = f"{s[0]:g}, {s[1]}" if isinstance(s, tuple) else f"{s:g}"
         lines.append(f"| {label} | {icell} | {icens} | {ccell} | {ccens} |")
     return "\n".join(lines)

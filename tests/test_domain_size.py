@@ -1,0 +1,82 @@
+"""The domain-size comparison (studies/paper/domain_size.py) on synthetic summaries: the cells the long runs hold,
+their onset fractions against the paper domain's with Fisher's exact test computed here from the hypergeometric
+law, and the refusal of a long cell the paper ensemble lacks."""
+
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from saltation.core.errors import SceneError
+from saltation.studies.paper.domain_size import LONG, SHORT, domain_rows, domain_summary, domain_table
+
+
+def _summary(sigmas, thetas, seeds, moving):
+    """A summary over (sigma_phi, shields, seed, window): ``moving[(sigma, theta)]`` seeds transport (Q* 0.02, rho_p Q
+    0.03 kg/m/s, d50,t 200 um), the others carry nothing; a cell not in ``moving`` has no complete run."""
+    shape = (len(sigmas), len(thetas), len(seeds), 2)
+    q = np.zeros(shape)
+    done = np.zeros(shape[:3])
+    for i, s in enumerate(sigmas):
+        for j, t in enumerate(thetas):
+            if (s, t) in moving:
+                done[i, j] = 1.0
+                q[i, j, : moving[(s, t)]] = 0.02
+    dims = ("sigma_phi", "shields", "seed", "window")
+    return xr.Dataset({"scaled_flux": (dims, q), "mass_flux": (dims, q * 1.5), "total_flux": (dims, q * 5.6e-4),
+                       "d50_transport": (dims, np.where(q > 0, 2e-4, np.nan)),
+                       "run_complete": (dims[:3], done)},
+                      coords={"sigma_phi": sigmas, "shields": thetas, "seed": seeds, "window": ["transient", "steady"]})
+
+
+def _fisher_two_sided(k1, n1, k2, n2):
+    """Fisher's exact test of [[k1, n1 - k1], [k2, n2 - k2]]: the hypergeometric tables as likely as this one or
+    less, summed."""
+    m, n = k1 + k2, n1 + n2
+
+    def p(k):
+        return math.comb(n1, k) * math.comb(n2, m - k) / math.comb(n, m)
+
+    here = p(k1)
+    return sum(p(k) for k in range(max(0, m - n2), min(m, n1) + 1) if p(k) <= here * (1 + 1e-7))
+
+
+def test_the_long_domain_is_compared_cell_by_cell_with_the_paper_domain():
+    short = _summary([0.0, 0.1], [0.03, 0.04], list(range(1, 9)),
+                     {(0.0, 0.03): 1, (0.0, 0.04): 1, (0.1, 0.03): 4, (0.1, 0.04): 7})
+    long = _summary([0.1], [0.03, 0.04], [1, 2, 3, 4, 5], {(0.1, 0.03): 5})  # Theta 0.04 not run (yet)
+    ds = domain_summary(short, long)
+    assert list(ds["variant"].values) == [SHORT, LONG]
+    rows = domain_rows(short, long)
+    assert [(r["sigma_phi"], r["shields"]) for r in rows] == [(0.1, 0.03)]
+    r = rows[0]
+    assert r["onset_ref"] == (4, 8) and r["onset_var"] == (5, 5)
+    assert r["onset_p"] == pytest.approx(_fisher_two_sided(4, 8, 5, 5))
+    # rho_p Q over all seeds (no transport counted zero): 0.03 x 4/8 against 0.03 x 5/5
+    assert r["flux_ref"] == pytest.approx(0.015) and r["flux_var"] == pytest.approx(0.03)
+    table = domain_table(short, long)
+    assert f"| {LONG} | 0.1 | 0.03 | 4/8 → 5/5" in table and f"| {LONG} | 0.1 | 0.04 |" not in table
+    assert "in 0 of 1 cells; the longer domain's onset fraction is the higher in 1 of them" in table
+
+
+def test_a_long_cell_the_paper_ensemble_lacks_or_never_ran_is_refused_naming_it():
+    short = _summary([0.1], [0.03], [1, 2, 3], {(0.1, 0.03): 1})
+    long = _summary([0.2], [0.03], [1, 2], {(0.2, 0.03): 2})
+    with pytest.raises(SceneError, match="sigma_phi = 0.2, Theta = 0.03"):
+        domain_summary(short, long)
+    empty = _summary([0.1, 0.2], [0.03], [1, 2, 3], {(0.1, 0.03): 1})  # the cell exists, with no complete run
+    with pytest.raises(SceneError, match="sigma_phi = 0.2, Theta = 0.03"):
+        domain_summary(empty, long)
+
+
+def test_the_command_prints_the_comparison(tmp_path, capsys):
+    from saltation.cli import main
+
+    short = _summary([0.1], [0.03], list(range(1, 9)), {(0.1, 0.03): 4})
+    long = _summary([0.1], [0.03], [1, 2, 3, 4, 5], {(0.1, 0.03): 5})
+    for name, ds in (("short", short), ("long", long)):
+        (tmp_path / name).mkdir()
+        ds.to_netcdf(tmp_path / name / "summary.nc")
+    assert main(["campaign", "domain-size", str(tmp_path / "short"), "--long", str(tmp_path / "long")]) == 0
+    assert f"| {LONG} | 0.1 | 0.03 | 4/8 → 5/5" in capsys.readouterr().out
