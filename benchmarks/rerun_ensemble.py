@@ -106,10 +106,11 @@ TAIL = re.compile(r"^campaign \S+: \d+/\d+ done, 1 running, 0 left")
 
 class Job:
     """A campaign's runner as a subprocess, its stderr passed on line by line; ``tail`` is set once it says that one
-    member runs and nothing is left to start."""
+    member runs and nothing is left to start. ``digests_pending`` are its members without a record when it started;
+    with ``target`` (its results folder), :meth:`pending` leaves out those that have one since."""
 
-    def __init__(self, name: str, cmd: list[str], digests_pending: set[str]):
-        self.name, self.digests_pending = name, digests_pending
+    def __init__(self, name: str, cmd: list[str], digests_pending: set[str], target: Path | None = None):
+        self.name, self.digests_pending, self.target = name, digests_pending, target
         self.tail = threading.Event()
         self.proc = subprocess.Popen(cmd, env=os.environ.copy(), stderr=subprocess.PIPE, text=True, bufsize=1)
         self.reader = threading.Thread(target=self._pass_on, daemon=True)
@@ -122,6 +123,12 @@ class Job:
             if TAIL.match(line):
                 self.tail.set()
 
+    def pending(self) -> set[str]:
+        """Its members that still have no record (all it started with when it knows no ``target``)."""
+        if self.target is None:
+            return set(self.digests_pending)
+        return {d for d in self.digests_pending if not has_record(self.target, d)}
+
     def poll(self):
         rc = self.proc.poll()
         if rc is not None:
@@ -133,7 +140,8 @@ def run_chain(starts, poll_s: float = 2.0) -> int:
     """Run the jobs that ``starts`` yields (each call of ``next`` starts one and returns its :class:`Job`, or None
     when that campaign needed no run), one after the other, the next one started beside the current one once it is
     at its tail and shares no pending member with it; returns the first non-zero exit status (no job is started
-    after it), else 0."""
+    after it), else 0. A factory that raises is reported in one line and counts as a failure: nothing more is
+    started, and the chain waits for the running campaigns to end (killing it would break their stderr pipe)."""
     running: list[Job] = []
     upcoming = None  # the factory that had to wait for the running campaign, asked again first
     starts = iter(starts)
@@ -141,7 +149,7 @@ def run_chain(starts, poll_s: float = 2.0) -> int:
     failed = 0
 
     def start_next():
-        nonlocal exhausted, upcoming
+        nonlocal exhausted, upcoming, failed
         while not exhausted:
             try:
                 factory = upcoming if upcoming is not None else next(starts)
@@ -149,7 +157,14 @@ def run_chain(starts, poll_s: float = 2.0) -> int:
                 exhausted = True
                 return None
             upcoming = None
-            job = factory(running)
+            try:
+                job = factory(running)
+            except Exception as exc:  # noqa: BLE001 - reported, and the running campaigns are waited for
+                print(f"rerun_ensemble: a campaign could not be started ({type(exc).__name__}: {exc}); "
+                      f"starting nothing more", flush=True)
+                failed = failed or 1
+                exhausted = True
+                return None
             if job is False:  # it must wait for the running one: keep it for later
                 upcoming = factory
                 return None
@@ -204,7 +219,7 @@ def main(argv=None) -> int:
             if not members:
                 members.extend(load_campaign(name).members)
             digests = {m.digest for m in members}
-            if any(digests & job.digests_pending for job in running):
+            if any(digests & job.pending() for job in running):
                 return False  # a member it shares with the running campaign has no record yet
             copied = seed_records(name, target, sources, a.dry_run)
             pending = {m.digest for m in members if not has_record(target, m.digest)}
@@ -212,7 +227,8 @@ def main(argv=None) -> int:
             print(f"{name} -> {target}: {len(members)} members, {copied} records copied, {left} to run", flush=True)
             if a.dry_run or not pending:
                 return None
-            return Job(name, [sys.executable, "-m", "saltation", "campaign", "run", name, "-o", str(target)], pending)
+            return Job(name, [sys.executable, "-m", "saltation", "campaign", "run", name, "-o", str(target)], pending,
+                       target)
         return start
 
     return run_chain(factory(name, folder) for name, folder in ORDER if not a.only or name in a.only)

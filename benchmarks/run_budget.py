@@ -58,7 +58,7 @@ def calibrate(folder: Path) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("campaigns", nargs="*", default=PLAN)
-    ap.add_argument("--calibrate", default="results/paper", type=Path, help="a campaign folder that ran here")
+    ap.add_argument("--calibrate", default="results/paper", type=Path, help="a campaign folder that ran here (default results/paper: the rerun, made on the znver1 and znver5 VMs in several sittings)")
     args = ap.parse_args(argv)
     cal = calibrate(args.calibrate)
     lo, hi = min(cal["per_sample"].values()), max(cal["per_sample"].values())

@@ -57,7 +57,7 @@ def test_the_long_domain_is_compared_cell_by_cell_with_the_paper_domain():
     assert r["flux_ref"] == pytest.approx(0.015) and r["flux_var"] == pytest.approx(0.03)
     table = domain_table(short, long)
     assert f"| {LONG} | 0.1 | 0.03 | 4/8 → 5/5" in table and f"| {LONG} | 0.1 | 0.04 |" not in table
-    assert "in 0 of 1 cells; the longer domain's onset fraction is the higher in 1 of them" in table
+    assert "in 0 of 1 cells; the longer domain's onset fraction is the higher in 1 of the 1." in table
 
 
 def test_a_long_cell_the_paper_ensemble_lacks_or_never_ran_is_refused_naming_it():

@@ -83,3 +83,41 @@ def test_a_campaign_that_shares_a_pending_member_waits_and_a_failure_stops_the_c
     ev = {(kind, name): t for kind, name, t in _events(log)}
     assert ev[("start", "b")] >= ev[("end", "a")]  # shares "x" with a: waited for a to end
     assert ("start", "c") not in ev  # b failed before its tail: nothing started after it
+
+
+def test_a_campaign_that_cannot_start_is_reported_and_the_running_one_ends(chain, tmp_path, capsys):
+    log = tmp_path / "log"
+
+    def first(running):
+        return chain.Job("a", _runner(log, "a", 0.2, 1.5), {"x"})
+
+    def broken(running):
+        raise FileNotFoundError("no campaign named 'b'")
+
+    def never(running):  # pragma: no cover - must not be asked
+        raise AssertionError("a campaign after a failure was asked to start")
+
+    t0 = time.time()
+    rc = chain.run_chain([first, broken, never], poll_s=0.1)
+    assert rc == 1 and time.time() - t0 < 60
+    ev = {(kind, name) for kind, name, _ in _events(log)}
+    assert ("end", "a") in ev  # the running campaign was waited for, not left with a broken pipe
+    out = capsys.readouterr().out
+    assert "could not be started" in out and "no campaign named 'b'" in out
+
+
+def test_a_jobs_pending_members_shrink_as_their_records_appear(chain, tmp_path):
+    job = chain.Job("a", [sys.executable, "-c", "pass"], {"d1", "d2"}, target=tmp_path)
+    deadline = time.time() + 30
+    while job.poll() is None:
+        assert time.time() < deadline
+        time.sleep(0.05)
+    assert job.pending() == {"d1", "d2"}
+    import netCDF4
+
+    from saltation.campaign.records import record_path
+    path = record_path(tmp_path, "d1")
+    path.parent.mkdir(parents=True)
+    with netCDF4.Dataset(path, "w") as nc:
+        nc.setncattr("record", 1)  # what campaign/records.py: has_record reads
+    assert job.pending() == {"d2"}

@@ -66,9 +66,10 @@ def domain_summary(short, long) -> xr.Dataset:
     return both.assign(run_complete=both["run_complete"].fillna(0).where(keep, 0.0))
 
 
-def domain_rows(short, long) -> list[dict]:
-    """:func:`.sensitivity.compare` of :func:`domain_summary`, only the cells the long runs hold."""
-    rows = compare(domain_summary(short, long), SHORT)
+def domain_rows(short, long, summary=None) -> list[dict]:
+    """:func:`.sensitivity.compare` of :func:`domain_summary` (``summary``, where it is built already), only the
+    cells the long runs hold."""
+    rows = compare(summary if summary is not None else domain_summary(short, long), SHORT)
     return [r for r in rows if r["onset_var"][1] > 0]
 
 
@@ -76,16 +77,19 @@ def domain_table(short, long) -> str:
     """:func:`domain_rows` as Markdown (:func:`.sensitivity.sensitivity_table`'s columns) with a line that counts
     the cells whose onset moves."""
     ds = domain_summary(short, long)
-    rows = domain_rows(short, long)
+    rows = domain_rows(short, long, ds)
     shown = {_row_line(r) for r in rows}
     lines = [ln for ln in sensitivity_table(ds, SHORT).split("\n")
              if not ln.startswith(f"| {LONG} |") or any(ln.startswith(c) for c in shown)]
     moved = [r for r in rows if r["onset_moves"]]
     up = sum(r["onset_var"][0] / r["onset_var"][1] > r["onset_ref"][0] / r["onset_ref"][1] for r in rows)
     lines += ["", f"The onset moves (Fisher p < 0.05) in {len(moved)} of {len(rows)} cells; the longer domain's onset "
-                  f"fraction is the higher in {up} of them."]
+                  f"fraction is the higher in {up} of the {len(rows)}."]
     return "\n".join(lines)
 
 
 def _row_line(r) -> str:
-    return f"| {LONG} | {r['sigma_phi']:g} | {r['shields']:g} | "
+    """The start of ``r``'s line in :func:`.sensitivity.sensitivity_table`: the variant, then the cell's values in
+    the row's own order of keys, as that table writes them."""
+    cell = [k for k in r if k in ("sigma_phi", "shields")]
+    return f"| {LONG} | " + "".join(f"{r[k]:g} | " for k in cell)

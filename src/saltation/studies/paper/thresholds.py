@@ -215,7 +215,7 @@ class _Continuation:
         try:
             member = self.ds.sel(**sel)
             ok = bool(self.done.sel(**sel).values)
-        except KeyError:  # a sample or seed it does not hold
+        except (KeyError, ValueError):  # a sample or seed it does not hold, or a dimension it lacks
             return None
         if not ok:
             return None
@@ -331,7 +331,8 @@ def class_cessation(source, threshold: float = CESSATION_FLUX, min_grains: int =
                          "below": sum(r["censored"] == "below" for r in runs),
                          "never_moved": sum(r["censored"] == "never moved" for r in runs),
                          "intermittent": sum(bool(r.get("restarted")) for r in runs),
-                         "continued": sum(bool(r.get("continued")) for r in runs)})
+                         "continued": sum(bool(r.get("continued")) for r in runs),
+                         "continuation_stopped": sum(bool(r.get("continuation_stopped")) for r in runs)})
         out[s] = rows
     return out
 
@@ -350,6 +351,8 @@ def class_cessation_table(source, threshold: float = CESSATION_FLUX, below=None)
             lines.append(f"| {label} | {r['x']:.2f} | {_pm(r['mean'], r['se'], r['n'])} | "
                          f"{r['below']} / {r['never_moved']}"
                          + (f" ({r['continued']} followed below the lowest step)" if r.get("continued") else "")
+                         + (f" ({r['continuation_stopped']} stopped at the lowest step in the continuation)"
+                            if r.get("continuation_stopped") else "")
                          + f" | {r['intermittent']} |")
     return "\n".join(lines)
 
