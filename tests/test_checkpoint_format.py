@@ -84,3 +84,63 @@ def test_a_state_key_that_looks_like_a_stored_sparse_array_is_refused():
     refused when written."""
     with pytest.raises(ValueError, match="sparse__x"):
         checkpoint.pack({"sparse__x": np.zeros(3)})
+
+
+def test_checkpoints_skipped_for_wall_time_leave_the_results_bit_for_bit(tmp_path):
+    """A run that writes a checkpoint (and its partial output) every 1 ms of simulated time and the same run with a
+    wall-time floor that skips every one of them (campaign/tasks.py: CHECKPOINT_MIN_WALL_S) give the same output
+    file, every variable bit for bit: a checkpoint only reads the simulation."""
+    import xarray as xr
+
+    from saltation.application.runs import run_to_file
+
+    scene = load_scene(overrides=["run.progress=false", "flow.shields=0.06", "run.duration=6 ms",
+                                  "output.checkpoint_interval=1 ms"])
+    every = run_to_file(scene, tmp_path / "every.nc", progress=False)
+    none = run_to_file(scene, tmp_path / "none.nc", progress=False, checkpoint_min_wall=1e9)
+    assert every.simulation.timings["checkpoint_count"] >= 5
+    assert none.simulation.timings.get("checkpoint_count", 0) == 0
+    with xr.open_dataset(tmp_path / "every.nc") as a, xr.open_dataset(tmp_path / "none.nc") as b:
+        names = [k for k in a.variables if not k.startswith("wall_time")]
+        assert sorted(names) == sorted(k for k in b.variables if not k.startswith("wall_time"))
+        assert len(names) > 20
+        for k in names:
+            assert _same_bits(a[k].values, b[k].values), k
+
+
+def test_the_wall_time_floor_skips_checkpoints_due_too_soon(tmp_path, monkeypatch):
+    """With a floor, a checkpoint is written only once that much wall time has passed since the last one."""
+    import time
+
+    class Sim:
+        timings: dict = {}
+        dt = 1e-3
+
+    saved = []
+    w = checkpoint.CheckpointWriter(1e-3, tmp_path, min_wall=0.2)
+    w.attach(Sim())
+    monkeypatch.setattr(checkpoint, "save", lambda sim, folder: saved.append(time.perf_counter()))
+    deadline = time.perf_counter() + 0.75
+    while time.perf_counter() < deadline:
+        w.fire(Sim())
+        time.sleep(0.01)
+    assert 2 <= len(saved) <= 4 and w.skipped >= 5  # 0.75 s with a floor of 0.2 s: 3 written (timer slack: 2-4)
+    assert all(b - a >= 0.2 for a, b in zip(saved, saved[1:]))
+
+
+def test_a_campaign_member_runs_with_the_wall_time_floor(tmp_path, monkeypatch):
+    """campaign/tasks.py: run_member hands CHECKPOINT_MIN_WALL_S (or the task's own) to the run."""
+    from saltation.campaign import tasks
+
+    seen = []
+
+    def fake_run(scene, out, **kw):
+        seen.append(kw["checkpoint_min_wall"])
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(tasks, "run_to_file", fake_run)
+    text = "[run]\nduration = \"1 ms\"\n"
+    base = {"scene": text, "output": str(tmp_path / "m.nc"), "bed": None, "digest": "d"}
+    assert tasks.run_member(base)["ok"] is False
+    assert tasks.run_member(base | {"checkpoint_min_wall_s": 5})["ok"] is False
+    assert seen == [tasks.CHECKPOINT_MIN_WALL_S, 5.0] and tasks.CHECKPOINT_MIN_WALL_S >= 30

@@ -98,7 +98,8 @@ def duration_note(sim, written=None) -> str | None:
             "attribute simulated_time_s)")
 
 
-def run_to_file(scene, out, *, grains=None, resume=None, progress: bool | None = None, notify=None) -> RunResult:
+def run_to_file(scene, out, *, grains=None, resume=None, progress: bool | None = None, notify=None,
+                checkpoint_min_wall: float = 0.0) -> RunResult:
     """Run ``scene`` and write its netCDF to ``out``.
 
     ``resume`` is a checkpoint state (``True``: the newest checkpoint of this
@@ -108,6 +109,8 @@ def run_to_file(scene, out, *, grains=None, resume=None, progress: bool | None =
     ``notify(line)`` is given what the user should know before the run starts
     (the duration simulated, when ``run.duration`` is not a whole number of steps; how the initial flow
     ended, when its steady march stalled and the still-air fallback started it).
+    ``checkpoint_min_wall`` [s of wall time]: skip a checkpoint due sooner than this after the last one
+    (:class:`~saltation.io.checkpoint.CheckpointWriter`; the results are the same).
     """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -132,7 +135,8 @@ def run_to_file(scene, out, *, grains=None, resume=None, progress: bool | None =
         if resume is None:
             note = getattr(sim, "initial_note", None)
             checkpoint.write_run_info(folder, scene, out, {"initial_flow_note": note} if note else None)
-        sim.observers.append(checkpoint.CheckpointWriter(scene.si["output.checkpoint_interval"], folder, writer))
+        sim.observers.append(checkpoint.CheckpointWriter(scene.si["output.checkpoint_interval"], folder, writer,
+                                                         min_wall=checkpoint_min_wall))
     sim.observers.append(writer)
     ds = sim.run()
     if use_ckpt and not scene.tree["output"]["keep_checkpoints"]:

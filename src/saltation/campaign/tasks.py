@@ -8,7 +8,11 @@ A member runs exactly as ``saltation run -o runs/<digest>.nc`` would: with
 checkpoints (``output.checkpoint_interval``) in ``runs/<digest>.nc.checkpoints``,
 its output rewritten at each checkpoint with ``complete = 0``, and, when that
 folder holds a checkpoint of the same scene, resumed from it
-(``saltation run --resume``).
+(``saltation run --resume``). A member writes a checkpoint at most every
+:data:`CHECKPOINT_MIN_WALL_S` of wall time (``task["checkpoint_min_wall_s"]``
+sets another): at the default 0.25 s of simulated time a fast member would
+write one every few seconds and spend up to a quarter of its time on them
+(docs/performance.md, "Checkpoints of a run of many windows").
 """
 
 from __future__ import annotations
@@ -23,6 +27,10 @@ from ..application.bed import bed_for_scene, sample_key
 from ..application.runs import resumable_state, run_to_file
 from ..io.bedfile import read_bed, write_bed
 from ..scene import load_scene
+
+
+#: The least wall time [s] between two checkpoints of a member: a crash or a stop loses at most this much of it.
+CHECKPOINT_MIN_WALL_S = 60.0
 
 
 def one_thread():
@@ -73,7 +81,8 @@ def run_member(task: dict) -> dict:
         state = resumable_state(scene, out)
         bed = task.get("bed")
         grains = read_bed(bed) if bed and state is None else None
-        result = run_to_file(scene, out, grains=grains, resume=state, progress=False)
+        result = run_to_file(scene, out, grains=grains, resume=state, progress=False,
+                             checkpoint_min_wall=float(task.get("checkpoint_min_wall_s", CHECKPOINT_MIN_WALL_S)))
         resumed = result.resumed_from
         return {"ok": True, "digest": task["digest"], "wall_s": time.perf_counter() - t0,
                 "steps": int(result.simulation.step), "resumed_from_s": resumed, "where": _where()}

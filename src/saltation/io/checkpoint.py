@@ -145,26 +145,42 @@ class CheckpointWriter(Observer):
     up to that step are in the checkpoint. ``output`` (a
     :class:`~saltation.io.netcdf.NetCDFWriter`) writes the partial file.
     The wall time spent writing goes into ``sim.timings["checkpoints"]``.
+
+    ``min_wall`` [s of wall time]: a checkpoint due less than this after the
+    last one (or after the start) is skipped, so that a run whose
+    ``interval`` passes in a few seconds of wall time does not spend a
+    quarter of them writing (the campaign members: campaign/tasks.py). A
+    checkpoint only reads the simulation, so the results do not depend on
+    which are written (tests/test_checkpoint_format.py); a crash loses at
+    most ``max(interval, min_wall)`` of work. Default 0: every one.
     """
 
     name = "checkpoints"
 
-    def __init__(self, interval: float, folder, output=None):
+    def __init__(self, interval: float, folder, output=None, min_wall: float = 0.0):
         self.interval = interval
         self.folder = folder
         self.output = output
+        self.min_wall = float(min_wall)
         self.seconds = 0.0
         self.count = 0
+        self.skipped = 0
+        self._last = _time.perf_counter()
 
     def attach(self, sim):
         self.trigger = Periodic.every_time(self.interval, sim.dt)
+        self._last = _time.perf_counter()
 
     def fire(self, sim):
         t0 = _time.perf_counter()
+        if self.min_wall > 0.0 and t0 - self._last < self.min_wall:
+            self.skipped += 1
+            return
         save(sim, self.folder)
         if self.output is not None:
             self.output.write_partial(sim)
-        self.seconds += _time.perf_counter() - t0
+        self._last = _time.perf_counter()
+        self.seconds += self._last - t0
         self.count += 1
         sim.timings["checkpoints"] = self.seconds
         sim.timings["checkpoint_count"] = self.count
