@@ -152,7 +152,8 @@ class CheckpointWriter(Observer):
     quarter of them writing (the campaign members: campaign/tasks.py). A
     checkpoint only reads the simulation, so the results do not depend on
     which are written (tests/test_checkpoint_format.py); a crash loses at
-    most ``max(interval, min_wall)`` of work. Default 0: every one.
+    most about ``min_wall`` of wall time plus one ``interval`` of simulated
+    time. Default 0: every one.
     """
 
     name = "checkpoints"
