@@ -11,6 +11,7 @@ fraction of a second.
 import json
 import math
 import os
+import select
 import subprocess
 import sys
 
@@ -85,6 +86,12 @@ def test_random_override_strings(text):
 # -- building and stepping the scenes that load -------------------------------------------------------------
 
 STEPS = 50  # a few steps (at least one flow update at the default flow.update_interval = 10)
+#: How long the test waits for the worker's answer to one scene [s]
+ANSWER_DEADLINE_S = 120
+#: The longest domain the random scenes are stepped in [m]: the neighbour grid has a column per largest grain and
+#: skin along x, and its loops are interpreted here (an 882 m domain of 250 um grains: 2.5 million columns, 3e8
+#: cells, gigabytes and hours); the paper's domain is 2.5 cm
+LONGEST_STEPPED_DOMAIN_M = 1.0
 
 
 def _step_scene(request):
@@ -171,6 +178,12 @@ def stepper():
     def ask(tree, count=6, speed=0.5, seed=0):
         worker.stdin.write(json.dumps({"tree": tree, "count": count, "speed": speed, "seed": seed}) + "\n")
         worker.stdin.flush()
+        # a deadline: an interpreted build and 50 steps of a few grains take well under a second
+        ready, _, _ = select.select([worker.stdout], [], [], ANSWER_DEADLINE_S)
+        if not ready:
+            worker.kill()
+            pytest.fail(f"the worker gave no answer within {ANSWER_DEADLINE_S} s for the tree {tree!r} "
+                        f"({count} grains)")
         line = worker.stdout.readline()
         assert line, "the worker died"
         return json.loads(line)
@@ -227,9 +240,10 @@ def test_random_scenes_that_load_step_a_tiny_simulation_keeping_the_invariants(s
     1-10 mobile grains: the run is refused with a SceneError, stops with a SimulationError, or runs and keeps
     the invariants. About 30 s, most of it drawing and loading the trees that do not load."""
     try:
-        load_scene(tree)
+        loaded = load_scene(tree)
     except SceneError:
         assume(False)
+    assume(loaded.si["domain.length"] <= LONGEST_STEPPED_DOMAIN_M)
     r = stepper(tree, count=count, speed=speed, seed=seed)
     event(r["status"])
     assert r["status"] in ("ran", "refused", "stopped"), r["error"]
