@@ -29,14 +29,25 @@ from saltation.campaign.spec import load_campaign
 from saltation.core.atomic import write_atomic
 from saltation.io import checkpoint
 from saltation.kernels.layout import D
-from saltation.observe.fluxes import d50_transport, flux_outputs
+from saltation.observe.fluxes import flux_outputs
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import simulation_at  # noqa: E402
 
 
+def d50_transport_scalar(d, q) -> float:
+    """Eq. 15 of one column as observe/fluxes.py computed it before (an argsort and a few numpy calls per call)."""
+    total = q.sum()
+    if not total > 0:
+        return float("nan")
+    order = np.argsort(d, kind="stable")
+    c = np.cumsum(q[order])
+    k = int(np.argmax(c >= 0.5 * total)) if c[-1] >= 0.5 * total else d.size - 1
+    return float(d[order][k])
+
+
 def flux_outputs_height_by_height(Qg, Qz, d, wtime):
-    """flux_outputs as it was: Eq. 15 at each height of each window with the scalar d50_transport."""
+    """flux_outputs as it was: Eq. 15 at each height of each window, one column at a time (d50_transport_scalar)."""
     out = flux_outputs(Qg, Qz[:, :, :0], d, wtime)  # every output but the profile (no heights)
     T = np.asarray(wtime, dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -48,7 +59,7 @@ def flux_outputs_height_by_height(Qg, Qz, d, wtime):
         for j in range(Qz.shape[2]):
             col = profile_g[w, :, j]
             if np.any(col != 0):
-                d50z[w, j] = d50_transport(d, col)
+                d50z[w, j] = d50_transport_scalar(d, col)
     out["d50_transport_profile"] = d50z
     return out
 

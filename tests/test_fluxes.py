@@ -166,18 +166,31 @@ def test_flux_outputs_of_a_window_shorter_than_a_second():
     assert out["d50_transport"][0] == 300 * UM
 
 
+def _d50_one_column(d, q):
+    """Eq. 15 of one column with numpy's own sums, one column at a time (the scalar form the vectorised one
+    replaced, kept here as the reference): numpy's pairwise total, the running sum down the stably sorted
+    diameters, the first crossing of half the total (the last grain where it is reached only by rounding)."""
+    total = q.sum()
+    if not total > 0:
+        return math.nan
+    order = np.argsort(d, kind="stable")
+    c = np.cumsum(q[order])
+    k = int(np.argmax(c >= 0.5 * total)) if c[-1] >= 0.5 * total else d.size - 1
+    return float(d[order][k])
+
+
 def _profile_column_by_column(d, q):
-    """The d50,t profile as Eq. 15 reads it, one height at a time with the scalar d50_transport (the reference)."""
+    """The d50,t profile as Eq. 15 reads it, one height at a time with :func:`_d50_one_column` (the reference)."""
     out = np.full(q.shape[1], np.nan)
     for j in range(q.shape[1]):
         if np.any(q[:, j] != 0):
-            out[j] = d50_transport(d, q[:, j])
+            out[j] = _d50_one_column(d, np.ascontiguousarray(q[:, j]))
     return out
 
 
 @pytest.mark.parametrize("grains", [1, 2, 3, 7, 8, 9, 16, 17, 127, 128, 129, 600])
 def test_the_profile_at_all_heights_at_once_is_eq15_height_by_height_bit_for_bit(grains):
-    """d50_transport_columns against d50_transport column by column, bit for bit: fluxes of both signs (grains
+    """d50_transport_columns against the scalar Eq. 15 column by column, bit for bit: fluxes of both signs (grains
     moving upwind), all-zero columns, columns whose total is negative, tied diameters, the sizes where numpy's
     pairwise sums change their blocks (8, 128), and columns whose running sum crosses half only at the end."""
     rng = np.random.default_rng(grains)

@@ -20,16 +20,8 @@ def d50_transport(d, q) -> float:
 
     Returns NaN when the total flux is not positive (no transport).
     """
-    d = np.asarray(d, dtype=float)
     q = np.asarray(q, dtype=float)
-    total = q.sum()
-    if not total > 0:
-        return float("nan")
-    order = np.argsort(d, kind="stable")
-    c = np.cumsum(q[order])
-    # the first crossing: with grains moving upwind (q < 0) the running sum is not monotone, so no bisection
-    k = int(np.argmax(c >= 0.5 * total)) if c[-1] >= 0.5 * total else d.size - 1
-    return float(d[order][k])
+    return float(d50_transport_columns(d, q.reshape(-1, 1))[0])
 
 
 def uniform_speed_d50(d) -> float:
@@ -61,7 +53,7 @@ def flux_outputs(Qg, Qz, d, wtime):
     profile_g = Qz * inv[:, None, None]  # (w, grain, z)
     flux_profile = profile_g.sum(axis=1)
     total = grain_flux.sum(axis=1)
-    d50 = np.array([d50_transport(d, grain_flux[w]) for w in range(len(T))])
+    d50 = d50_transport_columns(d, grain_flux.T)  # Eq. 15 of each window's grain fluxes
     d50z = np.full((len(T), Qz.shape[2]), np.nan)
     for w in range(len(T)):
         if T[w] > 0:  # a window not sampled (yet) is NaN throughout, as Eq. 15 of NaN fluxes is
@@ -98,6 +90,7 @@ def d50_transport_columns(d, q) -> np.ndarray:
         return out
     order = np.argsort(d, kind="stable")
     c = np.cumsum(qt[:, order], axis=1)  # each row added in the sorted order, one grain after the other
+    # the first crossing: with grains moving upwind (q < 0) the running sum is not monotone, so no bisection
     half = 0.5 * total
     k = np.where(c[:, -1] >= half, np.argmax(c >= half[:, None], axis=1), d.size - 1)
     out[live] = d[order][k]

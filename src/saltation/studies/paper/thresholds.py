@@ -269,13 +269,18 @@ def cessation(source, threshold: float = CESSATION_FLUX, below=None) -> dict:
             runs.append({"seed": seed, **_run_interval(levels, q, threshold, sel, more, flux)})
         used = [r for r in runs if r["censored"] is None]
         m, se, n = interval_mean([r["midpoint"] for r in used], [r["high"] - r["low"] for r in used])
-        out[s] = {"runs": runs, "mean": m, "se": se, "n": n,
-                  "below": sum(r["censored"] == "below" for r in runs),
-                  "never_moved": sum(r["censored"] == "never moved" for r in runs),
-                  "restarted": sum(bool(r.get("restarted")) for r in runs),
-                  "continued": sum(bool(r.get("continued")) for r in runs),
-                  "continuation_stopped": sum(bool(r.get("continuation_stopped")) for r in runs)}
+        out[s] = {"runs": runs, "mean": m, "se": se, "n": n, **_counts(runs),
+                  "restarted": sum(bool(r.get("restarted")) for r in runs)}
     return out
+
+
+def _counts(runs) -> dict:
+    """How many of ``runs`` (each a :func:`_run_interval`) were censored, and how, and how many a continuation
+    followed or found stopped already."""
+    return {"below": sum(r["censored"] == "below" for r in runs),
+            "never_moved": sum(r["censored"] == "never moved" for r in runs),
+            "continued": sum(bool(r.get("continued")) for r in runs),
+            "continuation_stopped": sum(bool(r.get("continuation_stopped")) for r in runs)}
 
 
 #: A size class has a cessation threshold of its own where every run's bed holds at least this many of its grains.
@@ -327,12 +332,8 @@ def class_cessation(source, threshold: float = CESSATION_FLUX, min_grains: int =
                                           sustained=True))
             used = [r for r in runs if r["censored"] is None]
             mean, se, n = interval_mean([r["midpoint"] for r in used], [r["high"] - r["low"] for r in used])
-            rows.append({"x": float(d[k]) / d50b, "mean": mean, "se": se, "n": n,
-                         "below": sum(r["censored"] == "below" for r in runs),
-                         "never_moved": sum(r["censored"] == "never moved" for r in runs),
-                         "intermittent": sum(bool(r.get("restarted")) for r in runs),
-                         "continued": sum(bool(r.get("continued")) for r in runs),
-                         "continuation_stopped": sum(bool(r.get("continuation_stopped")) for r in runs)})
+            rows.append({"x": float(d[k]) / d50b, "mean": mean, "se": se, "n": n, **_counts(runs),
+                         "intermittent": sum(bool(r.get("restarted")) for r in runs)})
         out[s] = rows
     return out
 
