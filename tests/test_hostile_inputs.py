@@ -139,6 +139,22 @@ def test_the_count_bound_does_not_refuse_a_count_that_fits():
         refuse_grain_counts(load_scene(overrides=["grains.count=200000", "domain.length=5 cm"]))
 
 
+def test_a_domain_whose_neighbour_grid_would_not_fit_is_refused_naming_domain_length(tmp_path, capsys):
+    # 882 m of domain: cells of 250 um + 100 um, 2,520,000 columns x (0.2 m / 350 um + 1 = 572) rows = 1.4e9 cells
+    msg = refused(capsys, *run_args(tmp_path, "domain.length=882 m", "run.duration=1 ms"))
+    assert msg.startswith('domain.length = "882 m": gives a neighbour cell grid of about 2,520,000 x 572 cells of '
+                          "350 um")
+    longest = float(msg.split("expected a domain.length of at most ")[1].split()[0])
+    assert longest == pytest.approx(2 ** 26 // 572 * 350e-6, rel=1e-3)  # 41.1 m
+    assert not (tmp_path / "out.nc").exists()
+    # the bound is where it says: just below it loads, just above it is refused; a lower domain loads a longer one
+    load_scene(overrides=[f"domain.length={0.99 * longest} m"])
+    with pytest.raises(SceneError, match="^domain.length = "):
+        load_scene(overrides=[f"domain.length={1.01 * longest} m"])
+    load_scene(overrides=["domain.length=300 m", "domain.height=2 cm", "flow.grid_spacing=0.2 mm",
+                          "bed.placement_height=1 cm"])
+
+
 def test_the_disk_check_names_grains_count_too(tmp_path, monkeypatch):
     import shutil
     from collections import namedtuple

@@ -386,6 +386,7 @@ def _cross_checks(tree: dict, si: dict):
                 raise SceneError(f"domain.{key}", tree["domain"][key],
                                  'acts only with domain.x_boundary = "outflow" (the periodic domain loses no grain); '
                                  f'set domain.x_boundary = "outflow", or leave domain.{key} at {default:g}')
+    _check_cell_grid(tree, si)
     if si["flow.grid_spacing"] > si["domain.height"]:
         raise SceneError("flow.grid_spacing", tree["flow"]["grid_spacing"],
                          f"expected a grid spacing no larger than domain.height = {tree['domain']['height']}")
@@ -393,3 +394,26 @@ def _cross_checks(tree: dict, si: dict):
         raise SceneError("domain.height", tree["domain"]["height"],
                          f"expected a domain at least as high as bed.placement_height = "
                          f"{tree['bed']['placement_height']}, below which the bed's grains are placed")
+
+
+#: The most cells the neighbour grid of a scene may need (kernels/neighbours.py: cells ``max d + run.skin`` wide
+#: and high, over the domain's length and, at most 4096 rows, its height): 2^26 cells hold their counts and
+#: offsets in about 1 GiB.
+MAX_NEIGHBOUR_CELLS = 2 ** 26
+
+
+def _check_cell_grid(tree: dict, si: dict):
+    """Refuse a domain whose neighbour cell grid would not fit in memory (a domain of hundreds of metres: the grid
+    is as long as the domain, however few grains it holds), naming ``domain.length``. The cell size is estimated
+    from the fixed grains' diameter and the skin (the grid's real cells are at least that large when the largest
+    grain is no smaller than the fixed ones)."""
+    cut = si["bed.fixed_diameter"] + si["run.skin"]
+    columns = math.floor(si["domain.length"] / cut)
+    rows = min(4096, math.floor(si["domain.height"] / cut) + 1)
+    if columns * rows > MAX_NEIGHBOUR_CELLS:
+        longest = MAX_NEIGHBOUR_CELLS // rows * cut
+        raise SceneError("domain.length", tree["domain"]["length"],
+                         f"gives a neighbour cell grid of about {columns:,} x {rows:,} cells of "
+                         f"{cut * 1e6:.0f} um (bed.fixed_diameter + run.skin) over domain.length x domain.height, "
+                         f"more than the {MAX_NEIGHBOUR_CELLS:,} that fit in about 1 GiB; expected a domain.length "
+                         f"of at most {longest:.3g} m at this domain.height, or a lower domain.height")
