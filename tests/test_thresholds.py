@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from saltation.studies.paper.thresholds import (bed_ignition, cessation, ignition, run_cessation, step_levels,
-                                                threshold_table)
+from saltation.studies.paper.thresholds import (bed_ignition, cessation, continuation_history, ignition,
+                                                run_cessation, step_levels, threshold_table)
 
 
 def test_a_beds_ignition_is_the_interval_between_its_last_still_and_first_moving_theta():
@@ -126,6 +126,26 @@ def test_a_continuation_is_used_only_where_it_still_moves_at_the_lowest_step_and
         cessation(ds, below=ext.expand_dims(variant=["a", "b"]))
     with pytest.raises(SceneError, match="--below"):
         cessation(ds, below=ext.sel(window=["w010", "e010", "w005", "e005", "transient", "steady"]))
+
+
+def test_the_two_paths_to_the_shared_step_are_compared_bed_by_bed():
+    """sigma_phi 0.5, seeds 1 and 2 still move at 0.005 in the stepped-down protocol (Q* 0.02 there); their
+    continuation runs carry 0.03 and 0.025 at that step: paired differences 0.01 and 0.005, mean 0.0075, SE
+    std([0.01, 0.005]) / sqrt(2) = 0.0025, ratio 0.0275 / 0.02. Seed 3 stopped above 0.005 and the sigma_phi 0 beds
+    are not in the continuation: neither is paired. The table's page says it under the table."""
+    ds = _cessation_summary({0.0: [0.02, 0.03, 0.025], 0.5: [None, None, 0.015]})
+    ext = _continuation_summary({1: 0.0, 2: 0.002})
+    ext["scaled_flux"].loc[{"seed": 1, "window": "e005"}] = 0.03
+    ext["scaled_flux"].loc[{"seed": 2, "window": "e005"}] = 0.025
+    res = continuation_history(ds, ext)
+    assert list(res) == [0.5]
+    r = res[0.5]
+    assert r["n"] == 2 and r["protocol"] == pytest.approx(0.02) and r["continuation"] == pytest.approx(0.0275)
+    assert r["difference"] == pytest.approx(0.0075) and r["se"] == pytest.approx(0.0025)
+    assert r["ratio"] == pytest.approx(1.375)
+    table = threshold_table(cessation_source=ds, below=ext)
+    assert "sigma_phi 0.5: 0.0200 → 0.0275 (2 beds; +0.0075 ± 0.0025, x1.38)" in table
+    assert "paths" not in threshold_table(cessation_source=ds)  # without a continuation, no comparison
 
 
 def test_ignition_per_sample_from_an_ensemble_over_theta():

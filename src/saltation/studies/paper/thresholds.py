@@ -274,6 +274,67 @@ def cessation(source, threshold: float = CESSATION_FLUX, below=None) -> dict:
     return out
 
 
+def continuation_history(source, below, threshold: float = CESSATION_FLUX) -> dict:
+    """How much the continuation's history moves the flux at the step the two protocols share (the first
+    protocol's lowest, 0.005): per sample sigma_phi, over the beds that both protocols hold and that still move
+    there in the first (Q* over the step's last second at least ``threshold``), each bed's Q* there in the
+    continuation minus in the first protocol, paired by bed (the same sample and seed, the same settled bed).
+
+    Returns ``{sigma_phi: {"n", "protocol", "continuation", "difference", "se", "ratio"}}`` (means over the beds;
+    ``se`` the paired SE of the difference, NaN for one bed; ``ratio`` the continuation's mean over the
+    protocol's). The continuation came down from 0.1 in two steps and the first protocol by 0.005 every 3 s: a
+    difference beyond its SE says that 3 s at a step do not forget the path to it, and the thresholds below the
+    shared step are those of the continuation's path."""
+    ds = with_seed(open_summaries(source))
+    levels = step_levels(ds)
+    done = complete(ds)
+    more = _Continuation(below)
+    lowest = min(t for t, _, _ in levels)
+    more.check(lowest)
+    at_first = next(e for t, _, e in levels if abs(t - lowest) < 1e-12)
+    at_more = next(e for t, _, e in more.levels if abs(t - lowest) < 1e-12)
+    out = {}
+    for s, by_sample in _samples(ds, used=()):
+        pairs = []
+        for seed in (int(v) for v in ds[SEED].values):
+            sel = {SEED: seed} | by_sample
+            if not bool(done.sel(**sel).values):
+                continue
+            q = float(ds["scaled_flux"].sel(**sel).sel(window=at_first).values)
+            try:
+                ok = bool(more.done.sel(**sel).values)
+            except (KeyError, ValueError):
+                continue
+            if q >= threshold and ok:
+                pairs.append((q, float(more.ds["scaled_flux"].sel(**sel).sel(window=at_more).values)))
+        if not pairs:
+            continue
+        a, b = np.array(pairs).T
+        d = b - a
+        out[s] = {"n": len(d), "protocol": float(a.mean()), "continuation": float(b.mean()),
+                  "difference": float(d.mean()),
+                  "se": float(d.std(ddof=1) / math.sqrt(len(d))) if len(d) > 1 else math.nan,
+                  "ratio": float(b.mean() / a.mean())}
+    return out
+
+
+def continuation_history_text(source, below, threshold: float = CESSATION_FLUX) -> str:
+    """:func:`continuation_history` as a sentence per sample, for the threshold table's page."""
+    res = continuation_history(source, below, threshold)
+    if not res:
+        return ""
+    lowest = min(t for t, _, _ in step_levels(with_seed(open_summaries(source))))
+    parts = []
+    for s, r in res.items():
+        label = f"{s[0]:g}, {s[1]}" if isinstance(s, tuple) else f"{s:g}"
+        diff = f"{r['difference']:+.4f}" + (f" ± {r['se']:.4f}" if math.isfinite(r["se"]) else "")
+        parts.append(f"sigma_phi {label}: {r['protocol']:.4f} → {r['continuation']:.4f} ({r['n']} bed{'s' if r['n'] != 1 else ''}; "
+                     f"{diff}, x{r['ratio']:.2f})")
+    return (f"The two paths to Theta = {lowest:g}, paired by bed (the beds still moving there in the stepped-down "
+            "protocol): Q* over the step's last second, stepped down → continuation (from Theta 0.1 and 0.01), "
+            "the difference ± its paired SE and the ratio: " + "; ".join(parts) + ".")
+
+
 def _counts(runs) -> dict:
     """How many of ``runs`` (each a :func:`_run_interval`) were censored, and how, and how many a continuation
     followed or found stopped already."""
@@ -389,4 +450,8 @@ def threshold_table(ignition_source=None, cessation_source=None, threshold: floa
                     if c["continuation_stopped"] else "")) if c else "—"
         label = f"{s[0]:g}, {s[1]}" if isinstance(s, tuple) else f"{s:g}"
         lines.append(f"| {label} | {icell} | {icens} | {ccell} | {ccens} |")
+    if cessation_source is not None and below is not None:
+        history = continuation_history_text(cessation_source, below)
+        if history:
+            lines += ["", history]
     return "\n".join(lines)
