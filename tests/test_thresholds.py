@@ -7,7 +7,8 @@ import pytest
 import xarray as xr
 
 from saltation.studies.paper.thresholds import (bed_ignition, cessation, continuation_history, ignition,
-                                                run_cessation, step_levels, threshold_table)
+                                                ignition_against, ignition_against_table, run_cessation,
+                                                step_levels, threshold_table)
 
 
 def test_a_beds_ignition_is_the_interval_between_its_last_still_and_first_moving_theta():
@@ -295,3 +296,46 @@ def test_a_size_class_still_over_one_step_and_moving_again_stops_where_it_stays_
     assert run_cessation(levels, rate)["midpoint"] == pytest.approx(0.0325)
     assert run_cessation(levels, rate, sustained=True)["midpoint"] == pytest.approx(0.0175)
     assert "| 0.5 | 0.40 | 0.0175 ± 0.0008 (3) | 0 / 0 | 1 |" in class_cessation_table(ds)  # the SE holds the step
+
+
+def _over_theta(first, thetas, seeds, variants=None):
+    """A summary over (shields, seed[, variant]) of sigma_phi 0.5: the run moves (Q* 0.02) from the index
+    ``first[variant][seed]`` of ``thetas`` on (None: never)."""
+    vs = variants or [None]
+    q = np.zeros((len(vs), len(thetas), len(seeds), 2))
+    for v, name in enumerate(vs):
+        for j, seed in enumerate(seeds):
+            f = first[name][seed]
+            for k in range(len(thetas)):
+                q[v, k, j, :] = 0.02 if f is not None and k >= f else 0.0
+    dims = ("variant", "shields", "seed", "window")
+    coords = {"variant": vs, "shields": thetas, "seed": seeds, "window": ["transient", "steady"]}
+    ds = xr.Dataset({"scaled_flux": (dims, q), "total_flux": (dims, q * 5.8e-4), "mass_flux": (dims, q * 1.6),
+                     "d50_transport": (dims, np.where(q > 0, 2e-4, np.nan)),
+                     "run_complete": (dims[:3], np.ones(q.shape[:3]))}, coords=coords)
+    ds = ds.assign_coords(sigma_phi=0.5)
+    return ds.isel(variant=0, drop=True) if variants is None else ds
+
+
+def test_the_same_beds_run_again_are_compared_pair_by_pair():
+    """Reference over Theta 0.01-0.04, seeds 1-3; the runs again over 0.02-0.04, seeds 1-4 (seed 4 is not in the
+    reference: left out), two variants. "long": seed 1 moves from 0.02 where the reference moved from 0.03
+    (one pair gained), seeds 2 and 3 as the reference: 9 pairs, 8 the same, McNemar p = 1 (1 of 1 discordant,
+    two-sided: 2 x 0.5 = 1). Its bracketed beds on 0.02-0.04: seed 2 both 0.025 (moves from 0.03), seed 3 both
+    0.035; seed 1 moves from the lowest there (censored): shift 0 ± 0 over 2 beds. "still": nothing moves, so the
+    pairs where the reference moves are lost: 0.03 and 0.04 of seeds 1 and 2, 0.04 of seed 3, 5 of 9, the other 4
+    still in both; McNemar's p = 2 x 0.5^5 = 0.0625."""
+    ref = _over_theta({None: {1: 2, 2: 2, 3: 3}}, [0.01, 0.02, 0.03, 0.04], [1, 2, 3])
+    again = _over_theta({"long": {1: 0, 2: 1, 3: 2, 4: 0}, "still": {1: None, 2: None, 3: None, 4: None}},
+                        [0.02, 0.03, 0.04], [1, 2, 3, 4], variants=["long", "still"])
+    res = ignition_against(again, ref)
+    long, still = res[(0.5, "variant long")], res[(0.5, "variant still")]
+    assert (long["pairs"], long["same"], long["gained"], long["lost"]) == (9, 8, 1, 0)
+    assert long["p"] == pytest.approx(1.0)
+    assert long["shift_n"] == 2 and long["shift"] == pytest.approx(0.0) and long["shift_se"] == pytest.approx(0.0)
+    assert (still["pairs"], still["same"], still["gained"], still["lost"]) == (9, 4, 0, 5)
+    assert still["p"] == pytest.approx(2 * 0.5 ** 5)
+    assert still["shift_n"] == 0
+    table = ignition_against_table(again, ref)
+    assert "| 0.5, variant long | 9 | 8 | 1 / 0 | 1 | +0.0000 ± 0.0000 (2) |" in table
+    assert "| 0.5, variant still | 9 | 4 | 0 / 5 | 0.062 | — |" in table

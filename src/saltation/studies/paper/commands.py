@@ -91,6 +91,9 @@ def _thresholds_args(p):
                         "a run still moving at the lowest step is followed there")
     p.add_argument("--classes", action="store_true", help="with --cessation: also each size class's cessation "
                                                            "threshold")
+    p.add_argument("--against", nargs="+", default=None, metavar="DIR",
+                   help="with folders over Theta that ran beds of these folders again (campaigns/ignition.toml: a "
+                        "longer wait, the Langevin model): the outcomes compared bed by bed")
 
 
 def cmd_thresholds(args):
@@ -103,7 +106,14 @@ def cmd_thresholds(args):
     if args.classes and not args.cessation:
         raise SceneError("--classes", True, "expected --cessation DIR: the classes' thresholds come from the "
                                             "cessation protocol")
+    if args.against and not args.dir:
+        raise SceneError("--against", " ".join(args.against), "expected folders over Theta that ran its beds again")
     print(threshold_table(args.dir or None, args.cessation, below=args.below))
+    if args.against:
+        from .thresholds import ignition_against_table
+
+        print()
+        print(ignition_against_table(args.dir, args.against))
     if args.classes:
         print()
         print(class_cessation_table(args.cessation, below=args.below))

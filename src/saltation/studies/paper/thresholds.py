@@ -130,6 +130,84 @@ def ignition(source, threshold: float = TRANSPORT_THRESHOLD) -> dict:
     return out
 
 
+def ignition_against(source, reference, threshold: float = TRANSPORT_THRESHOLD) -> dict:
+    """The beds of ``reference`` (e.g. the paper ensemble) run again in ``source`` (e.g. ``campaigns/ignition.toml``:
+    a longer wait, the Langevin model), compared pair by pair: per group of ``source`` (sample sigma_phi, and its
+    variant), over every (seed, Theta) both hold complete, how often the outcome (transport or not, steady Q* above
+    ``threshold``) is the same, how often only ``source``'s run moves (``gained``) and only the reference's
+    (``lost``), with McNemar's exact test of the discordant pairs (two-sided binomial of gained against lost at one
+    half; 1 without a discordant pair). And, over the beds bracketed in both on the Theta that ``source`` ran (the
+    reference restricted to them, so that both intervals lie on one grid), the shift of the ignition midpoint,
+    ``source`` minus reference, mean ± SE over those beds (a paired difference: the same bed).
+
+    Returns ``{key: {"pairs", "same", "gained", "lost", "p", "shift", "shift_se", "shift_n"}}``, keys as
+    :func:`ignition`'s."""
+    from scipy.stats import binomtest
+
+    ds = with_seed(open_summaries(source))
+    ref = with_seed(open_summaries(reference))
+    for name, d in (("source", ds), ("--against", ref)):
+        if "shields" not in d.dims:
+            raise SceneError(name, d.attrs.get("campaign", "?"), "expected a study over shields")
+    moving, done = transports(ds, threshold), complete(ds)
+    ref_moving, ref_done = transports(ref, threshold), complete(ref)
+    ref_seeds = {int(v) for v in ref[SEED].values}
+    out = {}
+    for key, by_sample in _samples(ds):
+        same = gained = lost = 0
+        shifts = []
+        ref_sample = {k: v for k, v in by_sample.items() if k == "sigma_phi"}
+        for seed in (int(v) for v in ds[SEED].values):
+            if seed not in ref_seeds:
+                continue
+            th_run, mv_run, mv_ref = [], [], []
+            for theta in (float(v) for v in ds["shields"].values):
+                sel = {SEED: seed, "shields": theta} | by_sample
+                rsel = {SEED: seed, "shields": theta} | ref_sample
+                try:
+                    ok = bool(done.sel(**sel).values) and bool(ref_done.sel(**rsel).values)
+                except (KeyError, ValueError):  # a Theta or sample the reference does not hold
+                    continue
+                if not ok:
+                    continue
+                a, b = bool(moving.sel(**sel).values), bool(ref_moving.sel(**rsel).values)
+                th_run.append(theta)
+                mv_run.append(a)
+                mv_ref.append(b)
+                same += a == b
+                gained += a and not b
+                lost += b and not a
+            if len(th_run) >= 2:
+                x, y = bed_ignition(th_run, mv_run), bed_ignition(th_run, mv_ref)
+                if x["censored"] is None and y["censored"] is None and x["monotone"] and y["monotone"]:
+                    shifts.append(x["midpoint"] - y["midpoint"])
+        discordant = gained + lost
+        m, se, n = mean_se(shifts)
+        out[key] = {"pairs": same + discordant, "same": same, "gained": gained, "lost": lost,
+                    "p": float(binomtest(gained, discordant, 0.5).pvalue) if discordant else 1.0,
+                    "shift": m, "shift_se": se, "shift_n": n}
+    return out
+
+
+def ignition_against_table(source, reference, threshold: float = TRANSPORT_THRESHOLD) -> str:
+    """:func:`ignition_against` as Markdown."""
+    res = ignition_against(source, reference, threshold)
+    lines = ["The same beds against the reference, pair by pair (bed x Theta, both complete): outcomes the same, "
+             "transport only in these runs / only in the reference, McNemar's exact p of the discordant pairs, and "
+             "the shift of the ignition midpoint (these runs minus the reference, on these runs' Theta; mean ± SE "
+             "over the beds bracketed in both, their number in brackets):", "",
+             "| sigma_phi | pairs | same | only here / only in the reference | McNemar p | ignition shift |",
+             "|---|---|---|---|---|---|"]
+    for key, r in res.items():
+        label = f"{key[0]:g}, {key[1]}" if isinstance(key, tuple) else f"{key:g}"
+        shift = _pm(r["shift"], r["shift_se"], r["shift_n"]) if r["shift_n"] else "—"
+        if r["shift_n"]:
+            shift = ("+" if r["shift"] >= 0 else "") + shift
+        lines.append(f"| {label} | {r['pairs']} | {r['same']} | {r['gained']} / {r['lost']} | {r['p']:.2g} | "
+                     f"{shift} |")
+    return "\n".join(lines)
+
+
 def run_cessation(levels, end_flux, threshold: float = CESSATION_FLUX, sustained: bool = False) -> dict:
     """The cessation interval of one run from the steps' Theta (any order) and the mean Q* of each step's last
     second (see the module docstring).
