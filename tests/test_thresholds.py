@@ -339,3 +339,11 @@ def test_the_same_beds_run_again_are_compared_pair_by_pair():
     table = ignition_against_table(again, ref)
     assert "| 0.5, variant long | 9 | 8 | 1 / 0 | 1 | +0.0000 ± 0.0000 (2) |" in table
     assert "| 0.5, variant still | 9 | 4 | 0 / 5 | 0.062 | — |" in table
+    # a reference along sigma_phi finds the sample's beds by its value; one with another dimension is refused
+    still_ref = ref.assign(scaled_flux=ref["scaled_flux"] * 0.0).assign_coords(sigma_phi=0.0)  # the other sample
+    wide = xr.concat([still_ref, ref], dim="sigma_phi")
+    assert ignition_against(again, wide)[(0.5, "variant long")] == long
+    from saltation.core.errors import SceneError
+
+    with pytest.raises(SceneError, match="^--against = .*it has variant"):
+        ignition_against(again, again)

@@ -149,6 +149,10 @@ def ignition_against(source, reference, threshold: float = TRANSPORT_THRESHOLD) 
     for name, d in (("source", ds), ("--against", ref)):
         if "shields" not in d.dims:
             raise SceneError(name, d.attrs.get("campaign", "?"), "expected a study over shields")
+    extra = [d for d in ref["scaled_flux"].dims if d not in ("sigma_phi", "shields", SEED, "window")]
+    if extra:
+        raise SceneError("--against", ref.attrs.get("campaign", "?"),
+                         f"expected a reference over sigma_phi, shields and seeds only (it has {', '.join(extra)})")
     moving, done = transports(ds, threshold), complete(ds)
     ref_moving, ref_done = transports(ref, threshold), complete(ref)
     ref_seeds = {int(v) for v in ref[SEED].values}
@@ -156,7 +160,11 @@ def ignition_against(source, reference, threshold: float = TRANSPORT_THRESHOLD) 
     for key, by_sample in _samples(ds):
         same = gained = lost = 0
         shifts = []
-        ref_sample = {k: v for k, v in by_sample.items() if k == "sigma_phi"}
+        sigma = key[0] if isinstance(key, tuple) else key
+        ref_sample = {"sigma_phi": sigma} if "sigma_phi" in ref.dims else {}
+        if ref_sample and not math.isfinite(sigma):
+            raise SceneError("source", ds.attrs.get("campaign", "?"),
+                             "expected the sample's sigma_phi, to find its beds in the reference")
         for seed in (int(v) for v in ds[SEED].values):
             if seed not in ref_seeds:
                 continue
