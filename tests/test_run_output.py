@@ -289,3 +289,22 @@ def test_initial_flow_is_steady_for_the_coupled_scheme_with_grains_held(small_ru
     sim.G[[loops.VX, loops.VZ, loops.OM]] = 0.0
     sim.advance(2000)
     assert np.max(np.abs(sim.u - u0)) < 1e-3 * u0.max()
+
+
+def test_a_longer_run_is_the_shorter_one_continued_bit_for_bit(small_run):
+    """run.duration and the output windows change what is recorded, not the trajectory: the same scene run twice
+    as long, with its steady window later (as campaigns/ignition.toml's "long" variant does to the paper's runs),
+    records over the first 20 ms the very flux, wind and grain snapshots of the 20 ms run. So a longer wait can
+    only add what happens after the shorter run's end."""
+    scene, _, ds, _, _ = small_run
+    longer = load_scene(overrides=SMALL + ["run.duration=40 ms", 'output.windows.steady=["30 ms", "end"]'])
+    assert longer.digest() != scene.digest()
+    out = build_simulation(longer).run()
+    n = ds.sizes["time"]
+    assert out.sizes["time"] > n
+    assert np.array_equal(out["time"].values[:n], ds["time"].values)
+    for name in ("flux", "wind_speed"):
+        assert np.array_equal(out[name].values[:n], ds[name].values), name
+    k = ds.sizes["snapshot"]
+    for name in ("grain_x", "grain_z", "grain_vx"):
+        assert np.array_equal(out[name].values[:k], ds[name].values), name
