@@ -347,3 +347,22 @@ def test_the_same_beds_run_again_are_compared_pair_by_pair():
 
     with pytest.raises(SceneError, match="^--against = .*it has variant"):
         ignition_against(again, again)
+
+
+def test_the_threshold_figure_draws_both_panels_from_the_protocol_and_its_continuation(tmp_path, capsys):
+    """The figure of the table (docs/reproduction.md): a PNG of both panels, 10 x 4 inches at the style's 150 dpi;
+    the command refuses --figure without --cessation, naming it."""
+    import matplotlib.image as mpimg
+
+    from saltation.cli import main
+    from saltation.studies.paper.thresholds import threshold_figure
+
+    first = _class_summary([0.05 - 0.005 * k for k in range(10)], {0: 0.002, 1: 0.025, 2: 0.035})
+    ext = _class_summary([0.01, 0.005, 0.004, 0.003, 0.002, 0.001], {0: 0.002, 1: 0.025, 2: 0.035})
+    path = threshold_figure(None, first, tmp_path / "t.png", below=ext)
+    image = mpimg.imread(path)
+    assert image.shape[:2] == (600, 1500)
+    assert image[..., :3].std() > 0.05  # not a blank canvas
+    assert main(["campaign", "thresholds", "--figure", str(tmp_path / "u.png"), str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip().endswith("expected --cessation DIR: the figure draws both thresholds")
+    assert not (tmp_path / "u.png").exists()

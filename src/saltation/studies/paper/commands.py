@@ -91,6 +91,9 @@ def _thresholds_args(p):
                         "a run still moving at the lowest step is followed there")
     p.add_argument("--classes", action="store_true", help="with --cessation: also each size class's cessation "
                                                            "threshold")
+    p.add_argument("--figure", default=None, metavar="PATH",
+                   help="with --cessation: also draw the thresholds per sample (with the flux level's Theta_t of the "
+                        "folders over Theta) and each size class's cessation threshold")
     p.add_argument("--against", nargs="+", default=None, metavar="DIR",
                    help="with folders over Theta that ran beds of these folders again (campaigns/ignition.toml: a "
                         "longer wait, the Langevin model): the outcomes compared bed by bed")
@@ -106,9 +109,16 @@ def cmd_thresholds(args):
     if args.classes and not args.cessation:
         raise SceneError("--classes", True, "expected --cessation DIR: the classes' thresholds come from the "
                                             "cessation protocol")
+    if args.figure and not args.cessation:
+        raise SceneError("--figure", args.figure, "expected --cessation DIR: the figure draws both thresholds")
     if args.against and not args.dir:
         raise SceneError("--against", " ".join(args.against), "expected folders over Theta that ran its beds again")
     print(threshold_table(args.dir or None, args.cessation, below=args.below))
+    if args.figure:
+        from .thresholds import threshold_figure
+
+        print(threshold_figure(args.dir or None, args.cessation, args.figure, below=args.below,
+                               flux_level_source=args.dir or None))
     if args.against:
         from .thresholds import ignition_against_table
 
@@ -279,7 +289,7 @@ COMMANDS = [
                          "over the seeds", _dirs, cmd_bed_order, read_only=True),
     Command("thresholds", "the ignition (from folders over Theta) and cessation (--cessation: the stepped-down "
                           "wind) threshold Shields numbers per sigma_phi, mean +- SE over the beds, beside Bagnold's",
-            _thresholds_args, cmd_thresholds, read_only=True),
+            _thresholds_args, cmd_thresholds, read_only=True, writing_options=("--figure",)),
     Command("paired", "two values of a swept switch on the same beds: the paired differences of Q, d50,t and the "
                       "onset per cell with their 90 % intervals and verdicts", _paired_args, cmd_paired,
             read_only=True),

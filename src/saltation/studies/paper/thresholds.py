@@ -541,3 +541,70 @@ def threshold_table(ignition_source=None, cessation_source=None, threshold: floa
         if history:
             lines += ["", history]
     return "\n".join(lines)
+
+
+def threshold_figure(ignition_source, cessation_source, path, below=None, flux_level_source=None) -> str:
+    """The threshold table as a figure; returns the path.
+
+    (a) Per sample sigma_phi, the ignition and the cessation threshold, mean ± SE over the bracketed beds (the
+    number of censored beds written beside each point), with Bagnold's fluid and impact thresholds, and the flux
+    level's straight-line Theta_t ± SE (``flux_level_source``: the ensemble over Theta, :mod:`.flux_level`) as a
+    band. (b) Each size class's cessation threshold against d_i / d50,b (:func:`class_cessation`), a line per sample
+    sigma_phi > 0, with the slope of a threshold Shields number on d50,b proportional to d_i (AeoLiS's
+    per-fraction u*th,i = Aa sqrt((rho_p - rho_a)/rho_a g d_i)) through sigma_phi = 0.5's d50,b class."""
+    from ...viz.style import figure, styled
+    from .flux_level import flux_level
+
+    ign = ignition(ignition_source) if ignition_source else {}
+    ces = cessation(cessation_source, below=below)
+    classes = class_cessation(cessation_source, below=below)
+    level = flux_level(flux_level_source)["model_fit"] if flux_level_source else None
+    with styled():
+        fig = figure(10.0, 4.0)
+        ax, bx = fig.subplots(1, 2)
+        for res, marker, label, dx in ((ign, "o", "ignition (fluid)", -0.006), (ces, "s", "cessation (impact)", 0.006)):
+            keys = [k for k in sorted(res) if not isinstance(k, tuple) and res[k]["n"]]
+            if not keys:
+                continue
+            x = np.array(keys) + dx
+            y = np.array([res[k]["mean"] for k in keys])
+            e = np.nan_to_num(np.array([res[k]["se"] for k in keys]))
+            ax.errorbar(x, y, yerr=e, marker=marker, ms=5, capsize=2, ls="-", label=label)
+            for k, xi, yi in zip(keys, x, y):
+                r = res[k]
+                cens = r.get("below", 0) + r.get("above", 0) + r.get("never_moved", 0)
+                if cens:
+                    ax.annotate(f"{r['n']}+{cens}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
+        ax.axhline(BAGNOLD_FLUID, color="0.4", ls="--", lw=0.9, label=f"Bagnold fluid {BAGNOLD_FLUID:g}")
+        ax.axhline(BAGNOLD_IMPACT, color="0.4", ls=":", lw=0.9, label=f"Bagnold impact {BAGNOLD_IMPACT:g}")
+        if level is not None and math.isfinite(level["threshold"]):
+            t, se = level["threshold"], level["threshold_se"]
+            ax.axhspan(max(t - se, 1e-4), t + se, color="0.8", alpha=0.6,
+                       label=f"flux level's Theta_t {t:.4f} ± {se:.4f}")
+        ax.set_yscale("log")
+        ax.set_xlabel("sigma_phi")
+        ax.set_ylabel("threshold Shields number (on d50,b)")
+        ax.set_title("(a) thresholds per sample, mean ± SE (n bracketed + n censored)")
+        ax.legend(fontsize=7, loc="upper right")
+        ref = None
+        for s in sorted(k for k in classes if not isinstance(k, tuple) and k > 0):
+            rows = [r for r in classes[s] if r["n"]]
+            if not rows:
+                continue
+            bx.errorbar([r["x"] for r in rows], [r["mean"] for r in rows],
+                        yerr=np.nan_to_num([r["se"] for r in rows]), marker="o", ms=3, capsize=2,
+                        label=f"sigma_phi = {s:g}")
+            if s == max(k for k in classes if not isinstance(k, tuple)):
+                ref = min(rows, key=lambda r: abs(r["x"] - 1.0))
+        if ref is not None:
+            xs = np.array([0.35, 1.5])
+            bx.plot(xs, ref["mean"] * xs / ref["x"], color="0.4", ls="--", lw=0.9,
+                    label="the slope of AeoLiS's form (proportional to d_i)")
+        bx.set_xscale("log")
+        bx.set_yscale("log")
+        bx.set_xlabel("d_i / d50,b")
+        bx.set_ylabel("class cessation Shields number (on d50,b)")
+        bx.set_title("(b) each size class's cessation threshold")
+        bx.legend(fontsize=7)
+        fig.savefig(path)
+    return str(path)
