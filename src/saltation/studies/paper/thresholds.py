@@ -585,7 +585,7 @@ def threshold_figure(ignition_source, cessation_source, path, below=None, flux_l
         ax.set_xlabel("sigma_phi")
         ax.set_ylabel("threshold Shields number (on d50,b)")
         ax.set_title("(a) thresholds per sample, mean ± SE (n bracketed + n censored)")
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=7, loc="lower left")
         ref = None
         for s in sorted(k for k in classes if not isinstance(k, tuple) and k > 0):
             rows = [r for r in classes[s] if r["n"]]
