@@ -8,9 +8,13 @@ transport costs more per grain-step than a still one). Members shared with anoth
 once, where they are first listed.
 
     python benchmarks/run_budget.py [--calibrate results/paper] [CAMPAIGN ...]
+    python benchmarks/run_budget.py --spent results/cessation results/cessation-low ...
 
 Prints, per campaign, its runs, grain-steps and core-hours (median rate, and the range of the rates per sample),
-and the total. The figures are estimates for planning; the runs' own logs give what they cost.
+and the total. The figures are estimates for planning; the runs' own logs give what they cost: ``--spent`` sums,
+per kept campaign folder, the wall time its log gives each member's run (the last run of a member; a member resumed
+from a checkpoint counts from its resume only, so such a figure is a lower bound, and says how many), and names the
+machines its records were made on.
 """
 
 from __future__ import annotations
@@ -55,11 +59,43 @@ def calibrate(folder: Path) -> dict:
             "per_sample": {k: statistics.median(v) for k, v in sorted(per.items(), key=lambda kv: str(kv[0]))}}
 
 
+def spent(folder: Path) -> dict:
+    """What a kept campaign folder cost, from its log and records (see the module docstring)."""
+    import netCDF4
+
+    last = {}
+    for line in (folder / "campaign.log").read_text().splitlines():
+        e = json.loads(line)
+        if e.get("event") == "run" and "wall_s" in e:
+            last[e["digest"]] = e
+    machines = {}
+    for path in sorted((folder / "records").glob("*.nc")):
+        with netCDF4.Dataset(path, "r") as nc:
+            cpu = nc.getncattr("machine_cpu") if "machine_cpu" in nc.ncattrs() else "not named"
+        machines[cpu] = machines.get(cpu, 0) + 1
+    return {"runs": len(last), "resumed": sum(bool(e.get("resumed_from_s")) for e in last.values()),
+            "core_hours": sum(e["wall_s"] for e in last.values()) / 3600, "machines": machines}
+
+
+def print_spent(folders) -> None:
+    print("| folder | runs in its log | of them resumed (counted from the resume) | core-hours | records by machine |")
+    print("|---|---|---|---|---|")
+    for folder in folders:
+        r = spent(folder)
+        where = ", ".join(f"{k} {v}" for k, v in sorted(r["machines"].items()))
+        print(f"| {folder} | {r['runs']} | {r['resumed']} | {r['core_hours']:.1f} | {where} |")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("campaigns", nargs="*", default=PLAN)
     ap.add_argument("--calibrate", default="results/paper", type=Path, help="a campaign folder that ran here (default results/paper: the rerun, made on the znver1 and znver5 VMs in several sittings)")
+    ap.add_argument("--spent", nargs="+", type=Path, default=None, metavar="DIR",
+                    help="kept campaign folders: what their runs cost, from their logs")
     args = ap.parse_args(argv)
+    if args.spent:
+        print_spent(args.spent)
+        return 0
     cal = calibrate(args.calibrate)
     lo, hi = min(cal["per_sample"].values()), max(cal["per_sample"].values())
     print(machine_line())
