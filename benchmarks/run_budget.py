@@ -12,9 +12,9 @@ once, where they are first listed.
 
 Prints, per campaign, its runs, grain-steps and core-hours (median rate, and the range of the rates per sample),
 and the total. The figures are estimates for planning; the runs' own logs give what they cost: ``--spent`` sums,
-per kept campaign folder, the wall time its log gives each member's run (the last run of a member; a member resumed
-from a checkpoint counts from its resume only, so such a figure is a lower bound, and says how many), and names the
-machines its records were made on.
+per kept campaign folder, the wall time its log gives every run of a member and the settling of beds, and counts the failed tries (their
+log lines give no wall time; a member resumed from a checkpoint counts from its resume only, so such a figure is a lower bound, and says how
+many), and names the machine that finished each record (a resumed run may have begun on another).
 """
 
 from __future__ import annotations
@@ -63,33 +63,48 @@ def spent(folder: Path) -> dict:
     """What a kept campaign folder cost, from its log and records (see the module docstring)."""
     import netCDF4
 
-    last = {}
-    for line in (folder / "campaign.log").read_text().splitlines():
+    log = folder / "campaign.log"
+    if not log.is_file():
+        raise SystemExit(f"{log}: no campaign log (a folder written by saltation campaign run)")
+    last, runs_s, failed_s, beds_s, failed = {}, 0.0, 0.0, 0.0, 0
+    for line in log.read_text().splitlines():
         e = json.loads(line)
-        if e.get("event") == "run" and "wall_s" in e:
+        event, wall = e.get("event"), e.get("wall_s")
+        failed += event == "failed"  # a failed try's log line gives no wall time
+        if wall is None:
+            continue
+        if event == "run":
             last[e["digest"]] = e
+            runs_s += wall
+        elif event == "failed":
+            failed_s += wall
+        elif event == "bed":
+            beds_s += wall
     machines = {}
     for path in sorted((folder / "records").glob("*.nc")):
         with netCDF4.Dataset(path, "r") as nc:
             cpu = nc.getncattr("machine_cpu") if "machine_cpu" in nc.ncattrs() else "not named"
         machines[cpu] = machines.get(cpu, 0) + 1
     return {"runs": len(last), "resumed": sum(bool(e.get("resumed_from_s")) for e in last.values()),
-            "core_hours": sum(e["wall_s"] for e in last.values()) / 3600, "machines": machines}
+            "failed": failed, "run_hours": runs_s / 3600, "other_hours": (failed_s + beds_s) / 3600,
+            "core_hours": (runs_s + failed_s + beds_s) / 3600, "machines": machines}
 
 
 def print_spent(folders) -> None:
-    print("| folder | runs in its log | of them resumed (counted from the resume) | core-hours | records by machine |")
-    print("|---|---|---|---|---|")
+    print("| folder | members run | of them resumed (counted from the resume) | failed tries | core-hours: runs "
+          "| settling beds | records by the machine that finished them |")
+    print("|---|---|---|---|---|---|---|")
     for folder in folders:
         r = spent(folder)
         where = ", ".join(f"{k} {v}" for k, v in sorted(r["machines"].items()))
-        print(f"| {folder} | {r['runs']} | {r['resumed']} | {r['core_hours']:.1f} | {where} |")
+        print(f"| {folder} | {r['runs']} | {r['resumed']} | {r['failed']} | {r['run_hours']:.1f} | "
+              f"{r['other_hours']:.2f} | {where} |")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("campaigns", nargs="*", default=PLAN)
-    ap.add_argument("--calibrate", default="results/paper", type=Path, help="a campaign folder that ran here (default results/paper: the rerun, made on the znver1 and znver5 VMs in several sittings)")
+    ap.add_argument("--calibrate", default="results/paper", type=Path, help="a campaign folder that ran here (default results/paper: the rerun ensemble, in several sittings; its records name the machine)")
     ap.add_argument("--spent", nargs="+", type=Path, default=None, metavar="DIR",
                     help="kept campaign folders: what their runs cost, from their logs")
     args = ap.parse_args(argv)

@@ -153,6 +153,9 @@ def test_a_domain_whose_neighbour_grid_would_not_fit_is_refused_naming_domain_le
         load_scene(overrides=[f"domain.length={1.01 * longest} m"])
     load_scene(overrides=["domain.length=300 m", "domain.height=2 cm", "flow.grid_spacing=0.2 mm",
                           "bed.placement_height=1 cm"])
+    # without fixed grains the cells are sized by the sample's d50: finer grains, smaller cells, a shorter bound
+    with pytest.raises(SceneError, match=r"cells of 200 um \(the sample's d50 \+ run.skin\)"):
+        load_scene(overrides=[f"domain.length={0.99 * longest} m", "bed.fixed_count=0", "grains.size.d50=100 um"])
 
 
 def test_the_disk_check_names_grains_count_too(tmp_path, monkeypatch):

@@ -308,3 +308,17 @@ def test_a_longer_run_is_the_shorter_one_continued_bit_for_bit(small_run):
     k = ds.sizes["snapshot"]
     for name in ("grain_x", "grain_z", "grain_vx"):
         assert np.array_equal(out[name].values[:k], ds[name].values), name
+
+
+def test_the_cell_grid_bound_at_load_holds_the_engines_grid(small_run):
+    """The scene check's estimate of the neighbour grid (scene/loader.py: neighbour_cells) is an upper bound of the
+    grid the engine builds (kernels/neighbours.py: _cell_grid) on this run's grains: cells no larger, no fewer
+    columns or rows."""
+    from saltation.kernels.neighbours import _cell_grid
+    from saltation.scene.loader import neighbour_cells
+
+    scene, sim, _, _, _ = small_run
+    columns, rows, cut, _ = neighbour_cells(scene.si, scene.laws["size"].median_diameter())
+    dmax, real_cut, ncx, _, _, ncz = _cell_grid.py_func(sim.G, sim.n, scene.si["domain.length"], scene.si["run.skin"], 3)
+    assert dmax > scene.si["bed.fixed_diameter"]  # a polydisperse sample: the real cells are larger
+    assert cut <= real_cut and 1 <= ncx <= columns and 1 <= ncz <= rows

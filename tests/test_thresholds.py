@@ -130,22 +130,26 @@ def test_a_continuation_is_used_only_where_it_still_moves_at_the_lowest_step_and
 
 
 def test_the_two_paths_to_the_shared_step_are_compared_bed_by_bed():
-    """sigma_phi 0.5, seeds 1 and 2 still move at 0.005 in the stepped-down protocol (Q* 0.02 there); their
-    continuation runs carry 0.03 and 0.025 at that step: paired differences 0.01 and 0.005, mean 0.0075, SE
-    std([0.01, 0.005]) / sqrt(2) = 0.0025, ratio 0.0275 / 0.02. Seed 3 stopped above 0.005 and the sigma_phi 0 beds
-    are not in the continuation: neither is paired. The table's page says it under the table."""
-    ds = _cessation_summary({0.0: [0.02, 0.03, 0.025], 0.5: [None, None, 0.015]})
+    """sigma_phi 0.5, seeds 1-3 still move at 0.005 in the stepped-down protocol, carrying Q* 0.02, 0.01 and 0.004
+    there; the continuation holds seeds 1 and 2 only, carrying 0.03 and 0.025 at that step: paired differences 0.01
+    and 0.015, mean 0.0125, SE std([0.01, 0.015]) / sqrt(2) = 0.0025 (the seeds swapped would give 0.005 and 0.02,
+    SE 0.0075), protocol mean 0.015, ratio 0.0275 / 0.015. Seed 3 is not in the continuation and the sigma_phi 0
+    beds stopped above 0.005 (and are not in it either): none of them is paired. The page says it under the
+    table."""
+    ds = _cessation_summary({0.0: [0.02, 0.03, 0.025], 0.5: [None, None, None]})
+    ds["scaled_flux"].loc[{"sigma_phi": 0.5, "seed": 2, "window": "e005"}] = 0.01
+    ds["scaled_flux"].loc[{"sigma_phi": 0.5, "seed": 3, "window": "e005"}] = 0.004
     ext = _continuation_summary({1: 0.0, 2: 0.002})
     ext["scaled_flux"].loc[{"seed": 1, "window": "e005"}] = 0.03
     ext["scaled_flux"].loc[{"seed": 2, "window": "e005"}] = 0.025
     res = continuation_history(ds, ext)
     assert list(res) == [0.5]
     r = res[0.5]
-    assert r["n"] == 2 and r["protocol"] == pytest.approx(0.02) and r["continuation"] == pytest.approx(0.0275)
-    assert r["difference"] == pytest.approx(0.0075) and r["se"] == pytest.approx(0.0025)
-    assert r["ratio"] == pytest.approx(1.375)
+    assert r["n"] == 2 and r["protocol"] == pytest.approx(0.015) and r["continuation"] == pytest.approx(0.0275)
+    assert r["difference"] == pytest.approx(0.0125) and r["se"] == pytest.approx(0.0025)
+    assert r["ratio"] == pytest.approx(0.0275 / 0.015)
     table = threshold_table(cessation_source=ds, below=ext)
-    assert "sigma_phi 0.5: 0.0200 → 0.0275 (2 beds; +0.0075 ± 0.0025, x1.38)" in table
+    assert "sigma_phi 0.5: 0.0150 → 0.0275 (2 beds; +0.0125 ± 0.0025, x1.83)" in table
     assert "paths" not in threshold_table(cessation_source=ds)  # without a continuation, no comparison
 
 
@@ -339,6 +343,22 @@ def test_the_same_beds_run_again_are_compared_pair_by_pair():
     table = ignition_against_table(again, ref)
     assert "| 0.5, variant long | 9 | 8 | 1 / 0 | 1 | +0.0000 ± 0.0000 (2) |" in table
     assert "| 0.5, variant still | 9 | 4 | 0 / 5 | 0.062 | — |" in table
+    # a bed that ignites later than in the reference: seed 2 from 0.04 instead of 0.03 (one pair lost), so its
+    # midpoint on 0.02-0.04 moves from 0.025 to 0.035; with seed 3 unchanged the shift is +0.005 ± 0.005 (2 beds)
+    later = _over_theta({"long": {1: 0, 2: 2, 3: 2, 4: 0}}, [0.02, 0.03, 0.04], [1, 2, 3, 4], variants=["long"])
+    r = ignition_against(later, ref)[(0.5, "variant long")]
+    assert (r["gained"], r["lost"]) == (1, 1) and r["p"] == pytest.approx(1.0)
+    assert r["shift_n"] == 2 and r["shift"] == pytest.approx(0.005) and r["shift_se"] == pytest.approx(0.005)
+    # an incomplete run is no pair: seed 1 at 0.02 (the gained pair) not complete
+    cut = later.copy(deep=True)
+    cut["run_complete"].loc[{"variant": "long", "shields": 0.02, "seed": 1}] = 0.0
+    r = ignition_against(cut, ref)[(0.5, "variant long")]
+    assert (r["pairs"], r["gained"], r["lost"]) == (8, 0, 1)
+    # a reference of another sample (a one-sample folder: a scalar sigma_phi) holds none of these beds
+    other = ignition_against(again, ref.assign_coords(sigma_phi=0.3))[(0.5, "variant long")]
+    assert other["pairs"] == 0
+    assert "| 0.5, variant still | 0 | 0 | 0 / 0 | — | — |" in ignition_against_table(
+        again, ref.assign_coords(sigma_phi=0.3))
     # a reference along sigma_phi finds the sample's beds by its value; one with another dimension is refused
     still_ref = ref.assign(scaled_flux=ref["scaled_flux"] * 0.0).assign_coords(sigma_phi=0.0)  # the other sample
     wide = xr.concat([still_ref, ref], dim="sigma_phi")
@@ -350,19 +370,36 @@ def test_the_same_beds_run_again_are_compared_pair_by_pair():
 
 
 def test_the_threshold_figure_draws_both_panels_from_the_protocol_and_its_continuation(tmp_path, capsys):
-    """The figure of the table (docs/reproduction.md): a PNG of both panels, 10 x 4 inches at the style's 150 dpi;
-    the command refuses --figure without --cessation, naming it."""
+    """The figure of the table (docs/reproduction.md): panel (a) the sample's cessation threshold (mean ± SE of its
+    three runs) and Bagnold's two lines; panel (b) each class's cessation threshold at d_i / d50,b, and the slope
+    of a threshold proportional to d_i through the class nearest d50,b. Saved as a PNG of 10 x 4 inches at the
+    style's 150 dpi; the command refuses --figure without --cessation, naming it."""
     import matplotlib.image as mpimg
 
     from saltation.cli import main
-    from saltation.studies.paper.thresholds import threshold_figure
+    from saltation.studies.paper.thresholds import (BAGNOLD_FLUID, BAGNOLD_IMPACT, class_cessation,
+                                                    threshold_axes, threshold_figure)
 
     first = _class_summary([0.05 - 0.005 * k for k in range(10)], {0: 0.002, 1: 0.025, 2: 0.035})
     ext = _class_summary([0.01, 0.005, 0.004, 0.003, 0.002, 0.001], {0: 0.002, 1: 0.025, 2: 0.035})
+    fig = threshold_axes(None, first, below=ext)
+    ax, bx = fig.axes
+    ces = cessation(first, below=ext)
+    drawn = [line for line in ax.lines if line.get_marker() == "s"]
+    assert len(drawn) == 1 and drawn[0].get_ydata()[0] == pytest.approx(ces[0.5]["mean"])
+    flat = sorted(float(line.get_ydata()[0]) for line in ax.lines if line.get_linestyle() in ("--", ":"))
+    assert flat == pytest.approx([BAGNOLD_IMPACT, BAGNOLD_FLUID])
+    rows = class_cessation(first, below=ext)[0.5]
+    points = [line for line in bx.lines if line.get_marker() == "o"]
+    assert len(points) == 1
+    assert list(points[0].get_xdata()) == pytest.approx([r["x"] for r in rows])  # 0.4, 1.0, 2.0
+    assert list(points[0].get_ydata()) == pytest.approx([0.0025, 0.0275, 0.0375])
+    slope = [line for line in bx.lines if line.get_linestyle() == "--"][0]
+    x, y = slope.get_xdata(), slope.get_ydata()
+    assert y[1] / y[0] == pytest.approx(x[1] / x[0]) and y[0] == pytest.approx(0.0275 * x[0] / 1.0)
     path = threshold_figure(None, first, tmp_path / "t.png", below=ext)
     image = mpimg.imread(path)
     assert image.shape[:2] == (600, 1500)
-    assert image[..., :3].std() > 0.05  # not a blank canvas
     assert main(["campaign", "thresholds", "--figure", str(tmp_path / "u.png"), str(tmp_path)]) == 2
     assert capsys.readouterr().err.strip().endswith("expected --cessation DIR: the figure draws both thresholds")
     assert not (tmp_path / "u.png").exists()

@@ -354,7 +354,7 @@ def _resolve(user: dict[str, dict], base_dir: Path, observer_entries=None) -> Sc
     else:
         si["flow.shields"] = shields.shields_number(si["flow.shear_velocity"], *dens)
     si["flow.schedule"] = _schedule(resolved, si, dens)
-    _cross_checks(resolved, si)
+    _cross_checks(resolved, si, d50)
     integrator = registry.resolve("integrators", resolved["run"]["integrator"], "run.integrator")
     written, named = _observers([] if observer_entries is None else observer_entries)
     if written:
@@ -378,15 +378,16 @@ def _schedule(tree: dict, si: dict, dens: tuple) -> tuple:
     return tuple(out)
 
 
-def _cross_checks(tree: dict, si: dict):
-    """Keys that are fine alone but not together."""
+def _cross_checks(tree: dict, si: dict, d50: float):
+    """Keys that are fine alone but not together (``d50``: the sample's d50,b [m], the fixed grains' diameter where
+    the size law sets none)."""
     if tree["domain"]["x_boundary"] == "periodic":
         for key, default in (("outflow_fraction", 1.0), ("outflow_stop", 0.5)):
             if si[f"domain.{key}"] != default:
                 raise SceneError(f"domain.{key}", tree["domain"][key],
                                  'acts only with domain.x_boundary = "outflow" (the periodic domain loses no grain); '
                                  f'set domain.x_boundary = "outflow", or leave domain.{key} at {default:g}')
-    _check_cell_grid(tree, si)
+    _check_cell_grid(tree, si, d50)
     if si["flow.grid_spacing"] > si["domain.height"]:
         raise SceneError("flow.grid_spacing", tree["flow"]["grid_spacing"],
                          f"expected a grid spacing no larger than domain.height = {tree['domain']['height']}")
@@ -402,18 +403,30 @@ def _cross_checks(tree: dict, si: dict):
 MAX_NEIGHBOUR_CELLS = 2 ** 26
 
 
-def _check_cell_grid(tree: dict, si: dict):
+def neighbour_cells(si: dict, d50: float) -> tuple[int, int, float, str]:
+    """An upper bound of the neighbour cell grid a scene's generated grains get (kernels/neighbours.py:
+    ``_cell_grid``): ``(columns, rows, cell, what)``. The real cells are ``max d + run.skin`` wide, and the largest
+    grain is at least ``bed.fixed_diameter`` where there are fixed grains and at least the sample's d50 ``d50``
+    [m] (half the mobile volume is coarser), so ``cell`` = that diameter + the skin is no larger than the real cell
+    and the counts are no smaller than the real ones; the rows are taken over ``domain.height`` (the grains'
+    height span, at most 4096 rows). ``what`` names the diameter used."""
+    fixed = si["bed.fixed_diameter"] if si["bed.fixed_count"] > 0 else 0.0
+    d, what = (fixed, "bed.fixed_diameter") if fixed >= d50 else (d50, "the sample's d50")
+    cut = d + si["run.skin"]
+    return math.floor(si["domain.length"] / cut), min(4096, math.floor(si["domain.height"] / cut) + 1), cut, what
+
+
+def _check_cell_grid(tree: dict, si: dict, d50: float):
     """Refuse a domain whose neighbour cell grid would not fit in memory (a domain of hundreds of metres: the grid
-    is as long as the domain, however few grains it holds), naming ``domain.length``. The cell size is estimated
-    from the fixed grains' diameter and the skin (the grid's real cells are at least that large when the largest
-    grain is no smaller than the fixed ones)."""
-    cut = si["bed.fixed_diameter"] + si["run.skin"]
-    columns = math.floor(si["domain.length"] / cut)
-    rows = min(4096, math.floor(si["domain.height"] / cut) + 1)
+    is as long as the domain, however few grains it holds), naming ``domain.length`` (:func:`neighbour_cells`).
+    A scene of a grain file is not checked here: its diameters are known once the file is read."""
+    if tree["grains"]["file"]:
+        return
+    columns, rows, cut, what = neighbour_cells(si, d50)
     if columns * rows > MAX_NEIGHBOUR_CELLS:
         longest = MAX_NEIGHBOUR_CELLS // rows * cut
         raise SceneError("domain.length", tree["domain"]["length"],
                          f"gives a neighbour cell grid of about {columns:,} x {rows:,} cells of "
-                         f"{cut * 1e6:.0f} um (bed.fixed_diameter + run.skin) over domain.length x domain.height, "
+                         f"{cut * 1e6:.0f} um ({what} + run.skin) over domain.length x domain.height, "
                          f"more than the {MAX_NEIGHBOUR_CELLS:,} that fit in about 1 GiB; expected a domain.length "
                          f"of at most {longest:.3g} m at this domain.height, or a lower domain.height")

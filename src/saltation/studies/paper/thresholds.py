@@ -146,6 +146,8 @@ def ignition_against(source, reference, threshold: float = TRANSPORT_THRESHOLD) 
 
     ds = with_seed(open_summaries(source))
     ref = with_seed(open_summaries(reference))
+    if "sigma_phi" not in ref.dims and "sigma_phi" in ref.coords:  # a folder of one sample
+        ref = ref.expand_dims("sigma_phi")
     for name, d in (("source", ds), ("--against", ref)):
         if "shields" not in d.dims:
             raise SceneError(name, d.attrs.get("campaign", "?"), "expected a study over shields")
@@ -172,13 +174,14 @@ def ignition_against(source, reference, threshold: float = TRANSPORT_THRESHOLD) 
             for theta in (float(v) for v in ds["shields"].values):
                 sel = {SEED: seed, "shields": theta} | by_sample
                 rsel = {SEED: seed, "shields": theta} | ref_sample
-                try:
-                    ok = bool(done.sel(**sel).values) and bool(ref_done.sel(**rsel).values)
-                except (KeyError, ValueError):  # a Theta or sample the reference does not hold
+                try:  # the same bed and Theta, matched to within rounding
+                    r_done = ref_done.sel(**rsel, method="nearest", tolerance=1e-9)
+                    r_moving = ref_moving.sel(**rsel, method="nearest", tolerance=1e-9)
+                except KeyError:  # a Theta or sample the reference does not hold
                     continue
-                if not ok:
+                if not (bool(done.sel(**sel).values) and bool(r_done.values)):
                     continue
-                a, b = bool(moving.sel(**sel).values), bool(ref_moving.sel(**rsel).values)
+                a, b = bool(moving.sel(**sel).values), bool(r_moving.values)
                 th_run.append(theta)
                 mv_run.append(a)
                 mv_ref.append(b)
@@ -211,8 +214,8 @@ def ignition_against_table(source, reference, threshold: float = TRANSPORT_THRES
         shift = _pm(r["shift"], r["shift_se"], r["shift_n"]) if r["shift_n"] else "—"
         if r["shift_n"]:
             shift = ("+" if r["shift"] >= 0 else "") + shift
-        lines.append(f"| {label} | {r['pairs']} | {r['same']} | {r['gained']} / {r['lost']} | {r['p']:.2g} | "
-                     f"{shift} |")
+        p = f"{r['p']:.2g}" if r["pairs"] else "—"
+        lines.append(f"| {label} | {r['pairs']} | {r['same']} | {r['gained']} / {r['lost']} | {p} | {shift} |")
     return "\n".join(lines)
 
 
@@ -551,14 +554,44 @@ def threshold_figure(ignition_source, cessation_source, path, below=None, flux_l
     level's straight-line Theta_t ± SE (``flux_level_source``: the ensemble over Theta, :mod:`.flux_level`) as a
     band. (b) Each size class's cessation threshold against d_i / d50,b (:func:`class_cessation`), a line per sample
     sigma_phi > 0, with the slope of a threshold Shields number on d50,b proportional to d_i (AeoLiS's
-    per-fraction u*th,i = Aa sqrt((rho_p - rho_a)/rho_a g d_i)) through sigma_phi = 0.5's d50,b class."""
+    per-fraction u*th,i = Aa sqrt((rho_p - rho_a)/rho_a g d_i)) through the class nearest d50,b of the widest
+    sample drawn. A mean over one run (no SE) is drawn as an open marker without a bar. Samples of a campaign's
+    variants (keys with a variant) are left out; the flux level's band is left out where its source is not a
+    study over Theta alone (:func:`.flux_level.flux_level` refuses it)."""
+    from ...viz.style import styled
+
+    with styled():  # saved under the style too (its dpi)
+        fig = threshold_axes(ignition_source, cessation_source, below=below, flux_level_source=flux_level_source)
+        fig.savefig(path)
+    return str(path)
+
+
+def _draw(ax, xs, rows, marker, label):
+    """Means ± SE of ``rows`` (dicts with mean, se, n) at ``xs``: filled with bars where n >= 2, open without."""
+    xs = np.asarray(xs, float)
+    m = np.array([r["mean"] for r in rows], float)
+    se = np.array([r["se"] for r in rows], float)
+    many = np.array([r["n"] >= 2 and math.isfinite(r["se"]) for r in rows])
+    line = ax.errorbar(xs[many], m[many], yerr=se[many], marker=marker, ms=4, capsize=2, ls="-", label=label)
+    if (~many).any():
+        ax.plot(xs[~many], m[~many], marker=marker, ms=4, ls="none", mfc="none", color=line[0].get_color())
+    return line
+
+
+def threshold_axes(ignition_source, cessation_source, below=None, flux_level_source=None):
+    """The Figure of :func:`threshold_figure`, not saved (its axes hold the drawn values)."""
     from ...viz.style import figure, styled
     from .flux_level import flux_level
 
     ign = ignition(ignition_source) if ignition_source else {}
     ces = cessation(cessation_source, below=below)
     classes = class_cessation(cessation_source, below=below)
-    level = flux_level(flux_level_source)["model_fit"] if flux_level_source else None
+    level = None
+    if flux_level_source:
+        try:
+            level = flux_level(flux_level_source)["model_fit"]
+        except SceneError:  # not a study over Theta alone: no band
+            level = None
     with styled():
         fig = figure(10.0, 4.0)
         ax, bx = fig.subplots(1, 2)
@@ -568,8 +601,7 @@ def threshold_figure(ignition_source, cessation_source, path, below=None, flux_l
                 continue
             x = np.array(keys) + dx
             y = np.array([res[k]["mean"] for k in keys])
-            e = np.nan_to_num(np.array([res[k]["se"] for k in keys]))
-            ax.errorbar(x, y, yerr=e, marker=marker, ms=5, capsize=2, ls="-", label=label)
+            _draw(ax, x, [res[k] for k in keys], marker, label)
             for k, xi, yi in zip(keys, x, y):
                 r = res[k]
                 cens = r.get("below", 0) + r.get("above", 0) + r.get("never_moved", 0)
@@ -591,11 +623,8 @@ def threshold_figure(ignition_source, cessation_source, path, below=None, flux_l
             rows = [r for r in classes[s] if r["n"]]
             if not rows:
                 continue
-            bx.errorbar([r["x"] for r in rows], [r["mean"] for r in rows],
-                        yerr=np.nan_to_num([r["se"] for r in rows]), marker="o", ms=3, capsize=2,
-                        label=f"sigma_phi = {s:g}")
-            if s == max(k for k in classes if not isinstance(k, tuple)):
-                ref = min(rows, key=lambda r: abs(r["x"] - 1.0))
+            _draw(bx, [r["x"] for r in rows], rows, "o", f"sigma_phi = {s:g}")
+            ref = min(rows, key=lambda r: abs(r["x"] - 1.0))  # the widest sample drawn keeps it
         if ref is not None:
             xs = np.array([0.35, 1.5])
             bx.plot(xs, ref["mean"] * xs / ref["x"], color="0.4", ls="--", lw=0.9,
@@ -606,5 +635,4 @@ def threshold_figure(ignition_source, cessation_source, path, below=None, flux_l
         bx.set_ylabel("class cessation Shields number (on d50,b)")
         bx.set_title("(b) each size class's cessation threshold")
         bx.legend(fontsize=7)
-        fig.savefig(path)
-    return str(path)
+    return fig
