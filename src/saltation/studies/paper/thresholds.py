@@ -71,6 +71,11 @@ def _samples(ds, used=("shields",)):
     return out
 
 
+def _label(key) -> str:
+    """A row's label: the sample's sigma_phi, with its group (a variant) where :func:`_samples` gave one."""
+    return f"{key[0]:g}, {key[1]}" if isinstance(key, tuple) else f"{key:g}"
+
+
 def interval_mean(midpoints, widths) -> tuple[float, float, int]:
     """Mean of interval-censored values (each known only to lie in an interval), with an SE that adds, to the
     scatter of the midpoints over the beds, the uncertainty of each midpoint inside its interval (a value uniform
@@ -210,7 +215,7 @@ def ignition_against_table(source, reference, threshold: float = TRANSPORT_THRES
              "| sigma_phi | pairs | same | only here / only in the reference | McNemar p | ignition shift |",
              "|---|---|---|---|---|---|"]
     for key, r in res.items():
-        label = f"{key[0]:g}, {key[1]}" if isinstance(key, tuple) else f"{key:g}"
+        label = _label(key)
         shift = _pm(r["shift"], r["shift_se"], r["shift_n"]) if r["shift_n"] else "—"
         if r["shift_n"]:
             shift = ("+" if r["shift"] >= 0 else "") + shift
@@ -313,6 +318,18 @@ class _Continuation:
         return value(member, at), [t for t, _ in kept], [value(member, e) for _, e in kept]
 
 
+def _protocol(source, below):
+    """A cessation protocol's summaries and their steps: ``(ds, levels, done, continuation)``, the continuation
+    (:class:`_Continuation`, checked to hold the protocol's lowest step and steps below it) None without
+    ``below``."""
+    ds = with_seed(open_summaries(source))
+    levels = step_levels(ds)
+    more = _Continuation(below) if below is not None else None
+    if more is not None:
+        more.check(min(t for t, _, _ in levels))
+    return ds, levels, complete(ds), more
+
+
 def _run_interval(levels, values, threshold, sel, continuation, value, sustained: bool = False) -> dict:
     """:func:`run_cessation` of one run, followed through ``continuation`` where it was still moving at the lowest
     step (``continued``: True when it was). The continuation's run is used only where it too still moves at that
@@ -337,12 +354,7 @@ def cessation(source, threshold: float = CESSATION_FLUX, below=None) -> dict:
     ``below``: the summaries of a continuation (``campaigns/cessation-low.toml``, the same beds taken on below the
     lowest step): a run still moving at the lowest step of ``source`` is followed through the continuation's run
     of the same sample and seed, over its steps below that one (``continued`` counts them)."""
-    ds = with_seed(open_summaries(source))
-    levels = step_levels(ds)
-    done = complete(ds)
-    more = _Continuation(below) if below is not None else None
-    if more is not None:
-        more.check(min(t for t, _, _ in levels))
+    ds, levels, done, more = _protocol(source, below)
 
     def flux(member, window):
         return float(member["scaled_flux"].sel(window=window).values)
@@ -374,14 +386,13 @@ def continuation_history(source, below, threshold: float = CESSATION_FLUX) -> di
     protocol's). The continuation came down from 0.1 in two steps and the first protocol by 0.005 every 3 s: a
     difference beyond its SE says that 3 s at a step do not forget the path to it, and the thresholds below the
     shared step are those of the continuation's path."""
-    ds = with_seed(open_summaries(source))
-    levels = step_levels(ds)
-    done = complete(ds)
-    more = _Continuation(below)
+    ds, levels, done, more = _protocol(source, below)
     lowest = min(t for t, _, _ in levels)
-    more.check(lowest)
     at_first = next(e for t, _, e in levels if abs(t - lowest) < 1e-12)
-    at_more = next(e for t, _, e in more.levels if abs(t - lowest) < 1e-12)
+
+    def flux(member, window):
+        return float(member["scaled_flux"].sel(window=window).values)
+
     out = {}
     for s, by_sample in _samples(ds, used=()):
         pairs = []
@@ -389,13 +400,10 @@ def continuation_history(source, below, threshold: float = CESSATION_FLUX) -> di
             sel = {SEED: seed} | by_sample
             if not bool(done.sel(**sel).values):
                 continue
-            q = float(ds["scaled_flux"].sel(**sel).sel(window=at_first).values)
-            try:
-                ok = bool(more.done.sel(**sel).values)
-            except (KeyError, ValueError):
-                continue
-            if q >= threshold and ok:
-                pairs.append((q, float(more.ds["scaled_flux"].sel(**sel).sel(window=at_more).values)))
+            q = flux(ds.sel(**sel), at_first)
+            there = more.steps(sel, lowest, flux) if q >= threshold else None
+            if there is not None:  # the continuation holds the bed, complete
+                pairs.append((q, there[0]))
         if not pairs:
             continue
         a, b = np.array(pairs).T
@@ -415,7 +423,7 @@ def continuation_history_text(source, below, threshold: float = CESSATION_FLUX) 
     lowest = min(t for t, _, _ in step_levels(with_seed(open_summaries(source))))
     parts = []
     for s, r in res.items():
-        label = f"{s[0]:g}, {s[1]}" if isinstance(s, tuple) else f"{s:g}"
+        label = _label(s)
         diff = f"{r['difference']:+.4f}" + (f" ± {r['se']:.4f}" if math.isfinite(r["se"]) else "")
         parts.append(f"sigma_phi {label}: {r['protocol']:.4f} → {r['continuation']:.4f} ({r['n']} bed{'s' if r['n'] != 1 else ''}; "
                      f"{diff}, x{r['ratio']:.2f})")
@@ -451,12 +459,7 @@ def class_cessation(source, threshold: float = CESSATION_FLUX, min_grains: int =
     the classes with at least ``min_grains`` grains in every run's bed. Returns ``{sigma_phi: [{"x": d_i /
     d50,b, "mean", "se", "n", "below", "never_moved"}, ...]}``, finest class first. ``below``: a continuation, as
     for :func:`cessation` (a class still moving at the lowest step is followed there, on the same run)."""
-    ds = with_seed(open_summaries(source))
-    levels = step_levels(ds)
-    done = complete(ds)
-    more = _Continuation(below) if below is not None else None
-    if more is not None:
-        more.check(min(t for t, _, _ in levels))
+    ds, levels, done, more = _protocol(source, below)
     d = ds["diameter"].values
     out = {}
     for s, by_sample in _samples(ds, used=()):
@@ -497,7 +500,7 @@ def class_cessation_table(source, threshold: float = CESSATION_FLUX, below=None)
              "| sigma_phi | d_i / d50,b | cessation Theta | still moving at the lowest step / never moved | intermittent |",
              "|---|---|---|---|---|"]
     for s, rows in class_cessation(source, threshold, below=below).items():
-        label = f"{s[0]:g}, {s[1]}" if isinstance(s, tuple) else f"{s:g}"
+        label = _label(s)
         for r in rows:
             lines.append(f"| {label} | {r['x']:.2f} | {_pm(r['mean'], r['se'], r['n'])} | "
                          f"{r['below']} / {r['never_moved']}"
@@ -537,7 +540,7 @@ def threshold_table(ignition_source=None, cessation_source=None, threshold: floa
                  + (f" ({c['continued']} followed below the lowest step)" if c["continued"] else "")
                  + (f" ({c['continuation_stopped']} stopped at the lowest step in the continuation)"
                     if c["continuation_stopped"] else "")) if c else "—"
-        label = f"{s[0]:g}, {s[1]}" if isinstance(s, tuple) else f"{s:g}"
+        label = _label(s)
         lines.append(f"| {label} | {icell} | {icens} | {ccell} | {ccens} |")
     if cessation_source is not None and below is not None:
         history = continuation_history_text(cessation_source, below)
