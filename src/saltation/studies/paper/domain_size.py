@@ -185,7 +185,7 @@ def domain_axes(short, long):
     ratio = length_ratio(ds)
     x = np.arange(len(rows))
     with styled():
-        fig = figure(max(5.0, 0.7 * len(rows) + 2.0), 3.6)
+        fig = figure(max(5.0, 0.7 * len(rows) + 2.0), 3.9)
         ax = fig.subplots()
         for tag, label, dx, marker in (("onset_ref", SHORT, -0.12, "o"), ("onset_var", LONG, 0.12, "s")):
             k = np.array([r[tag][0] for r in rows], float)
@@ -202,7 +202,7 @@ def domain_axes(short, long):
         ax.set_xlabel("sigma_phi / Theta")
         ax.set_ylabel("onset fraction")
         ax.set_ylim(-0.05, 1.05)
-        ax.legend(fontsize="small", loc="lower right")
+        ax.legend(fontsize="small", loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, frameon=False)
     return fig
 
 
